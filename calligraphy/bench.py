@@ -1,0 +1,92 @@
+"""Benchmarks: ``python -m calligraphy.bench writing --device cpu|cuda --json``.
+
+Each line of output is one JSON object: what was measured, on what, and how fast.  Speed targets
+are checked here, never in unit tests (BENCHMARKS.md records the results with their command).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+
+import torch
+
+from envs import RobotWriter, WriterConfig
+
+from .machine import describe
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def time_writes(writer: RobotWriter, actions: torch.Tensor, min_seconds: float, max_repeats: int = 50) -> float:
+    """Strokes per second of ``writer.write`` on ``actions`` (after one warm-up call)."""
+    device = actions.device
+    writer.write(actions)  # compile kernels, warm caches
+    _sync(device)
+    repeats, start = 0, time.perf_counter()
+    while True:
+        writer.write(actions)
+        repeats += 1
+        _sync(device)
+        elapsed = time.perf_counter() - start
+        if elapsed >= min_seconds or repeats >= max_repeats:
+            return repeats * actions.shape[0] / elapsed
+
+
+def random_actions(batch: int, n_waypoints: int, device, seed: int = 0) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    return torch.rand(batch, 3 * n_waypoints, generator=g).to(device)
+
+
+def bench_writing(args) -> None:
+    device = torch.device(args.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise SystemExit("--device cuda asked for, but torch sees no CUDA device")
+    defaults = {"cpu": {"fast": [256, 4096], "camera": [64]}, "cuda": {"fast": [4096, 65536], "camera": [64]}}[device.type]
+    machine = describe(device)
+    for path in args.paths.split(","):
+        batches = [int(b) for b in args.batch.split(",")] if args.batch else defaults[path]
+        for batch in batches:
+            base = WriterConfig(path=path)
+            actions = random_actions(batch, base.n_waypoints, device)
+            warp_rate = time_writes(RobotWriter(base), actions, args.min_seconds)
+            ref_batch = min(batch, args.reference_batch) if args.reference_batch else batch
+            ref_rate = time_writes(RobotWriter(replace(base, renderer="torch")), actions[:ref_batch], args.min_seconds)
+            row = {
+                "bench": "writing",
+                "device": str(device),
+                "machine": machine,
+                "path": path,
+                "batch": batch,
+                "resolution": base.resolution,
+                "strokes_per_s": round(warp_rate, 1),
+                "reference": "plain-torch renderer of the same brush",
+                "reference_batch": ref_batch,
+                "reference_strokes_per_s": round(ref_rate, 1),
+                "speedup": round(warp_rate / ref_rate, 2),
+            }
+            print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m calligraphy.bench", description=__doc__)
+    sub = parser.add_subparsers(dest="what", required=True)
+    w = sub.add_parser("writing", help="strokes per second of the robot writing module")
+    w.add_argument("--device", default="cpu")
+    w.add_argument("--paths", default="fast,camera", help="comma list of fast, camera")
+    w.add_argument("--batch", default=None, help="comma list of batch sizes (default per device and path)")
+    w.add_argument("--reference-batch", type=int, default=None, help="cap the torch reference's batch (memory)")
+    w.add_argument("--min-seconds", type=float, default=2.0)
+    w.add_argument("--json", action="store_true", help="one JSON object per line")
+    args = parser.parse_args(argv)
+    if args.what == "writing":
+        bench_writing(args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,115 @@
+"""A folder of the user's own stroke images (e.g. textbook scans), one sub-folder per class.
+
+Each image goes through the camera's preprocessing (``envs.preprocess.preprocess_image``:
+binarise, crop to the ink, resize), so scans meet the networks in the same form as the robot's
+writing and the built-in data set.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable
+
+import cv2
+import numpy as np
+import torch
+
+from .records import STROKE_TYPES, resolve_classes
+
+__all__ = ["IMAGE_SUFFIXES", "ImageFolderStrokes", "load_image_folder"]
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".pbm", ".ppm")
+# The data set's names for the frame -> preprocess_image's: a user image has no character box,
+# so char_box keeps the image's own frame.
+_PREPROCESS_NORMALISATION = {"crop": "crop", "char_box": "none", "none": "none"}
+
+
+def _visible(path: Path) -> bool:
+    return not path.name.startswith(".")
+
+
+class ImageFolderStrokes(torch.utils.data.Dataset):
+    """``images`` (N, 1, R, R) float32 in {0, 1}, ``labels`` (N,) long indexing ``classes``,
+    ``paths`` the image files, in class order then file-name order."""
+
+    def __init__(
+        self,
+        root: str | Path,
+        classes: str | Iterable[str] | None = None,
+        resolution: int = 32,
+        normalisation: str = "crop",
+        margin: float = 0.125,
+    ):
+        from envs.preprocess import preprocess_image  # the camera's own code; imported late, envs is heavier
+
+        if normalisation not in _PREPROCESS_NORMALISATION:
+            raise ValueError(f"unknown normalisation {normalisation!r}; expected 'crop' or 'char_box'")
+        root = Path(root)
+        if not root.exists():
+            raise FileNotFoundError(f"image folder not found: {root}")
+        if not root.is_dir():
+            raise NotADirectoryError(f"not a folder: {root}")
+        folders = sorted(p for p in root.iterdir() if p.is_dir() and _visible(p))
+        if not folders:
+            raise ValueError(f"image folder {root} has no class sub-folders (one per stroke class, named by "
+                             f"letter or Chinese name, e.g. {root / 'j'} or {root / '横'})")
+        by_letter: dict[str, Path] = {}
+        for folder in folders:
+            try:
+                (letter,) = resolve_classes([folder.name])
+            except ValueError as err:
+                raise ValueError(f"unknown class sub-folder {folder}: {err}") from None
+            if letter in by_letter:
+                raise ValueError(f"sub-folders {by_letter[letter]} and {folder} name the same class {letter!r}")
+            by_letter[letter] = folder
+        if classes is None:
+            self.classes = tuple(k for k in STROKE_TYPES if k in by_letter)
+        else:
+            self.classes = resolve_classes(classes)
+            missing = [c for c in self.classes if c not in by_letter]
+            if missing:
+                raise ValueError(f"image folder {root} has no sub-folder for classes {missing}")
+        self.class_names = tuple(STROKE_TYPES[c].name for c in self.classes)
+        self.root, self.resolution, self.normalisation, self.margin = root, int(resolution), normalisation, margin
+
+        images, labels, paths = [], [], []
+        for label, letter in enumerate(self.classes):
+            files = sorted(p for p in by_letter[letter].iterdir() if p.is_file() and _visible(p))
+            if not files:
+                raise ValueError(f"class folder {by_letter[letter]} holds no images")
+            for path in files:
+                gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.suffix.lower() in IMAGE_SUFFIXES else None
+                if gray is None or gray.size == 0:
+                    raise ValueError(f"not a readable image: {path} (expected one of {', '.join(IMAGE_SUFFIXES)})")
+                try:
+                    img = preprocess_image(
+                        gray, size=self.resolution, normalisation=_PREPROCESS_NORMALISATION[normalisation], margin=margin
+                    )
+                except ValueError as err:
+                    raise ValueError(f"{path}: {err}") from None
+                images.append(np.asarray(img, np.float32))
+                labels.append(label)
+                paths.append(path)
+        self.images = torch.from_numpy(np.stack(images)).unsqueeze(1)
+        self.labels = torch.tensor(labels, dtype=torch.long)
+        self.paths = paths
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.images[i], self.labels[i]
+
+    def counts(self) -> dict[str, int]:
+        found = np.bincount(self.labels.numpy(), minlength=len(self.classes))
+        return {c: int(n) for c, n in zip(self.classes, found)}
+
+
+def load_image_folder(
+    path: str | Path,
+    classes: str | Iterable[str] | None = None,
+    resolution: int = 32,
+    normalisation: str = "crop",
+    margin: float = 0.125,
+) -> ImageFolderStrokes:
+    return ImageFolderStrokes(path, classes=classes, resolution=resolution, normalisation=normalisation, margin=margin)

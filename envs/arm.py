@@ -1,0 +1,185 @@
+"""The 4-DOF writing arm: closed-form inverse kinematics, Warp forward kinematics, limits and servos.
+
+The paper's robot (section 3.4, Fig. 6) turns each Cartesian brush position into joint angles by
+inverse kinematics, with the wrist j4 fixed while writing so that only j1..j3 move.  The defaults
+describe a desktop arm of the Dobot Magician kind (a parallelogram keeps the brush vertical).  The
+simulation runs the joints, not the targets, through forward kinematics: servo noise and backlash
+move the brush exactly as they would move a real one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import torch
+
+from . import warp_bridge
+from .kernels.fk import forward_kinematics
+
+
+class UnreachableWaypointError(ValueError):
+    """A brush target outside the arm's reach or joint limits (``on_unreachable='error'``)."""
+
+
+@dataclass
+class ArmGeometry:
+    """Lengths in metres, angles in degrees (limits as [low, high] for j1, j2, j3)."""
+
+    shoulder_height: float = 0.10  # shoulder axis above the board
+    upper_arm: float = 0.135
+    forearm: float = 0.147
+    tool_offset: float = 0.06  # wrist to brush axis, radially
+    brush_length: float = 0.10  # wrist to the free brush tip, vertically
+    j1_limits: tuple[float, float] = (-90.0, 90.0)
+    j2_limits: tuple[float, float] = (-10.0, 90.0)  # shoulder elevation from the horizontal
+    j3_limits: tuple[float, float] = (-155.0, -5.0)  # elbow, relative to the upper arm (elbow up < 0)
+    j4: float = 0.0  # wrist, fixed while writing (section 3.4)
+
+    def limits(self, device=None) -> torch.Tensor:
+        return torch.tensor([self.j1_limits, self.j2_limits, self.j3_limits], device=device).deg2rad()
+
+
+@dataclass
+class BoardFrame:
+    """Where the writing area lies in the arm's base frame.
+
+    Action (x, y) in [0, 1] are image coordinates of the area (x to the right, y down, as the camera
+    sees it); the camera looks down with image "up" pointing away from the robot (+X of the base).
+    z in [0, 1] is the press depth as a fraction of ``press_max`` below the board surface.
+    """
+
+    centre: tuple[float, float] = (0.22, 0.0)  # metres in the base frame
+    side: float = 0.06  # metres: the square writing area the camera crops
+    press_max: float = 0.02  # metres of press at z = 1
+
+    def to_base(self, uvz: torch.Tensor) -> torch.Tensor:
+        u, v, z = uvz.unbind(-1)
+        x = self.centre[0] + (0.5 - v) * self.side
+        y = self.centre[1] - (u - 0.5) * self.side
+        return torch.stack([x, y, -z * self.press_max], dim=-1)
+
+    def from_base(self, xyz: torch.Tensor) -> torch.Tensor:
+        x, y, zz = xyz.unbind(-1)
+        v = 0.5 - (x - self.centre[0]) / self.side
+        u = 0.5 - (y - self.centre[1]) / self.side
+        return torch.stack([u, v, -zz / self.press_max], dim=-1)
+
+
+@dataclass
+class ServoModel:
+    """Joint-level imperfections of a hobby arm (both off by default)."""
+
+    noise_deg: float = 0.0  # Gaussian noise per commanded sample
+    backlash_deg: float = 0.0  # dead band: the joint stays until the command moves this far away
+
+
+def inverse_kinematics(xyz: torch.Tensor, geo: ArmGeometry) -> tuple[torch.Tensor, torch.Tensor]:
+    """Closed-form IK, elbow up.  (..., 3) tip positions -> (..., 3) joints j1..j3 (radians), reachable mask.
+
+    Unreachable points get the nearest reachable configuration (the arm stretched toward them).
+    """
+    x, y, z = xyz.unbind(-1)
+    j1 = torch.atan2(y, x)
+    r = torch.sqrt(x * x + y * y) - geo.tool_offset
+    h = z + geo.brush_length - geo.shoulder_height
+    l2, l3 = geo.upper_arm, geo.forearm
+    dist2 = r * r + h * h
+    c3 = (dist2 - l2 * l2 - l3 * l3) / (2 * l2 * l3)
+    in_reach = (c3 >= -1.0) & (c3 <= 1.0) & (r > 0)
+    j3 = -torch.acos(c3.clamp(-1.0, 1.0))
+    j2 = torch.atan2(h, r) - torch.atan2(l3 * torch.sin(j3), l2 + l3 * torch.cos(j3))
+    joints = torch.stack([j1, j2, j3], dim=-1)
+    lim = geo.limits(xyz.device).to(xyz.dtype)
+    within = ((joints >= lim[:, 0]) & (joints <= lim[:, 1])).all(dim=-1)
+    return joints, in_reach & within
+
+
+def clamp_joints(joints: torch.Tensor, geo: ArmGeometry) -> torch.Tensor:
+    lim = geo.limits(joints.device).to(joints.dtype)
+    return torch.maximum(torch.minimum(joints, lim[:, 1]), lim[:, 0])
+
+
+def apply_servos(joints: torch.Tensor, servo: ServoModel, generator: torch.Generator | None) -> torch.Tensor:
+    """(B, S, 3) commanded joints -> joints as the servos deliver them."""
+    out = joints
+    if servo.noise_deg > 0:
+        noise = torch.randn(joints.shape, generator=generator, device=joints.device, dtype=joints.dtype)
+        out = out + noise * math.radians(servo.noise_deg)
+    if servo.backlash_deg > 0:
+        half = 0.5 * math.radians(servo.backlash_deg)
+        pos = out[:, 0]
+        steps = [pos]
+        for s in range(1, out.shape[1]):
+            cmd = out[:, s]
+            gap = cmd - pos
+            pos = torch.where(gap.abs() > half, cmd - half * gap.sign(), pos)
+            steps.append(pos)
+        out = torch.stack(steps, dim=1)
+    return out
+
+
+def forward_kinematics_warp(joints: torch.Tensor, geo: ArmGeometry) -> torch.Tensor:
+    """(B, S, 3) joints -> (B, S, 3) tip positions through the Warp kernel."""
+    if joints.dim() != 3 or joints.shape[-1] != 3:
+        raise ValueError(f"joints must be (batch, samples, 3), got {tuple(joints.shape)}")
+    joints = joints.contiguous().float()
+    tips = torch.empty_like(joints)
+    wp = warp_bridge.warp_module()
+    warp_bridge.launch(
+        forward_kinematics,
+        dim=joints.shape[:2],
+        inputs=[
+            warp_bridge.as_warp(joints, wp.vec3),
+            float(geo.shoulder_height),
+            float(geo.upper_arm),
+            float(geo.forearm),
+            float(geo.tool_offset),
+            float(geo.brush_length),
+            warp_bridge.as_warp(tips, wp.vec3),
+        ],
+        device=joints.device,
+    )
+    return tips
+
+
+@dataclass
+class Arm:
+    """Drives the brush along a dense path of Cartesian targets and reports where it really went."""
+
+    geometry: ArmGeometry = field(default_factory=ArmGeometry)
+    board: BoardFrame = field(default_factory=BoardFrame)
+    servo: ServoModel = field(default_factory=ServoModel)
+    on_unreachable: str = "error"  # or "clamp": clamp to the limits and flag the stroke
+
+    def __post_init__(self):
+        if self.on_unreachable not in ("error", "clamp"):
+            raise ValueError(f"on_unreachable must be 'error' or 'clamp', got {self.on_unreachable!r}")
+
+    def joints_for(self, uvz: torch.Tensor, samples_per_waypoint: int = 1):
+        """(B, S, 3) board targets -> joints (B, S, 3) and a per-stroke 'was clamped' flag (B,).
+
+        ``samples_per_waypoint`` maps a dense sample back to the waypoint interval it belongs to, so
+        an error names the waypoint a user gave rather than an internal sample.
+        """
+        joints, ok = inverse_kinematics(self.board.to_base(uvz), self.geometry)
+        bad = ~ok
+        if bool(bad.any()):
+            if self.on_unreachable == "error":
+                b, s = (int(i) for i in bad.nonzero()[0])
+                w = s // samples_per_waypoint
+                where = "at waypoint" if s % samples_per_waypoint == 0 else "on the path after waypoint"
+                raise UnreachableWaypointError(
+                    f"stroke {b}: brush target {where} {w} (u, v, z) = "
+                    f"{tuple(round(float(c), 4) for c in uvz[b, s])} is outside the arm's reach or joint limits; "
+                    "set robot.on_unreachable=clamp to clamp and flag instead"
+                )
+            joints = clamp_joints(joints, self.geometry)
+        return joints, bad.any(dim=-1)
+
+    def tip_path(self, uvz: torch.Tensor, generator: torch.Generator | None = None, samples_per_waypoint: int = 1):
+        """(B, S, 3) board targets -> (B, S, 3) the brush tip's real path (u, v, z) and the clamp flag."""
+        joints, flagged = self.joints_for(uvz, samples_per_waypoint)
+        joints = apply_servos(joints, self.servo, generator)
+        tips = forward_kinematics_warp(joints, self.geometry)
+        return self.board.from_base(tips), flagged

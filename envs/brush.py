@@ -1,0 +1,138 @@
+"""The brush: its width law, its footprint, and the two renderers of the same ink field.
+
+``render`` runs the Warp kernel (``envs.kernels.brush``); ``render_reference`` is the same mathematics
+in plain torch broadcasting, used to test the kernel and as the benchmark's baseline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from . import warp_bridge
+from .kernels.brush import brush_ink
+from .path import trailing_directions
+
+SHAPES = ("teardrop", "disc")
+
+
+@dataclass
+class BrushConfig:
+    """Width law and footprint, in units of the writing area's side (1 = the whole image).
+
+    radius = r_min + (r_max - r_min) * z, z the press depth in [0, 1]: linear in press as measured on
+    real brushes (width about 0.6 to 1.2 times the press depth).  ``r_min``/``r_max`` are calibrated
+    against the data set (``python -m calligraphy.oracle``); see conf/robot/default.yaml.
+    """
+
+    r_min: float = 0.012
+    r_max: float = 0.2
+    shape: str = "teardrop"
+    tail_length: float = 1.25  # tail length / radius (calibrated, conf/robot/default.yaml)
+    tail_tip: float = 0.0  # tail tip radius / radius
+    edge_px: float = 1.0  # soft-edge width in output pixels
+
+    def __post_init__(self):
+        if self.shape not in SHAPES:
+            raise ValueError(f"unknown brush shape {self.shape!r}; expected one of {SHAPES}")
+        if not 0 <= self.r_min < self.r_max:
+            raise ValueError(f"brush needs 0 <= r_min < r_max, got r_min={self.r_min}, r_max={self.r_max}")
+
+    def radius(self, z: torch.Tensor) -> torch.Tensor:
+        return self.r_min + (self.r_max - self.r_min) * z
+
+    def press_for_radius(self, r: torch.Tensor) -> torch.Tensor:
+        """The inverse width law (oracle waypoints), clipped to the press range."""
+        return ((r - self.r_min) / (self.r_max - self.r_min)).clamp(0.0, 1.0)
+
+    @property
+    def tail(self) -> float:
+        return self.tail_length if self.shape == "teardrop" else 0.0
+
+
+def brush_inputs(tip: torch.Tensor, brush: BrushConfig):
+    """(B, S, 3) tip path (u, v, z) -> kernel inputs: (u, v, radius), trailing unit vectors, bounding boxes."""
+    uv = tip[..., :2]
+    radius = brush.radius(tip[..., 2])
+    path = torch.cat([uv, radius[..., None]], dim=-1).float().contiguous()
+    trail = trailing_directions(uv).float().contiguous()
+    reach = radius.clamp_min(0.0) * max(1.0, 1.0 + brush.tail)  # the tail sticks out past the disc
+    lo = (uv - reach[..., None]).amin(dim=1)
+    hi = (uv + reach[..., None]).amax(dim=1)
+    touching = (radius > 0).any(dim=1, keepdim=True)
+    bbox = torch.where(touching, torch.cat([lo, hi], dim=-1), torch.full_like(torch.cat([lo, hi], -1), -1.0))
+    return path, trail, bbox.float().contiguous()
+
+
+def render(tip: torch.Tensor, brush: BrushConfig, size: int) -> torch.Tensor:
+    """(B, S, 3) tip path -> (B, size, size) ink in [0, 1] through the Warp kernel."""
+    path, trail, bbox = brush_inputs(tip, brush)
+    b = path.shape[0]
+    ink = torch.empty((b, size, size), device=path.device, dtype=torch.float32)
+    if b == 0:
+        return ink
+    wp = warp_bridge.warp_module()
+    warp_bridge.launch(
+        brush_ink,
+        dim=(b, size, size),
+        inputs=[
+            warp_bridge.as_warp(path, wp.vec3),
+            warp_bridge.as_warp(trail, wp.vec2),
+            warp_bridge.as_warp(bbox),
+            float(brush.tail),
+            float(brush.tail_tip),
+            float(brush.edge_px / size),
+            warp_bridge.as_warp(ink),
+        ],
+        device=path.device,
+    )
+    return ink
+
+
+def _uneven_capsule(p, a, b, ra, rb):
+    """Torch twin of the kernel's ``uneven_capsule``; p (..., P, 2), a/b (..., K, 2), radii (..., K)."""
+    pb = (b - a)[..., None, :, :]
+    h = (pb * pb).sum(-1)
+    dr = (ra - rb)[..., None, :]
+    pa = p[..., :, None, :] - a[..., None, :, :]
+    hs = h.clamp_min(1e-30)
+    qx = (pa[..., 0] * pb[..., 1] - pa[..., 1] * pb[..., 0]).abs() / hs
+    qy = (pa * pb).sum(-1) / hs
+    cx = torch.sqrt((h - dr * dr).clamp_min(0.0))
+    k = cx * qy - dr * qx
+    m = cx * qx + dr * qy
+    n = qx * qx + qy * qy
+    rae, rbe = ra[..., None, :], rb[..., None, :]
+    d_a = torch.sqrt(h * n) - rae
+    d_b = torch.sqrt((h * (n + 1 - 2 * qy)).clamp_min(0.0)) - rbe
+    d = torch.where(k < 0, d_a, torch.where(k > cx, d_b, m - rae))
+    pbp = p[..., :, None, :] - b[..., None, :, :]
+    nested = torch.minimum(pa.norm(dim=-1) - rae, pbp.norm(dim=-1) - rbe)
+    return torch.where(h <= dr * dr + 1e-12, nested, d)
+
+
+def render_reference(tip: torch.Tensor, brush: BrushConfig, size: int, chunk: int = 256) -> torch.Tensor:
+    """The same ink field as ``render`` in plain torch (no culling: every pixel meets every capsule)."""
+    path, trail, _ = brush_inputs(tip, brush)
+    pix = (torch.arange(size, device=path.device, dtype=torch.float32) + 0.5) / size
+    gy, gx = torch.meshgrid(pix, pix, indexing="ij")
+    p = torch.stack([gx, gy], dim=-1).reshape(-1, 2)
+    edge = brush.edge_px / size
+    out = []
+    for start in range(0, path.shape[0], chunk):
+        pt, tr = path[start : start + chunk], trail[start : start + chunk]
+        uv, r = pt[..., :2], pt[..., 2]
+        seg_ok = (r[:, :-1] > 0) | (r[:, 1:] > 0)
+        d_seg = _uneven_capsule(p, uv[:, :-1], uv[:, 1:], r[:, :-1].clamp_min(0), r[:, 1:].clamp_min(0))
+        d = torch.where(seg_ok[:, None, :], d_seg, torch.full_like(d_seg, 1e9)).amin(-1)
+        if brush.tail > 0:
+            tip_pt = uv + tr * (brush.tail * r)[..., None]
+            d_tail = _uneven_capsule(p, uv, tip_pt, r.clamp_min(0), brush.tail_tip * r.clamp_min(0))
+            d_tail = torch.where((r > 0)[:, None, :], d_tail, torch.full_like(d_tail, 1e9))
+            d = torch.minimum(d, d_tail.amin(-1))
+        t = (0.5 - d / edge).clamp(0, 1)
+        out.append((t * t * (3 - 2 * t)).reshape(-1, size, size))
+    if not out:
+        return torch.empty((0, size, size), device=path.device)
+    return torch.cat(out)

@@ -1,0 +1,163 @@
+"""``CalligraphyEnv``: the robot writing module as a batched, single-step TorchRL environment.
+
+reset -> the state: a stroke image to write (``observation``) and its class (``label``), drawn from a
+stroke source (the built-in data set by default) or given in the reset TensorDict (the paper's method
+passes generator images, state = G(z)).  step(action) -> the image the robot wrote (``written``) and a
+reward; done after one step.  The paper's reward is the discriminator's score, which changes during
+training, so the learner usually scores ``written`` itself; the env's own reward is a plain image
+similarity (Eq. 11's cosine by default), useful for the cosine-DDPG ablation and for sanity checks.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from .writer import RobotWriter, WriterConfig
+
+
+def cosine_similarity(state: torch.Tensor, written: torch.Tensor) -> torch.Tensor:
+    """Eq. 11: cosine similarity of the flattened images, (B, 1, H, W) x2 -> (B, 1)."""
+    a, b = state.flatten(1), written.flatten(1)
+    return (torch.nn.functional.cosine_similarity(a, b, dim=1, eps=1e-8))[:, None]
+
+
+def iou(state: torch.Tensor, written: torch.Tensor) -> torch.Tensor:
+    """Intersection over union of binarised images, (B, 1, H, W) x2 -> (B, 1); two blanks score 1."""
+    a, b = state.flatten(1) >= 0.5, written.flatten(1) >= 0.5
+    inter = (a & b).sum(1).float()
+    union = (a | b).sum(1).float()
+    return torch.where(union > 0, inter / union.clamp_min(1), torch.ones_like(union))[:, None]
+
+
+REWARDS: dict[str, Callable] = {"cosine": cosine_similarity, "iou": iou}
+
+
+class StrokeSource:
+    """Images and labels the env draws its states from (any (N, 1, H, W) tensor with labels)."""
+
+    def __init__(self, images: torch.Tensor, labels: torch.Tensor, class_names: tuple[str, ...]):
+        if images.dim() != 4 or images.shape[1] != 1:
+            raise ValueError(f"stroke images must be (N, 1, H, W), got {tuple(images.shape)}")
+        if len(images) == 0:
+            raise ValueError("the stroke source holds no images")
+        if labels.shape != (images.shape[0],):
+            raise ValueError(f"labels must be ({images.shape[0]},), got {tuple(labels.shape)}")
+        self.images, self.labels, self.class_names = images.float(), labels.long(), tuple(class_names)
+
+    @classmethod
+    def builtin(cls, split: str = "train", resolution: int = 32, **dataset_kwargs) -> "StrokeSource":
+        from calligraphy.data import StrokeDataset  # the built-in data set lives with the framework
+
+        ds = StrokeDataset(split=split, resolution=resolution, **dataset_kwargs)
+        return cls(ds.images, ds.labels, tuple(ds.class_names))
+
+
+class CalligraphyEnv(EnvBase):
+    """Batched single-step env: one stroke per batch element per episode.
+
+    Args:
+        batch_size: number of strokes written per step.
+        device: "cpu" or "cuda" (Warp kernels run there too).
+        writer: a ``WriterConfig`` (arm, brush, camera) or a ready ``RobotWriter``.
+        source: a ``StrokeSource``; ``None`` loads the built-in data set's training split.
+        reward: "cosine" (Eq. 11), "iou", or a callable ``(state, written) -> (B, 1)``.
+        seed: seeds state sampling and servo noise.
+    """
+
+    def __init__(
+        self,
+        batch_size: int = 64,
+        device: str | torch.device = "cpu",
+        writer: WriterConfig | RobotWriter | None = None,
+        source: StrokeSource | None = None,
+        reward: str | Callable = "cosine",
+        seed: int | None = 0,
+    ):
+        super().__init__(device=torch.device(device), batch_size=torch.Size([batch_size]))
+        self.writer = writer if isinstance(writer, RobotWriter) else RobotWriter(writer or WriterConfig())
+        cfg = self.writer.config
+        self.source = source if source is not None else StrokeSource.builtin(resolution=cfg.resolution)
+        if self.source.images.shape[-1] != cfg.resolution or self.source.images.shape[-2] != cfg.resolution:
+            raise ValueError(
+                f"stroke images are {tuple(self.source.images.shape[-2:])} but the robot writes "
+                f"{cfg.resolution}x{cfg.resolution}: use the same resolution"
+            )
+        if isinstance(reward, str):
+            if reward not in REWARDS:
+                raise ValueError(f"unknown reward {reward!r}; expected one of {sorted(REWARDS)} or a callable")
+            reward = REWARDS[reward]
+        self.reward_fn = reward
+        self._images = self.source.images.to(self.device)
+        self._labels = self.source.labels.to(self.device)
+        n_classes = len(self.source.class_names)
+        shape = (batch_size, 1, cfg.resolution, cfg.resolution)
+        image_spec = Bounded(0.0, 1.0, shape=shape, dtype=torch.float32, device=self.device)
+        self.observation_spec = Composite(
+            observation=image_spec,
+            written=image_spec.clone(),
+            label=Categorical(n_classes, shape=(batch_size,), dtype=torch.long, device=self.device),
+            # a target was out of reach and clamped (robot.on_unreachable=clamp)
+            unreachable=Binary(n=1, shape=(batch_size, 1), dtype=torch.bool, device=self.device),
+            shape=self.batch_size,
+            device=self.device,
+        )
+        self.action_spec = Bounded(0.0, 1.0, shape=(batch_size, cfg.action_size), dtype=torch.float32, device=self.device)
+        self.reward_spec = Unbounded(shape=(batch_size, 1), dtype=torch.float32, device=self.device)
+        self._set_seed(seed)
+
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        return self.source.class_names
+
+    def _set_seed(self, seed: int | None):
+        seed = int(torch.empty((), dtype=torch.int64).random_().item()) if seed is None else int(seed)
+        self._rng = torch.Generator(device="cpu").manual_seed(seed)
+        # servo noise is drawn where the joints are
+        self._noise_rng = torch.Generator(device=self.device).manual_seed(seed + 1)
+        return seed
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        b = self.batch_size[0]
+        if tensordict is not None and "observation" in tensordict.keys():
+            obs = tensordict.get("observation").to(self.device).float()
+            if obs.shape != (b, 1, *obs.shape[-2:]) or obs.shape[-1] != self.writer.config.resolution:
+                raise ValueError(f"given observation must be {tuple(self.observation_spec['observation'].shape)}, got {tuple(obs.shape)}")
+            label = tensordict.get("label", None)
+            label = torch.zeros(b, dtype=torch.long, device=self.device) if label is None else label.to(self.device).long()
+        else:
+            idx = torch.randint(len(self._images), (b,), generator=self._rng).to(self.device)
+            obs, label = self._images[idx], self._labels[idx]
+        return TensorDict(
+            {
+                "observation": obs,
+                "label": label,
+                "written": torch.zeros_like(obs),  # a clean board
+                "unreachable": torch.zeros(b, 1, dtype=torch.bool, device=self.device),
+            },
+            batch_size=self.batch_size,
+            device=self.device,
+        )
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action")
+        written = self.writer.write(action.to(self.device), generator=self._noise_rng)
+        obs = tensordict.get("observation")
+        done = torch.ones(self.batch_size[0], 1, dtype=torch.bool, device=self.device)
+        return TensorDict(
+            {
+                "observation": obs,
+                "label": tensordict.get("label"),
+                "written": written.image,
+                "unreachable": written.flagged[:, None],
+                "reward": self.reward_fn(obs, written.image).float(),
+                "done": done,
+                "terminated": done.clone(),
+            },
+            batch_size=self.batch_size,
+            device=self.device,
+        )

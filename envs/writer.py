@@ -1,0 +1,133 @@
+"""The robot writing module: actor action -> brush path -> arm -> ink -> camera image.
+
+This is the simulated counterpart of the paper's section 3.4, usable without TorchRL (the env wraps it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+
+import torch
+
+from .arm import Arm, ArmGeometry, BoardFrame, ServoModel
+from .brush import BrushConfig, render, render_reference
+from .camera import Camera, CameraConfig
+from .path import INTERPOLATIONS, dense_path
+
+PATHS = ("fast", "camera")
+RENDERERS = {"warp": render, "torch": render_reference}
+
+
+@dataclass
+class WriterConfig:
+    n_waypoints: int = 6  # i in the paper: the action is 3 * i numbers
+    interpolation: str = "catmull_rom"  # or "linear" (straight segments)
+    samples_per_segment: int = 8  # dense path samples between consecutive waypoints
+    resolution: int = 32  # the discriminator's input size
+    path: str = "fast"  # "fast": render at `resolution`; "camera": board render -> frame -> OpenCV
+    binarize: bool = True  # the paper's camera module binarises; False returns the soft ink (fast path)
+    renderer: str = "warp"  # "warp" (the kernel) or "torch" (the same ink field in plain torch, slower)
+    on_unreachable: str = "error"  # or "clamp" (clamp joints to their limits and flag the stroke)
+    geometry: ArmGeometry = field(default_factory=ArmGeometry)
+    board: BoardFrame = field(default_factory=BoardFrame)
+    servo: ServoModel = field(default_factory=ServoModel)
+    brush: BrushConfig = field(default_factory=BrushConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "WriterConfig":
+        """Build from plain nested dicts (a resolved Hydra config); unknown keys are errors."""
+        d = dict(d)
+        parts = {"geometry": ArmGeometry, "board": BoardFrame, "servo": ServoModel, "brush": BrushConfig, "camera": CameraConfig}
+        for key, kind in parts.items():
+            if key in d:
+                d[key] = _dataclass_from(kind, d[key], key)
+        return _dataclass_from(cls, d, "robot")
+
+    def __post_init__(self):
+        if self.path not in PATHS:
+            raise ValueError(f"unknown writing path {self.path!r}; expected one of {PATHS}")
+        if self.interpolation not in INTERPOLATIONS:
+            raise ValueError(f"unknown interpolation {self.interpolation!r}; expected one of {INTERPOLATIONS}")
+        if self.renderer not in RENDERERS:
+            raise ValueError(f"unknown renderer {self.renderer!r}; expected one of {tuple(RENDERERS)}")
+        if self.n_waypoints < 2:
+            raise ValueError("n_waypoints must be at least 2")
+
+    @property
+    def action_size(self) -> int:
+        return 3 * self.n_waypoints
+
+
+def _dataclass_from(kind, values, where: str):
+    if isinstance(values, kind):
+        return values
+    known = {f.name: f for f in fields(kind)}
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ValueError(f"unknown {where} setting(s) {unknown}; known: {sorted(known)}")
+    # YAML gives lists where the dataclasses hold tuples
+    return kind(**{k: tuple(map(_tuplify, v)) if isinstance(v, (list, tuple)) else v for k, v in values.items()})
+
+
+def _tuplify(v):
+    return tuple(v) if isinstance(v, (list, tuple)) else v
+
+
+def check_action(action: torch.Tensor, n_waypoints: int) -> None:
+    """Raise a ValueError that names what is wrong with an action batch."""
+    want = 3 * n_waypoints
+    if action.dim() != 2 or action.shape[-1] != want:
+        raise ValueError(
+            f"action must have shape (batch, {want}) = {n_waypoints} waypoints x (x, y, z), got {tuple(action.shape)}"
+        )
+    if not torch.is_floating_point(action):
+        raise ValueError(f"action must be a floating-point tensor, got {action.dtype}")
+    finite = torch.isfinite(action)
+    if not bool(finite.all()):
+        b, i = (int(v) for v in (~finite).nonzero()[0])
+        raise ValueError(f"action[{b}, {i}] is {float(action[b, i])}: actions must be finite numbers in [0, 1]")
+    outside = (action < 0) | (action > 1)
+    if bool(outside.any()):
+        b, i = (int(v) for v in outside.nonzero()[0])
+        raise ValueError(
+            f"action[{b}, {i}] = {float(action[b, i]):.6g} (waypoint {i // 3}, {'xyz'[i % 3]}) is outside [0, 1]"
+        )
+
+
+@dataclass
+class Written:
+    image: torch.Tensor  # (B, 1, H, W) what the camera module hands on
+    tip: torch.Tensor  # (B, S, 3) the brush tip's real path (u, v, z)
+    flagged: torch.Tensor  # (B,) a target was clamped to the arm's limits
+
+
+class RobotWriter:
+    def __init__(self, config: WriterConfig | None = None, seed: int = 0):
+        self.config = config or WriterConfig()
+        c = self.config
+        self.arm = Arm(c.geometry, c.board, c.servo, c.on_unreachable)
+        self.camera = Camera(c.camera, seed=seed) if c.path == "camera" else None
+
+    def tip_path(self, action: torch.Tensor, generator: torch.Generator | None = None):
+        c = self.config
+        check_action(action, c.n_waypoints)
+        waypoints = action.reshape(action.shape[0], c.n_waypoints, 3)
+        dense = dense_path(waypoints, c.samples_per_segment, c.interpolation)
+        return self.arm.tip_path(dense, generator, samples_per_waypoint=c.samples_per_segment)
+
+    def write(self, action: torch.Tensor, generator: torch.Generator | None = None) -> Written:
+        """(B, 3 * n_waypoints) actions in [0, 1] -> the written images."""
+        c = self.config
+        tip, flagged = self.tip_path(action, generator)
+        render = RENDERERS[c.renderer]
+        if self.camera is None:
+            ink = render(tip, c.brush, c.resolution)
+            image = (ink >= 0.5).float() if c.binarize else ink
+        else:
+            board_tip = torch.cat([self.camera.board_uv(tip[..., :2]), tip[..., 2:]], dim=-1)
+            scale = c.camera.board_resolution / self.camera.board_px  # the brush is drawn on a bigger board
+            brush = replace(c.brush, r_min=c.brush.r_min * scale, r_max=c.brush.r_max * scale)
+            ink = render(board_tip, brush, self.camera.board_px)
+            image = self.camera.capture(ink, c.resolution)
+        return Written(image=image[:, None], tip=tip, flagged=flagged)

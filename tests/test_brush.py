@@ -1,0 +1,112 @@
+import pytest
+import torch
+
+from envs import BrushConfig, RobotWriter, WriterConfig
+from envs.brush import render, render_reference
+from envs.env import iou
+from envs.path import dense_path
+
+
+def random_tips(n, samples=41, seed=0, device="cpu"):
+    g = torch.Generator().manual_seed(seed)
+    return torch.rand(n, samples, 3, generator=g).to(device)
+
+
+@pytest.mark.parametrize("shape", ["teardrop", "disc"])
+def test_kernel_matches_torch_reference(device, shape):
+    brush = BrushConfig(shape=shape)
+    tips = random_tips(16, device=device)
+    ink = render(tips, brush, 32)
+    ref = render_reference(tips, brush, 32)
+    assert ink.shape == (16, 32, 32)
+    assert ink.min() >= 0 and ink.max() <= 1
+    assert (ink - ref).abs().max().item() < 1e-4
+
+
+def test_width_linear_in_press():
+    """A horizontal stroke at constant press: the inked width grows linearly with z."""
+    brush = BrushConfig(shape="disc", r_min=0.02, r_max=0.2)
+    widths = []
+    for z in (0.0, 0.25, 0.5, 0.75, 1.0):
+        path = torch.tensor([[[0.2, 0.5, z], [0.8, 0.5, z]]])
+        ink = render(path, brush, 256)[0]
+        widths.append((ink[:, 128] >= 0.5).sum().item() / 256)
+    expect = [2 * brush.radius(torch.tensor(z)).item() for z in (0.0, 0.25, 0.5, 0.75, 1.0)]
+    for w, e in zip(widths, expect):
+        assert abs(w - e) < 2.5 / 256
+    assert brush.press_for_radius(brush.radius(torch.tensor(0.3))).item() == pytest.approx(0.3)
+
+
+def test_teardrop_tail_trails_the_motion():
+    """Moving right, the teardrop's tail sticks out to the left of the start, not past the end."""
+    tear, disc = BrushConfig(shape="teardrop"), BrushConfig(shape="disc")
+    path = torch.tensor([[[0.4, 0.5, 0.3], [0.6, 0.5, 0.3]]])
+    t, d = render(path, tear, 128)[0] >= 0.5, render(path, disc, 128)[0] >= 0.5
+    cols_t, cols_d = t.any(0).nonzero()[:, 0], d.any(0).nonzero()[:, 0]
+    assert cols_t.min() < cols_d.min() - 3  # a point entering from the left
+    assert abs(cols_t.max().item() - cols_d.max().item()) <= 1  # the end is the disc's round end
+    assert t.sum() > d.sum()
+
+
+def test_soft_edges_binarise_at_the_outline():
+    brush = BrushConfig(shape="disc")
+    path = torch.tensor([[[0.5, 0.5, 0.5], [0.5, 0.5, 0.5]]])
+    ink = render(path, brush, 64)[0]
+    soft = ((ink > 0) & (ink < 1)).sum().item()
+    assert soft > 0  # an anti-aliased rim
+    r = brush.radius(torch.tensor(0.5)).item() * 64
+    assert abs((ink >= 0.5).sum().item() - 3.14159 * r * r) < 2 * 3.14159 * r  # within a rim's width
+
+
+def test_spline_passes_through_waypoints():
+    wps = torch.rand(5, 6, 3, generator=torch.Generator().manual_seed(0))
+    for interp in ("catmull_rom", "linear"):
+        dense = dense_path(wps, 8, interp)
+        assert dense.shape == (5, 41, 3)
+        assert torch.allclose(dense[:, ::8], wps, atol=1e-6)
+    with pytest.raises(ValueError, match="unknown interpolation"):
+        dense_path(wps, 8, "bezier")
+
+
+def test_camera_path_agrees_with_fast_path():
+    g = torch.Generator().manual_seed(0)
+    actions = torch.rand(48, 18, generator=g)
+    fast = RobotWriter(WriterConfig(path="fast")).write(actions).image
+    cam = RobotWriter(WriterConfig(path="camera")).write(actions).image
+    assert cam.shape == fast.shape == (48, 1, 32, 32)
+    assert iou(fast, cam).mean().item() >= 0.9
+
+
+def test_camera_without_projection_agrees_too():
+    from envs import CameraConfig
+
+    actions = torch.rand(16, 18, generator=torch.Generator().manual_seed(1))
+    fast = RobotWriter(WriterConfig()).write(actions).image
+    cam = RobotWriter(WriterConfig(path="camera", camera=CameraConfig(project=False))).write(actions).image
+    assert iou(fast, cam).mean().item() >= 0.9
+
+
+def test_bad_actions_are_named():
+    robot = RobotWriter()
+    with pytest.raises(ValueError, match=r"shape \(batch, 18\)"):
+        robot.write(torch.rand(4, 17))
+    with pytest.raises(ValueError, match=r"shape \(batch, 18\)"):
+        robot.write(torch.rand(18))
+    bad = torch.rand(4, 18)
+    bad[2, 7] = 1.5
+    with pytest.raises(ValueError, match=r"action\[2, 7\] = 1.5 \(waypoint 2, y\) is outside \[0, 1\]"):
+        robot.write(bad)
+    bad[2, 7] = float("nan")
+    with pytest.raises(ValueError, match="finite"):
+        robot.write(bad)
+
+
+def test_bad_configs_are_named():
+    with pytest.raises(ValueError, match="unknown brush shape"):
+        BrushConfig(shape="square")
+    with pytest.raises(ValueError, match="r_min < r_max"):
+        BrushConfig(r_min=0.3, r_max=0.1)
+    with pytest.raises(ValueError, match="unknown writing path"):
+        WriterConfig(path="slow")
+    with pytest.raises(ValueError, match=r"unknown brush setting\(s\) \['size'\]"):
+        WriterConfig.from_dict({"brush": {"size": 3}})

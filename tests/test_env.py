@@ -1,0 +1,81 @@
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from envs import CalligraphyEnv, ServoModel, WriterConfig
+from envs.env import StrokeSource
+
+
+def small_source(n=20, classes=("a", "b", "c")):
+    g = torch.Generator().manual_seed(0)
+    return StrokeSource((torch.rand(n, 1, 32, 32, generator=g) > 0.8).float(), torch.arange(n) % len(classes), classes)
+
+
+def test_check_env_specs(device):
+    env = CalligraphyEnv(batch_size=8, device=device, source=small_source())
+    check_env_specs(env)
+
+
+def test_default_env_uses_builtin_data():
+    env = CalligraphyEnv()
+    assert env.class_names == ("横", "捺", "竖提", "撇", "横撇/横钩", "点")
+    td = env.reset()
+    assert td["observation"].shape == (64, 1, 32, 32)
+    check_env_specs(env)
+
+
+def test_single_step_writes_and_is_done(device):
+    env = CalligraphyEnv(batch_size=4, device=device, source=small_source())
+    td = env.reset()
+    td["action"] = torch.full((4, 18), 0.5, device=device)
+    td["action"][:, 0::3] = torch.linspace(0.2, 0.8, 6, device=device)
+    out = env.step(td)["next"]
+    assert out["done"].all() and out["terminated"].all()
+    assert out["written"].sum() > 0
+    assert torch.equal(out["observation"], td["observation"])
+    assert out["reward"].shape == (4, 1)
+
+
+def test_same_seed_same_images(device):
+    writer = WriterConfig(servo=ServoModel(noise_deg=1.0))  # randomness in states and in the servos
+
+    def run(seed):
+        env = CalligraphyEnv(batch_size=6, device=device, source=small_source(), writer=writer, seed=seed)
+        torch.manual_seed(123)  # the random policy of rollout draws from torch's global generator
+        return env.rollout(3, break_when_any_done=False)
+
+    a, b, c = run(5), run(5), run(6)
+    assert torch.equal(a["next", "written"], b["next", "written"])
+    assert torch.equal(a["observation"], b["observation"])
+    assert not torch.equal(a["observation"], c["observation"])
+
+
+def test_given_states_are_used(device):
+    src = small_source()
+    env = CalligraphyEnv(batch_size=3, device=device, source=src)
+    states = torch.zeros(3, 1, 32, 32, device=device)
+    states[:, :, 10:20, 5:25] = 1
+    td = env.reset(TensorDict({"observation": states, "label": torch.tensor([0, 1, 2], device=device)}, batch_size=[3]))
+    assert torch.equal(td["observation"], states)
+    assert td["label"].tolist() == [0, 1, 2]
+
+
+def test_bad_input_is_named():
+    env = CalligraphyEnv(batch_size=2, source=small_source())
+    td = env.reset()
+    td["action"] = torch.rand(2, 12)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(td)
+    td["action"] = torch.rand(2, 18) + 1.0
+    with pytest.raises(ValueError, match="outside"):
+        env.step(td)
+    with pytest.raises(ValueError, match="unknown reward"):
+        CalligraphyEnv(batch_size=2, source=small_source(), reward="l2")
+    with pytest.raises(ValueError, match="resolution"):
+        CalligraphyEnv(batch_size=2, source=small_source(), writer=WriterConfig(resolution=64))
+
+
+def test_unknown_stroke_class_is_named():
+    with pytest.raises(ValueError, match="unknown stroke class"):
+        StrokeSource.builtin(classes=("j", "xx"))
