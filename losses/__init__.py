@@ -1,0 +1,7 @@
+"""TorchRL loss modules of the method (Eq. 3-7) and its baselines; nothing here knows about the robot."""
+
+from .actor import DeterministicPolicyGradientLoss
+from .critic import RewardRegressionLoss
+from .wgan import WGANDiscriminatorLoss, WGANGeneratorLoss
+
+__all__ = ["DeterministicPolicyGradientLoss", "RewardRegressionLoss", "WGANDiscriminatorLoss", "WGANGeneratorLoss"]

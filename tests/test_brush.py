@@ -39,7 +39,7 @@ def test_width_linear_in_press():
 
 def test_teardrop_tail_trails_the_motion():
     """Moving right, the teardrop's tail sticks out to the left of the start, not past the end."""
-    tear, disc = BrushConfig(shape="teardrop"), BrushConfig(shape="disc")
+    tear, disc = BrushConfig(shape="teardrop", tail_length=2.0), BrushConfig(shape="disc")
     path = torch.tensor([[[0.4, 0.5, 0.3], [0.6, 0.5, 0.3]]])
     t, d = render(path, tear, 128)[0] >= 0.5, render(path, disc, 128)[0] >= 0.5
     cols_t, cols_d = t.any(0).nonzero()[:, 0], d.any(0).nonzero()[:, 0]

@@ -1,0 +1,61 @@
+"""Checkpoints written atomically, read with errors that say what is wrong.
+
+A checkpoint is written to a temporary file in the same folder, flushed to disk, then renamed over
+the old one: a run killed at any moment leaves either the old or the new checkpoint, never half.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import torch
+
+CHECKPOINT = "checkpoint.pt"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be used: missing, corrupt, or from another model."""
+
+
+def fingerprint(structure: dict) -> str:
+    """Hash of the settings a checkpoint's tensors depend on (network shapes, classes, action size)."""
+    return hashlib.sha256(json.dumps(structure, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def save_atomic(obj, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def load_checkpoint(path: str | Path, expect_fingerprint: str | None = None, map_location="cpu") -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint at {path}")
+    try:
+        state = torch.load(path, map_location=map_location, weights_only=False)
+    except Exception as e:  # pickle, zip and torch errors all mean the same thing here
+        raise CheckpointError(f"checkpoint {path} is corrupt or unreadable ({type(e).__name__}: {e})") from None
+    if not isinstance(state, dict) or "fingerprint" not in state or "models" not in state:
+        raise CheckpointError(f"{path} is not a calligraphy-robot checkpoint")
+    if expect_fingerprint is not None and state["fingerprint"] != expect_fingerprint:
+        raise CheckpointError(
+            f"checkpoint {path} belongs to another model (fingerprint {state['fingerprint']}, this config "
+            f"needs {expect_fingerprint}): its networks, classes or action size differ from the config's"
+        )
+    return state

@@ -1,0 +1,55 @@
+"""The paper's exploration noise (section 3.5.2).
+
+One Ornstein-Uhlenbeck process over the action vector, shared by every stroke of the batch (the
+actor emits a whole stroke at once), advanced once per training iteration and reset every 1,000.
+TorchRL's ``OrnsteinUhlenbeckProcessModule`` resets whenever an episode ends, which in a single-step
+env is every step (ecosystem-notes.md), so this is its own small module.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+
+class SharedOUNoise(TensorDictModuleBase):
+    """Adds x_t to ``action`` (clamped to [0, 1]); x_{t+1} = x_t + theta (mu - x_t) dt + sigma sqrt(dt) N(0, 1)."""
+
+    def __init__(self, action_dim: int, theta=0.15, sigma=0.2, mu=0.0, dt=1.0, reset_every=1000, action_key="action", seed=0):
+        super().__init__()
+        self.in_keys = self.out_keys = [action_key]
+        self.action_key = action_key
+        self.theta, self.sigma, self.mu, self.dt, self.reset_every = theta, sigma, mu, dt, reset_every
+        self.register_buffer("state", torch.zeros(action_dim))
+        self.register_buffer("steps", torch.zeros((), dtype=torch.long))  # iterations since the last reset
+        self.register_buffer("resets", torch.zeros((), dtype=torch.long))
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def reset(self) -> None:
+        self.state.fill_(self.mu)
+        self.steps.zero_()
+        self.resets += 1
+
+    def advance(self) -> torch.Tensor:
+        """One step of the process (once per iteration); resets first every ``reset_every`` steps."""
+        if self.reset_every and int(self.steps) >= self.reset_every:
+            self.reset()
+        noise = torch.randn(self.state.shape, generator=self.generator).to(self.state.device)
+        self.state += self.theta * (self.mu - self.state) * self.dt + self.sigma * math.sqrt(self.dt) * noise
+        self.steps += 1
+        return self.state
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get(self.action_key)
+        noisy = (action + self.advance().to(action.dtype)).clamp(0.0, 1.0)  # same x_t for the whole batch
+        tensordict.set(self.action_key, noisy)
+        return tensordict
+
+    def state_dict_extra(self) -> dict:
+        return {"generator": self.generator.get_state()}
+
+    def load_state_dict_extra(self, state: dict) -> None:
+        self.generator.set_state(state["generator"])

@@ -1,0 +1,108 @@
+"""``make_*`` factories: Hydra config -> the parts of a run (data, robot, env, networks, losses).
+
+Each takes the resolved config (a DictConfig or plain dict) and builds one thing, so train.py, the
+evaluation tools and write-a-stroke all assemble runs the same way.
+"""
+
+from __future__ import annotations
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict.nn import TensorDictModule
+
+from envs import CalligraphyEnv, RobotWriter, WriterConfig
+from envs.env import StrokeSource
+from losses import DeterministicPolicyGradientLoss, RewardRegressionLoss, WGANDiscriminatorLoss, WGANGeneratorLoss
+
+from .data import StrokeDataset, load_image_folder
+from .models import Actor, Critic, Discriminator, Generator
+
+
+def plain(cfg) -> dict:
+    return OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+
+
+def make_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device=cuda asked for, but torch sees no CUDA device (use device=cpu or device=auto)")
+    return device
+
+
+def make_dataset(data_cfg, split: str):
+    d = plain(data_cfg)
+    if d.get("folder"):
+        if split != "train":
+            return None  # a user's folder is all training data
+        return load_image_folder(d["folder"], classes=d.get("classes"), resolution=d["resolution"], normalisation=d["normalisation"], margin=d["margin"])
+    return StrokeDataset(
+        classes=d["classes"],
+        split=split,
+        max_per_class=d["max_per_class"],
+        test_fraction=d["test_fraction"],
+        seed=d["seed"],
+        resolution=d["resolution"],
+        normalisation=d["normalisation"],
+        margin=d["margin"],
+    )
+
+
+def make_writer_config(robot_cfg) -> WriterConfig:
+    return WriterConfig.from_dict(plain(robot_cfg))
+
+
+def make_env(cfg, dataset, device: torch.device, batch_size: int, seed: int) -> CalligraphyEnv:
+    source = StrokeSource(dataset.images, dataset.labels, tuple(dataset.class_names))
+    return CalligraphyEnv(batch_size=batch_size, device=device, writer=RobotWriter(make_writer_config(cfg.robot), seed=seed), source=source, seed=seed)
+
+
+def make_networks(model_cfg, n_classes: int, action_dim: int, resolution: int) -> dict[str, torch.nn.Module]:
+    m = plain(model_cfg)
+    k = n_classes if m["conditional"] else 0
+    common = {"n_classes": k, "embed_dim": m["embed_dim"], "slope": m["leaky_slope"]}
+    generator = Generator(m["noise_dim"], tuple(m["generator_channels"]), resolution=resolution, **common)
+    discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, **common)
+    actor = Actor(discriminator.trunk, action_dim, m["actor_hidden"], train_trunk=m["actor_trains_trunk"], **common)
+    critic = Critic(resolution * resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], **common)
+    return {"generator": generator, "discriminator": discriminator, "actor": actor, "critic": critic}
+
+
+def as_modules(nets: dict) -> dict[str, TensorDictModule]:
+    """TensorDict views of the networks, with the keys the losses and the env use."""
+    return {
+        "generator": TensorDictModule(nets["generator"], in_keys=["noise", "label"], out_keys=["generated"]),
+        "discriminator": TensorDictModule(nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]),
+        "actor": TensorDictModule(nets["actor"], in_keys=["observation", "label"], out_keys=["action"]),
+        "critic": TensorDictModule(nets["critic"], in_keys=["observation", "action", "label"], out_keys=["state_action_value"]),
+    }
+
+
+def make_losses(algo_cfg, modules: dict) -> dict:
+    a = plain(algo_cfg)
+    gan = a["gan"]
+    lipschitz = {"lipschitz": gan["lipschitz"], "penalty_weight": gan["penalty_weight"], "clip_value": gan["clip_value"]}
+    return {
+        "discriminator": WGANDiscriminatorLoss(modules["discriminator"], **lipschitz),
+        "discriminator_mixed": WGANDiscriminatorLoss(modules["discriminator"], mix_lambda=a["actor_critic"]["mix_lambda"], **lipschitz),
+        "generator": WGANGeneratorLoss(modules["generator"], modules["discriminator"]),
+        "critic": RewardRegressionLoss(modules["critic"]),
+        "actor": DeterministicPolicyGradientLoss(modules["actor"], modules["critic"]),
+    }
+
+
+def make_optimizers(algo_cfg, nets: dict) -> dict[str, torch.optim.Optimizer]:
+    a = plain(algo_cfg)
+    opt = {"lr": a["lr"], "betas": tuple(a["adam_betas"])}
+    actor = nets["actor"]
+    # the actor's own layers; the shared convolutions belong to the discriminator's optimiser
+    actor_params = [p for n, p in actor.named_parameters() if not n.startswith("trunk.")]
+    if actor.train_trunk:
+        actor_params += list(actor.trunk.parameters())
+    return {
+        "generator": torch.optim.Adam(nets["generator"].parameters(), **opt),
+        "discriminator": torch.optim.Adam(nets["discriminator"].parameters(), **opt),
+        "actor": torch.optim.Adam(actor_params, **opt),
+        "critic": torch.optim.Adam(nets["critic"].parameters(), **opt),
+    }

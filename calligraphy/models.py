@@ -1,0 +1,117 @@
+"""The four networks of the paper (sections 3.2, 3.3), class-conditional by default.
+
+Layer counts follow the paper: generator FC + 2 transposed convolutions (128 -> 1,024), discriminator
+2 convolutions + 2 FC (1,024 -> 1, no sigmoid: WGAN), actor = the discriminator's two convolutions +
+2 FC -> 3i sigmoid outputs, critic 5 FC on image + action.  Leaky ReLU everywhere but output layers.
+The paper gives no widths; they are config values (conf/model/paper.yaml says why they were chosen).
+Conditioning (a label embedding) lets one model write all six strokes; ``n_classes=0`` turns it off.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+def _embedding(n_classes: int, dim: int) -> nn.Module | None:
+    return nn.Embedding(n_classes, dim) if n_classes > 0 and dim > 0 else None
+
+
+def _with_label(x: torch.Tensor, label: torch.Tensor | None, embed: nn.Module | None) -> torch.Tensor:
+    if embed is None:
+        return x
+    if label is None:
+        raise ValueError("this network is class-conditional: pass the stroke class label")
+    return torch.cat([x, embed(label.long().reshape(-1))], dim=-1)
+
+
+class Generator(nn.Module):
+    def __init__(self, noise_dim=128, channels=(64, 32), n_classes=6, embed_dim=16, slope=0.2, resolution=32):
+        super().__init__()
+        if resolution % 4:
+            raise ValueError(f"resolution must be a multiple of 4 (two stride-2 layers), got {resolution}")
+        self.noise_dim, self.base, self.c0 = noise_dim, resolution // 4, channels[0]
+        self.embed = _embedding(n_classes, embed_dim)
+        in_dim = noise_dim + (embed_dim if self.embed is not None else 0)
+        self.fc = nn.Linear(in_dim, channels[0] * self.base * self.base)
+        self.up1 = nn.ConvTranspose2d(channels[0], channels[1], 4, stride=2, padding=1)
+        self.up2 = nn.ConvTranspose2d(channels[1], 1, 4, stride=2, padding=1)
+        self.act = nn.LeakyReLU(slope)
+
+    def forward(self, noise: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        h = self.act(self.fc(_with_label(noise, label, self.embed)))
+        h = self.act(self.up1(h.view(-1, self.c0, self.base, self.base)))
+        # reading: a sigmoid output, so generated states live in the [0, 1] range of the binary images
+        return torch.sigmoid(self.up2(h))
+
+
+class ConvTrunk(nn.Module):
+    """The discriminator's two convolution layers, shared with the actor (section 3.3)."""
+
+    def __init__(self, channels=(32, 64), slope=0.2, resolution=32):
+        super().__init__()
+        self.conv1 = nn.Conv2d(1, channels[0], 4, stride=2, padding=1)
+        self.conv2 = nn.Conv2d(channels[0], channels[1], 4, stride=2, padding=1)
+        self.act = nn.LeakyReLU(slope)
+        self.out_features = channels[1] * (resolution // 4) ** 2
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        return self.act(self.conv2(self.act(self.conv1(image)))).flatten(1)
+
+
+class Discriminator(nn.Module):
+    def __init__(self, channels=(32, 64), hidden=256, n_classes=6, embed_dim=16, slope=0.2, resolution=32):
+        super().__init__()
+        self.trunk = ConvTrunk(channels, slope, resolution)
+        self.embed = _embedding(n_classes, embed_dim)
+        in_dim = self.trunk.out_features + (embed_dim if self.embed is not None else 0)
+        self.fc1 = nn.Linear(in_dim, hidden)
+        self.fc2 = nn.Linear(hidden, 1)
+        self.act = nn.LeakyReLU(slope)
+
+    def forward(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        h = _with_label(self.trunk(image), label, self.embed)
+        return self.fc2(self.act(self.fc1(h)))  # no sigmoid: a WGAN critic score (Eq. 3, 4)
+
+
+class Actor(nn.Module):
+    """Stroke image -> 3i waypoint numbers in [0, 1], reading the discriminator's convolutions."""
+
+    def __init__(self, trunk: ConvTrunk, action_dim=18, hidden=256, n_classes=6, embed_dim=16, slope=0.2, train_trunk=False):
+        super().__init__()
+        self.trunk = trunk  # the same module object as the discriminator's: shared weights
+        # reading: the paper shares the layers but does not say the actor trains them; by default it
+        # only reads them (gradient stopped), so the actor cannot drag the discriminator's features
+        self.train_trunk = train_trunk
+        self.embed = _embedding(n_classes, embed_dim)
+        in_dim = trunk.out_features + (embed_dim if self.embed is not None else 0)
+        self.fc1 = nn.Linear(in_dim, hidden)
+        self.fc2 = nn.Linear(hidden, action_dim)
+        self.act = nn.LeakyReLU(slope)
+
+    def forward(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        h = self.trunk(image)
+        if not self.train_trunk:
+            h = h.detach()
+        h = _with_label(h, label, self.embed)
+        return torch.sigmoid(self.fc2(self.act(self.fc1(h))))
+
+
+class Critic(nn.Module):
+    """Five FC layers on (image 1,024 + action 18 [+ label]) -> predicted reward (no Bellman term)."""
+
+    def __init__(self, image_dim=1024, action_dim=18, hidden=256, n_classes=6, embed_dim=16, slope=0.2, layers=5):
+        super().__init__()
+        if layers < 2:
+            raise ValueError("the critic needs at least 2 layers")
+        self.embed = _embedding(n_classes, embed_dim)
+        dims = [image_dim + action_dim + (embed_dim if self.embed is not None else 0)] + [hidden] * (layers - 1)
+        self.hidden = nn.ModuleList(nn.Linear(a, b) for a, b in zip(dims[:-1], dims[1:]))
+        self.out = nn.Linear(dims[-1], 1)
+        self.act = nn.LeakyReLU(slope)
+
+    def forward(self, image: torch.Tensor, action: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        h = _with_label(torch.cat([image.flatten(1), action], dim=-1), label, self.embed)
+        for layer in self.hidden:
+            h = self.act(layer(h))
+        return self.out(h)

@@ -1,0 +1,313 @@
+"""Algorithm 1 of the paper: GAN pre-training, then the single-step actor-critic with the robot.
+
+One ``Trainer`` holds the run's state (networks, optimisers, the OU process, the stop rule, counters
+and random generators), so a checkpoint is the whole of it and a killed run resumes exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from pathlib import Path
+
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+
+from . import factory
+from .checkpoint import CHECKPOINT, fingerprint, save_atomic
+from .exploration import SharedOUNoise
+from .stopping import TerminalThreshold
+
+
+class NonFiniteLossError(RuntimeError):
+    """A loss became NaN or infinite; the run stopped before the bad step and saved its last good state."""
+
+
+def structure_of(cfg) -> dict:
+    """The settings the checkpoint's tensors depend on (see checkpoint.fingerprint)."""
+    c = factory.plain(cfg)
+    return {
+        "model": c["model"],
+        "classes": c["data"]["classes"],
+        "resolution": c["robot"]["resolution"],
+        "n_waypoints": c["robot"]["n_waypoints"],
+        "method": c["algorithm"]["name"],
+    }
+
+
+class Trainer:
+    def __init__(self, cfg, run_dir: str | Path, logger=None, device: torch.device | None = None):
+        self.cfg, self.run_dir, self.logger = cfg, Path(run_dir), logger
+        a = cfg.algorithm
+        self.device = device or factory.make_device(cfg.device)
+        torch.manual_seed(cfg.seed)
+        self.fingerprint = fingerprint(structure_of(cfg))
+        self.train_ds = factory.make_dataset(cfg.data, "train")
+        self.n_classes = len(self.train_ds.classes)
+        self.batch = int(a.batch_size)
+        self.env = factory.make_env(cfg, self.train_ds, self.device, self.batch, cfg.seed)
+        self.action_dim = self.env.writer.config.action_size
+        self.nets = {k: v.to(self.device) for k, v in factory.make_networks(cfg.model, self.n_classes, self.action_dim, cfg.robot.resolution).items()}
+        self.modules = factory.as_modules(self.nets)
+        self.losses = factory.make_losses(a, self.modules)
+        self.opt = factory.make_optimizers(a, self.nets)
+        ex = a.exploration
+        self.noise = (
+            SharedOUNoise(self.action_dim, ex.theta, ex.sigma, dt=ex.dt, reset_every=ex.reset_every, seed=cfg.seed).to(self.device)
+            if ex.type == "ou"
+            else None
+        )
+        if ex.type not in ("ou", "none"):
+            raise ValueError(f"unknown exploration {ex.type!r}; expected 'ou' or 'none'")
+        self.stop_rule = TerminalThreshold(**factory.plain(a.stop))
+        self.real = self.train_ds.images.to(self.device)
+        self.real_labels = self.train_ds.labels.to(self.device)
+        self.rng = torch.Generator(device="cpu").manual_seed(cfg.seed)
+        self.counts: Counter = Counter()
+        self.phase, self.gan_iteration, self.ac_iteration = "gan", 0, 0
+        self.stopped_by: str | None = None
+        self.last_critic_loss = math.nan
+        self.metrics: dict[str, float] = {}
+        self.history: list[dict] = []  # (phase, iteration, metrics) at every log point
+
+    # ---- sampling ---------------------------------------------------------------------------
+    def sample_real(self, n: int):
+        idx = torch.randint(len(self.real), (n,), generator=self.rng).to(self.device)
+        return self.real[idx], self.real_labels[idx]
+
+    def sample_labels(self, n: int) -> torch.Tensor:
+        # classes in the proportions of the training data, so every stroke type is trained
+        return self.sample_real(n)[1]
+
+    def noise_batch(self, n: int) -> torch.Tensor:
+        return torch.randn(n, self.nets["generator"].noise_dim, generator=self.rng).to(self.device)
+
+    @torch.no_grad()
+    def generate(self, labels: torch.Tensor) -> torch.Tensor:
+        return self.nets["generator"](self.noise_batch(len(labels)), labels)
+
+    @torch.no_grad()
+    def policy(self, images: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+        """The trained actor, without exploration: images (N, 1, H, W) -> actions (N, 3i)."""
+        return self.nets["actor"](images.to(self.device), labels.to(self.device))
+
+    @torch.no_grad()
+    def write(self, actions: torch.Tensor) -> torch.Tensor:
+        return self.env.writer.write(actions).image
+
+    def states(self, n: int):
+        """The states the actor learns from: G(z) (the paper) or data set images (cosine ablation)."""
+        if self.cfg.algorithm.actor_critic.state == "dataset":
+            return self.sample_real(n)
+        labels = self.sample_labels(n)
+        return self.generate(labels), labels
+
+    # ---- one optimiser step -----------------------------------------------------------------
+    def step(self, name: str, out: TensorDict) -> None:
+        loss = sum(v for k, v in out.items() if k.startswith("loss_"))
+        if not torch.isfinite(loss):
+            self.save()  # nothing has been applied yet: this is the last good state
+            where = f"{self.phase} iteration {self.gan_iteration if self.phase == 'gan' else self.ac_iteration + 1}"
+            raise NonFiniteLossError(
+                f"the {name} loss became {float(loss)} at {where}; the run stopped and saved its last good state to "
+                f"{self.run_dir / CHECKPOINT} (try a lower algorithm.lr or gan.lipschitz=gradient_penalty)"
+            )
+        opt = self.opt[name]
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        if name == "discriminator":
+            self.losses["discriminator"].clip_weights()
+        self.counts[name] += 1
+        for k, v in out.items():
+            self.metrics[f"train/{name}_{k}" if not k.startswith("loss_") else f"train/{k}"] = float(v.detach())
+
+    # ---- Algorithm 1, lines 2-10 ---------------------------------------------------------------
+    def gan_iteration_step(self) -> None:
+        g = self.cfg.algorithm.gan
+        for _ in range(g.d_steps):
+            real, labels = self.sample_real(self.batch)
+            td = TensorDict({"real": real, "generated": self.generate(labels), "label": labels}, batch_size=[self.batch])
+            self.step("discriminator", self.losses["discriminator"](td))
+        for _ in range(g.g_steps):
+            labels = self.sample_labels(self.batch)
+            td = TensorDict({"noise": self.noise_batch(self.batch), "label": labels}, batch_size=[self.batch])
+            self.step("generator", self.losses["generator"](td))
+        self.gan_iteration += 1
+
+    # ---- Algorithm 1, lines 11-28 --------------------------------------------------------------
+    @torch.no_grad()
+    def score(self, images: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+        return self.nets["discriminator"](images, labels)
+
+    def rollout(self, explore: bool) -> TensorDict:
+        """One batch through the env: state, action (+ shared OU noise), the written image, the reward."""
+        state, labels = self.states(self.batch)
+        td = self.env.reset(TensorDict({"observation": state, "label": labels}, batch_size=[self.batch], device=self.device))
+        with torch.no_grad():
+            self.modules["actor"](td)
+            if explore and self.noise is not None:
+                self.noise(td)
+        td = self.env.step(td)
+        if self.cfg.algorithm.actor_critic.reward == "discriminator":
+            td["next", "reward"] = self.score(td["next", "written"], labels)
+        return td
+
+    def refresh_discriminator(self) -> None:
+        """Every 1,000 iterations: the discriminator trains 5 iterations of Eq. 7 on the robot's writing."""
+        ac = self.cfg.algorithm.actor_critic
+        for _ in range(ac.discriminator_steps):
+            real, labels = self.sample_real(self.batch)
+            written = self.write(self.policy(self.generate(labels), labels))
+            td = TensorDict(
+                {"real": real, "generated": self.generate(labels), "written": written, "label": labels}, batch_size=[self.batch]
+            )
+            self.step("discriminator", self.losses["discriminator_mixed"](td))
+        self.counts["discriminator_refreshes"] += 1
+
+    def ac_iteration_step(self) -> bool:
+        """One actor-critic iteration; True when the terminal threshold says stop."""
+        ac = self.cfg.algorithm.actor_critic
+        t = self.ac_iteration + 1
+        td = self.rollout(explore=True)
+        reward = td["next", "reward"]
+        if t % ac.actor_every == 0:
+            self.step("actor", self.losses["actor"](td))
+        if t % ac.critic_every == 0:
+            out = self.losses["critic"](td)
+            self.step("critic", out)
+            self.last_critic_loss = float(out["loss_critic"])
+        if ac.discriminator_every and t % ac.discriminator_every == 0:
+            self.refresh_discriminator()
+        self.ac_iteration = t
+        score = float(reward.mean())
+        self.metrics["train/reward"] = score
+        if self.noise is not None:
+            self.metrics["train/ou_norm"] = float(self.noise.state.norm())
+        if math.isnan(self.last_critic_loss):
+            return False
+        stop = self.stop_rule.update(self.last_critic_loss, score)
+        self.metrics["train/R_d"], self.metrics["train/R_s"] = self.stop_rule.r_d, self.stop_rule.r_s
+        return stop
+
+    # ---- the whole run -------------------------------------------------------------------------
+    def run(self, progress: bool = True) -> dict:
+        from tqdm.auto import tqdm
+
+        a = self.cfg.algorithm
+        p, cap = int(a.gan.pretrain_iterations), int(a.actor_critic.max_iterations)
+        bar = tqdm(total=p + cap, initial=self.gan_iteration + self.ac_iteration, disable=not progress, dynamic_ncols=True)
+        start, last = time.perf_counter(), time.perf_counter()
+        try:
+            while self.phase == "gan":
+                if self.gan_iteration >= p:
+                    self.phase = "actor_critic"
+                    self.save()
+                    break
+                self.gan_iteration_step()
+                last = self._after_iteration(self.gan_iteration, bar, last)
+            while self.phase == "actor_critic":
+                if self.ac_iteration >= cap:
+                    self.phase, self.stopped_by = "done", "max_iterations"
+                    break
+                if self.ac_iteration_step():
+                    self.phase, self.stopped_by = "done", "terminal_threshold"
+                last = self._after_iteration(self.ac_iteration, bar, last)
+        finally:
+            bar.close()
+        self.save()
+        return {
+            "stopped_by": self.stopped_by,
+            "gan_iterations": self.gan_iteration,
+            "ac_iterations": self.ac_iteration,
+            "counts": dict(self.counts),
+            "ou_resets": int(self.noise.resets) if self.noise is not None else 0,
+            "wall_s": round(time.perf_counter() - start, 2),
+        }
+
+    def _after_iteration(self, it: int, bar, last: float) -> float:
+        run = self.cfg.run
+        bar.update(1)
+        if it % run.log_every == 0:
+            if self.device.type == "cuda":
+                torch.cuda.synchronize(self.device)
+            now = time.perf_counter()
+            self.metrics["time/iteration_ms"] = 1000 * (now - last) / run.log_every
+            last = now
+            step = self.gan_iteration + self.ac_iteration
+            self.history.append({"phase": self.phase, "iteration": it, **self.metrics})
+            if self.logger is not None:
+                for k, v in self.metrics.items():
+                    self.logger.log_scalar(k, v, step=step)
+            shown = {k.split("/")[-1]: f"{v:.3g}" for k, v in self.metrics.items() if k in _SHOWN}
+            bar.set_description(self.phase.replace("actor_critic", "actor-critic"))
+            bar.set_postfix(shown, refresh=False)
+        if run.images_every and it % run.images_every == 0:
+            self.save_images(f"{self.phase}_{it:06d}")
+        if run.checkpoint_every and it % run.checkpoint_every == 0:
+            self.save()
+        return last
+
+    @torch.no_grad()
+    def save_images(self, tag: str, per_class: int = 8) -> Path:
+        from .show import grid_image, write_png
+
+        labels = torch.arange(self.n_classes, device=self.device).repeat_interleave(per_class)
+        state = self.generate(labels) if self.cfg.algorithm.actor_critic.state != "dataset" else self.sample_real(len(labels))[0]
+        rows = [state.round()]
+        if self.phase != "gan":
+            rows.append(self.write(self.policy(state, labels)))
+        grid = [torch.stack(r.split(per_class)) for r in rows]  # (rows, classes, per_class, 1, H, W)
+        lines = [torch.cat([g[c] for g in grid]) for c in range(self.n_classes)]  # per class: states then writes
+        path = write_png(self.run_dir / "images" / f"{tag}.png", grid_image(lines))
+        if self.logger is not None and hasattr(self.logger, "log_image"):
+            self.logger.log_image(tag, path)
+        return path
+
+    # ---- checkpoints ---------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        rng = {"data": self.rng.get_state(), "torch": torch.get_rng_state(), "env": self.env._rng.get_state()}
+        if self.device.type == "cuda":
+            rng["cuda"] = torch.cuda.get_rng_state(self.device)
+        return {
+            "fingerprint": self.fingerprint,
+            "config": OmegaConf.to_container(self.cfg, resolve=True),
+            "phase": self.phase,
+            "gan_iteration": self.gan_iteration,
+            "ac_iteration": self.ac_iteration,
+            "stopped_by": self.stopped_by,
+            "last_critic_loss": self.last_critic_loss,
+            "models": {k: v.state_dict() for k, v in self.nets.items()},
+            "optimizers": {k: v.state_dict() for k, v in self.opt.items()},
+            "noise": None if self.noise is None else {"buffers": self.noise.state_dict(), **self.noise.state_dict_extra()},
+            "stop_rule": self.stop_rule.state_dict(),
+            "counts": dict(self.counts),
+            "rng": rng,
+            "history": self.history,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        for k, net in self.nets.items():
+            net.load_state_dict(state["models"][k])
+        for k, opt in self.opt.items():
+            opt.load_state_dict(state["optimizers"][k])
+        if self.noise is not None and state["noise"] is not None:
+            self.noise.load_state_dict(state["noise"]["buffers"])
+            self.noise.load_state_dict_extra(state["noise"])
+        self.stop_rule.load_state_dict(state["stop_rule"])
+        self.phase, self.gan_iteration, self.ac_iteration = state["phase"], state["gan_iteration"], state["ac_iteration"]
+        self.stopped_by, self.last_critic_loss = state["stopped_by"], state["last_critic_loss"]
+        self.counts, self.history = Counter(state["counts"]), list(state["history"])
+        self.rng.set_state(state["rng"]["data"])
+        torch.set_rng_state(state["rng"]["torch"])
+        self.env._rng.set_state(state["rng"]["env"])
+        if "cuda" in state["rng"] and self.device.type == "cuda":
+            torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
+
+    def save(self) -> Path:
+        return save_atomic(self.state_dict(), self.run_dir / CHECKPOINT)
+
+
+_SHOWN = {"train/loss_discriminator", "train/loss_generator", "train/loss_actor", "train/loss_critic", "train/reward"}

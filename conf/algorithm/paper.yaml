@@ -1,0 +1,37 @@
+# Algorithm 1 with Table 1's values.  "Epoch" in the paper reads as one mini-batch iteration.
+name: paper
+batch_size: 64           # Table 1
+lr: 0.001                # Table 1, Adam for all networks
+adam_betas: [0.9, 0.999] # reading: Adam's defaults (the paper names no others)
+
+gan:
+  pretrain_iterations: 2000  # p (Table 1)
+  d_steps: 1                 # discriminator once ...
+  g_steps: 2                 # ... and generator twice per iteration (section 3.5.1)
+  lipschitz: gradient_penalty  # reading: the paper uses WGAN losses but names no constraint; or weight_clipping
+  penalty_weight: 10.0
+  clip_value: 0.01           # for weight_clipping
+
+actor_critic:
+  max_iterations: 5000       # safety cap on top of the terminal threshold
+  state: generator           # state = G(z) (Algorithm 1, line 12); dataset: a data set image
+  reward: discriminator      # y = D(x^) (Eq. 5); cosine: Eq. 11 between state and written image
+  actor_every: 1             # the actor every iteration ...
+  critic_every: 2            # ... the critic every second (Algorithm 1, line 17)
+  discriminator_every: 1000  # every 1,000 iterations ...
+  discriminator_steps: 5     # ... the discriminator trains 5 iterations of Eq. 7
+  mix_lambda: 0.05           # lambda of Eq. 7 (Table 1)
+
+exploration:
+  type: ou                   # ou (section 3.5.2) or none
+  theta: 0.15                # Table 1
+  sigma: 0.2                 # Table 1
+  dt: 1.0                    # reading: unit time step, as in the DDPG paper
+  reset_every: 1000          # one process shared by the batch, reset every 1,000 iterations
+
+stop:                        # the terminal threshold, Eq. 8-10
+  tau_d: 0.03
+  tau_s: 0.06
+  lag: 100                   # compared with 100 iterations earlier
+  window: 50                 # reading: means over the last 50 iterations on both sides (1: single values, as printed)
+  min_iterations: 1000       # reading: not before the first discriminator refresh

@@ -1,0 +1,38 @@
+# python train.py  ==  python train.py +experiment=paper : the paper's protocol on the built-in data.
+defaults:
+  - data: default
+  - robot: default
+  - model: paper
+  - algorithm: paper
+  - logger: csv
+  - _self_
+
+experiment: paper        # the name of the experiment; experiment/*.yaml set it
+seed: 0                  # training seed (networks, noise, sampling); data.seed fixes the data split
+device: auto             # auto: cuda when torch sees a GPU, else cpu; or cpu, cuda, cuda:1
+resume: null             # a run folder: continue that run from its checkpoint (its own config is used)
+
+run:
+  log_every: 10          # iterations between metric rows (train/, time/)
+  images_every: 500      # iterations between PNG grids of states and written strokes (0: off)
+  checkpoint_every: 500  # iterations between checkpoints (also at the phase change and the end)
+  progress: true         # a progress bar with phase, iteration and the main metrics
+
+eval:
+  at_end: true           # evaluate the trained actor when training ends (eval.json in the run folder)
+  inception: false       # also the Inception-v3 FID (slow on a CPU; `python -m calligraphy.eval RUN` adds it later)
+  samples_per_class: 600 # written strokes per class for FID (the paper's scale)
+
+hydra:
+  run:
+    dir: runs/${experiment}/${hydra.job.override_dirname}/${now:%Y-%m-%d_%H-%M-%S}  # the folder names its overrides
+  sweep:
+    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+  job:
+    chdir: false
+    config:
+      override_dirname:
+        kv_sep: "="
+        item_sep: ","
+        exclude_keys: [experiment, resume, device, run.progress]

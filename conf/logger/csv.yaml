@@ -1,0 +1,1 @@
+backend: csv             # one CSV per metric under <run>/logs/scalars (torchrl CSVLogger)

@@ -1,0 +1,1 @@
+backend: tensorboard     # <run>/logs, for `tensorboard --logdir runs`

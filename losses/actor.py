@@ -1,0 +1,48 @@
+"""The actor's deterministic policy gradient (Eq. 6): L_A = -mean C(s, A(s)).
+
+The critic's parameters are detached, so the gradient reaches the actor alone (through the action).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tensordict import TensorDict, TensorDictBase, TensorDictParams
+from tensordict.nn import TensorDictModule
+from tensordict.utils import NestedKey
+from torchrl.objectives import LossModule
+
+from .utils import detached_metadata
+
+
+class DeterministicPolicyGradientLoss(LossModule):
+    @dataclass
+    class _AcceptedKeys:
+        state_action_value: NestedKey = "state_action_value"
+
+    default_keys = _AcceptedKeys
+    tensor_keys: _AcceptedKeys
+    actor_network: TensorDictModule
+    actor_network_params: TensorDictParams
+    target_actor_network_params: TensorDictParams
+    critic_network: TensorDictModule
+    critic_network_params: TensorDictParams
+    target_critic_network_params: TensorDictParams
+    out_keys = ["loss_actor", "pred_value"]
+
+    def __init__(self, actor_network: TensorDictModule, critic_network: TensorDictModule):
+        super().__init__()
+        self.convert_to_functional(actor_network, "actor_network", create_target_params=False)
+        self.convert_to_functional(critic_network, "critic_network", create_target_params=False)
+
+    @property
+    def in_keys(self):
+        return list(self.actor_network.in_keys)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        td = tensordict.select(*self.actor_network.in_keys, *self.critic_network.in_keys, strict=False).detach()
+        with self.actor_network_params.to_module(self.actor_network):
+            td = self.actor_network(td)
+        with self.critic_network_params.detach().to_module(self.critic_network):
+            value = self.critic_network(td).get(self.tensor_keys.state_action_value)
+        return TensorDict({"loss_actor": -value.mean(), **detached_metadata(pred_value=value.mean())}, batch_size=[])
