@@ -73,6 +73,57 @@ def bench_writing(args) -> None:
             print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
 
+def compose_config(overrides: list[str]):
+    """The Hydra config train.py would run with these overrides."""
+    from pathlib import Path
+
+    from hydra import compose, initialize_config_dir
+
+    conf = Path(__file__).resolve().parents[1] / "conf"
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+def bench_iterations(args) -> None:
+    """Median wall time of one training iteration of each phase (synchronised), at the config's batch."""
+    import statistics
+    import tempfile
+
+    from .trainer import Trainer
+
+    device = torch.device(args.device)
+    cfg = compose_config([f"device={args.device}", "logger=none", "run.progress=false", *args.overrides])
+    trainer = Trainer(cfg, tempfile.mkdtemp(prefix="bench-"))
+    phases = {"gan": trainer.gan_iteration_step, "actor_critic": lambda: trainer.ac_iteration_step()}
+    for phase, fn in phases.items():
+        if phase == "actor_critic":
+            trainer.phase = "actor_critic"
+            trainer.cfg.algorithm.actor_critic.discriminator_every = 0  # time the per-iteration work alone
+        for _ in range(args.warmup):
+            fn()
+        _sync(device)
+        times = []
+        for _ in range(args.iterations):
+            start = time.perf_counter()
+            fn()
+            _sync(device)
+            times.append(1000 * (time.perf_counter() - start))
+        times.sort()
+        row = {
+            "bench": "iteration",
+            "phase": phase,
+            "device": str(device),
+            "machine": describe(device),
+            "batch": int(cfg.algorithm.batch_size),
+            "overrides": list(args.overrides),
+            "median_ms": round(statistics.median(times), 3),
+            "p10_ms": round(times[len(times) // 10], 3),
+            "p90_ms": round(times[(9 * len(times)) // 10], 3),
+            "iterations": args.iterations,
+        }
+        print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m calligraphy.bench", description=__doc__)
     sub = parser.add_subparsers(dest="what", required=True)
@@ -83,9 +134,17 @@ def main(argv=None) -> None:
     w.add_argument("--reference-batch", type=int, default=None, help="cap the torch reference's batch (memory)")
     w.add_argument("--min-seconds", type=float, default=2.0)
     w.add_argument("--json", action="store_true", help="one JSON object per line")
+    it = sub.add_parser("iteration", help="median time of one GAN and one actor-critic iteration")
+    it.add_argument("--device", default="cpu")
+    it.add_argument("--iterations", type=int, default=200)
+    it.add_argument("--warmup", type=int, default=20)
+    it.add_argument("--json", action="store_true")
+    it.add_argument("overrides", nargs="*", help="Hydra overrides, as for train.py")
     args = parser.parse_args(argv)
     if args.what == "writing":
         bench_writing(args)
+    elif args.what == "iteration":
+        bench_iterations(args)
 
 
 if __name__ == "__main__":

@@ -71,6 +71,7 @@ class Trainer:
         self.last_critic_loss = math.nan
         self.metrics: dict[str, float] = {}
         self.history: list[dict] = []  # (phase, iteration, metrics) at every log point
+        self.actor_at_start: dict | None = None  # the untrained actor, kept for the evaluation's "start"
 
     # ---- sampling ---------------------------------------------------------------------------
     def sample_real(self, n: int):
@@ -178,7 +179,7 @@ class Trainer:
         if t % ac.critic_every == 0:
             out = self.losses["critic"](td)
             self.step("critic", out)
-            self.last_critic_loss = float(out["loss_critic"])
+            self.last_critic_loss = float(out["loss_critic"].detach())
         if ac.discriminator_every and t % ac.discriminator_every == 0:
             self.refresh_discriminator()
         self.ac_iteration = t
@@ -204,6 +205,7 @@ class Trainer:
             while self.phase == "gan":
                 if self.gan_iteration >= p:
                     self.phase = "actor_critic"
+                    self.actor_at_start = {k: v.detach().clone() for k, v in self.nets["actor"].state_dict().items()}
                     self.save()
                     break
                 self.gan_iteration_step()
@@ -286,6 +288,7 @@ class Trainer:
             "counts": dict(self.counts),
             "rng": rng,
             "history": self.history,
+            "actor_at_start": self.actor_at_start,
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -300,6 +303,7 @@ class Trainer:
         self.phase, self.gan_iteration, self.ac_iteration = state["phase"], state["gan_iteration"], state["ac_iteration"]
         self.stopped_by, self.last_critic_loss = state["stopped_by"], state["last_critic_loss"]
         self.counts, self.history = Counter(state["counts"]), list(state["history"])
+        self.actor_at_start = state.get("actor_at_start")
         self.rng.set_state(state["rng"]["data"])
         torch.set_rng_state(state["rng"]["torch"])
         self.env._rng.set_state(state["rng"]["env"])

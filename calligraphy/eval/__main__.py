@@ -1,0 +1,32 @@
+"""``python -m calligraphy.eval <run folder> [--inception] --json``: per-class metrics of a trained run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from .run import evaluate_run
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(prog="python -m calligraphy.eval", description=__doc__)
+    p.add_argument("run_dir")
+    p.add_argument("--inception", action="store_true", help="add the TF-FID Inception-v3 FID (slow on a CPU)")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--samples-per-class", type=int, default=None)
+    p.add_argument("--json", action="store_true")
+    a = p.parse_args(argv)
+    out = evaluate_run(a.run_dir, inception=a.inception, device=a.device, per_class=a.samples_per_class)
+    if a.json:
+        print(json.dumps(out, ensure_ascii=False))
+        return
+    for part in ("end", "start", "floor"):
+        if part in out:
+            print(f"{part}: " + ", ".join(f"{k} FID {v['fid_stroke']:.2f}" for k, v in out[part].items() if v.get("fid_stroke") is not None))
+    for part in ("fidelity_end", "fidelity_start", "fidelity_oracle"):
+        if part in out:
+            print(f"{part}: " + ", ".join(f"{k} IoU {v['iou']:.3f}" for k, v in out[part].items()))
+
+
+if __name__ == "__main__":
+    main()

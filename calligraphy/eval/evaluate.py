@@ -1,0 +1,69 @@
+"""Conveniences for ``python -m calligraphy.eval``: the standard extractors, and written images vs the
+training set in one call, with the real set's features cached on disk (the Inception pass over
+~2,900 training images takes minutes on a CPU and is the same for every run)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Mapping
+
+import torch
+from torch import nn
+
+from .inception import InceptionFeatures
+from .metrics import compare, compute_features
+from .stroke_features import _atomic_save, dataset_settings, load_or_train_stroke_features
+
+__all__ = ["evaluate_images", "make_extractors", "real_features"]
+
+
+def make_extractors(dataset, cache_dir: str | os.PathLike, inception: bool = True, **stroke_kwargs) -> dict[str, nn.Module]:
+    """{"stroke": the data set's cached stroke-feature extractor, "inception": TF-FID Inception}
+    (the latter only when ``inception``); ``stroke_kwargs`` go to ``load_or_train_stroke_features``."""
+    extractors: dict[str, nn.Module] = {"stroke": load_or_train_stroke_features(dataset, cache_dir, **stroke_kwargs)}
+    if inception:
+        extractors["inception"] = InceptionFeatures()
+    return extractors
+
+
+def real_features(dataset, extractors: Mapping[str, nn.Module], cache_dir: str | os.PathLike | None = None) -> dict[str, torch.Tensor]:
+    """name -> (N, d) float64 features of ``dataset.images``; cached under ``cache_dir`` per
+    (data set, extractor) when given.  An extractor without a ``cache_key`` is never cached."""
+    out = {}
+    for name, ex in extractors.items():
+        key = getattr(ex, "cache_key", None)
+        if cache_dir is None or key is None:
+            out.update(compute_features(dataset.images, {name: ex}))
+            continue
+        digest = hashlib.sha256(json.dumps([dataset_settings(dataset), key], sort_keys=True).encode()).hexdigest()[:16]
+        path = Path(cache_dir) / f"features_{name}_{digest}.pt"
+        if path.is_file():
+            out[name] = torch.load(path, map_location="cpu", weights_only=True)
+        else:
+            out.update(compute_features(dataset.images, {name: ex}))
+            _atomic_save(out[name], path)
+    return out
+
+
+def evaluate_images(
+    real_ds,
+    written_images: torch.Tensor,
+    written_labels: torch.Tensor,
+    extractors: Mapping[str, nn.Module],
+    *,
+    cache_dir: str | os.PathLike | None = None,
+    kid: bool = True,
+    seed: int = 0,
+) -> dict:
+    """``compare`` of the written images against ``real_ds`` (labels index ``real_ds.classes``),
+    per class letter (each row also carries the class's Chinese ``name``) and "all"."""
+    result = compare(
+        None, real_ds.labels, written_images, written_labels, list(real_ds.classes), extractors,
+        real_features=real_features(real_ds, extractors, cache_dir), kid=kid, seed=seed,
+    )
+    for letter, name in zip(real_ds.classes, real_ds.class_names):
+        result[letter] = {"name": name, **result[letter]}
+    return result

@@ -1,0 +1,109 @@
+"""Evaluate a run folder: FID/KID of what the trained actor writes, the floor, and fidelity.
+
+``evaluate_run`` writes ``eval.json`` (and ``written.pt``, the written strokes, so a slower metric
+such as the Inception FID can be added later without the GPU that trained the run).  "start" is the
+same measurement with the actor as it was before the first actor-critic update (after GAN
+pre-training), so every run reports how far it moved.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+from pathlib import Path
+
+import torch
+
+from ..checkpoint import CHECKPOINT, load_checkpoint
+from .evaluate import evaluate_images, make_extractors, real_features
+from .fidelity import fidelity, oracle_fidelity
+from .floor import floor
+
+EVAL = "eval.json"
+WRITTEN = "written.pt"
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("CALLIGRAPHY_CACHE", Path.home() / ".cache" / "calligraphy"))
+
+
+def load_trainer(run_dir: Path, device: str = "cpu"):
+    from omegaconf import OmegaConf
+
+    from ..run import CONFIG
+    from ..trainer import Trainer, fingerprint, structure_of
+
+    cfg = OmegaConf.load(run_dir / CONFIG)
+    cfg.device = device
+    state = load_checkpoint(run_dir / CHECKPOINT, expect_fingerprint=fingerprint(structure_of(cfg)))
+    trainer = Trainer(cfg, run_dir)
+    trainer.load_state_dict(state)
+    return trainer
+
+
+def _pick_of_class(labels: torch.Tensor, wanted: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+    """For each wanted label, the index of a random image of that class."""
+    out = torch.empty(len(wanted), dtype=torch.long)
+    for k in wanted.unique():
+        pool, where = torch.nonzero(labels == k).flatten(), wanted == k
+        out[where] = pool[torch.randint(len(pool), (int(where.sum()),), generator=gen)]
+    return out
+
+
+@torch.no_grad()
+def written_strokes(trainer, actor, per_class: int, seed: int = 1234):
+    """The actor writing ``per_class`` strokes of each class from the method's own states."""
+    gen = torch.Generator().manual_seed(seed)
+    labels = torch.arange(trainer.n_classes).repeat_interleave(per_class)
+    images = []
+    for chunk in labels.split(1024):
+        chunk = chunk.to(trainer.device)
+        if trainer.cfg.algorithm.actor_critic.state == "dataset":
+            state = trainer.real[_pick_of_class(trainer.real_labels.cpu(), chunk.cpu(), gen).to(trainer.device)]
+        else:
+            z = torch.randn(len(chunk), trainer.nets["generator"].noise_dim, generator=gen).to(trainer.device)
+            state = trainer.nets["generator"](z, chunk)
+        images.append(trainer.write(actor(state, chunk)).cpu())
+    return torch.cat(images), labels
+
+
+def _actors(trainer):
+    end = trainer.nets["actor"]
+    actors = {"end": end}
+    if trainer.actor_at_start is not None:
+        start = copy.deepcopy(end)  # its own copy of the shared trunk, so the run's actor is untouched
+        start.load_state_dict(trainer.actor_at_start)
+        actors["start"] = start
+    return actors
+
+
+def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, device: str = "cpu", per_class: int | None = None) -> dict:
+    run_dir = Path(run_dir)
+    trainer = trainer if trainer is not None else load_trainer(run_dir, device)
+    per_class = per_class or int(trainer.cfg.eval.samples_per_class)
+    from ..factory import make_dataset, make_writer_config
+
+    train_ds, test_ds = trainer.train_ds, make_dataset(trainer.cfg.data, "test")
+    extractors = make_extractors(train_ds, cache_dir(), inception=inception)
+    feats = real_features(train_ds, extractors, cache_dir())
+    writer_cfg = make_writer_config(trainer.cfg.robot)
+    out = {"run_dir": str(run_dir), "samples_per_class": per_class, "extractors": sorted(extractors)}
+    out["floor"] = floor(train_ds, extractors, features=feats)
+    written = {}
+    for name, actor in _actors(trainer).items():
+        actor.eval()
+        images, labels = written_strokes(trainer, actor, per_class)
+        written[name] = {"images": images.to(torch.uint8), "labels": labels}
+        out[name] = evaluate_images(train_ds, images, labels, extractors, cache_dir=cache_dir())
+        if test_ds is not None:
+            out[f"fidelity_{name}"] = fidelity(lambda x, y, a=actor: a(x.to(trainer.device), y.to(trainer.device)), test_ds, writer_cfg, str(trainer.device))
+    if test_ds is not None:
+        out["fidelity_oracle"] = oracle_fidelity(test_ds, writer_cfg, str(trainer.device))
+        out["fidelity_iou"] = out["fidelity_end"]["all"]["iou"]
+    out["fid_stroke"] = out["end"]["all"]["fid_stroke"]
+    torch.save(written, run_dir / WRITTEN)
+    tmp = run_dir / (EVAL + ".tmp")
+    tmp.write_text(json.dumps(out, indent=1, ensure_ascii=False))
+    tmp.replace(run_dir / EVAL)
+    return out

@@ -1,0 +1,164 @@
+"""Algorithm 1 as run: its schedule, the stop rule, resume, bad checkpoints, NaN, and train.py itself."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from calligraphy.checkpoint import CHECKPOINT
+from calligraphy.exploration import SharedOUNoise
+from calligraphy.run import RunError, train
+from calligraphy.stopping import TerminalThreshold
+from calligraphy.trainer import NonFiniteLossError, Trainer
+
+ROOT = Path(__file__).resolve().parents[1]
+FAST = ["run.progress=false", "eval.at_end=false", "logger=none"]
+
+
+def config(*overrides):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        return compose("config", overrides=["+experiment=smoke", "device=cpu", *FAST, *overrides])
+
+
+def test_schedule_of_algorithm_1(tmp_path):
+    cfg = config(
+        "algorithm.gan.pretrain_iterations=7",
+        "algorithm.actor_critic.max_iterations=25",
+        "algorithm.actor_critic.discriminator_every=10",
+        "algorithm.exploration.reset_every=8",
+        "algorithm.stop.min_iterations=1000",  # the cap ends this run
+    )
+    trainer = Trainer(cfg, tmp_path)
+    summary = trainer.run(progress=False)
+    counts = summary["counts"]
+    assert counts["generator"] == 2 * 7  # generator twice per GAN iteration
+    assert counts["discriminator_refreshes"] == 2  # at t = 10 and 20
+    assert counts["discriminator"] == 7 + 2 * 5  # once per GAN iteration + 5 per refresh
+    assert counts["actor"] == 25  # every actor-critic iteration
+    assert counts["critic"] == 12  # every second: t = 2, 4, ..., 24
+    assert summary["ou_resets"] == 3  # 25 advances, a reset before advances 9, 17, 25
+    assert summary["stopped_by"] == "max_iterations"
+    assert (tmp_path / CHECKPOINT).is_file()
+
+
+def test_ou_noise_is_one_process_shared_by_the_batch():
+    ou = SharedOUNoise(18, theta=0.15, sigma=0.2, reset_every=1000, seed=0)
+    from tensordict import TensorDict
+
+    td = TensorDict({"action": torch.full((64, 18), 0.5)}, [64])
+    ou(td)
+    noise = td["action"] - 0.5
+    assert torch.allclose(noise, noise[:1].expand_as(noise))  # the same x_t for every stroke
+    states = [ou.advance().clone() for _ in range(3000)]
+    x = torch.stack(states[:999])
+    # OU with theta 0.15, sigma 0.2, dt 1: stationary std sigma / sqrt(2 theta - theta^2) ~ 0.38, lag-1 corr 0.85
+    assert 0.25 < x.std().item() < 0.5
+    corr = torch.corrcoef(torch.stack([x[:-1].flatten(), x[1:].flatten()]))[0, 1].item()
+    assert 0.75 < corr < 0.92
+    assert int(ou.resets) == 3
+
+
+def test_stop_rule_on_a_synthetic_loss_curve():
+    rule = TerminalThreshold(tau_d=0.03, tau_s=0.06, lag=100, window=1)
+    stop_at = None
+    for t in range(1, 3001):
+        loss = 1.0 + 10.0 * math.exp(-t / 200.0)  # decays to a plateau
+        score = -2.0 - 3.0 * math.exp(-t / 100.0)
+        if rule.update(loss, score):
+            stop_at = t
+            break
+    # R_d(t) = |L(t-100) - L(t)| / L(t-100) <= 0.03 first holds at t = 1060 (R_s holds earlier)
+    expect = next(
+        t for t in range(101, 3001)
+        if abs((1 + 10 * math.exp(-(t - 100) / 200) - 1 - 10 * math.exp(-t / 200)) / (1 + 10 * math.exp(-(t - 100) / 200))) <= 0.03
+    )
+    assert stop_at == expect
+    assert stop_at == 1060
+    never = TerminalThreshold(lag=11, window=1)  # odd lag: each value meets the other level
+    assert not any(never.update(1.0 + (t % 2), -1.0) for t in range(500))  # oscillating losses never stop it
+
+
+def test_resume_continues_exactly(tmp_path):
+    overrides = ["algorithm.actor_critic.max_iterations=24", "algorithm.stop.min_iterations=1000"]
+    whole = Trainer(config(*overrides), tmp_path / "whole")
+    whole.run(progress=False)
+    # a run killed after its checkpoint at actor-critic iteration 10 ...
+    cut = config(*overrides, "run.checkpoint_every=10")
+    first = tmp_path / "killed"
+    partial = Trainer(cut, first)
+    partial.cfg.algorithm.actor_critic.max_iterations = 10
+    partial.run(progress=False)
+    (first / "config.yaml").write_text(__import__("omegaconf").OmegaConf.to_yaml(config(*overrides)))
+    # ... resumed from its folder
+    summary = train(config(f"resume={first}"), tmp_path / "unused")
+    assert summary["resumed"] and summary["ac_iterations"] == 24
+    assert not (tmp_path / "unused").exists()
+    state = torch.load(first / CHECKPOINT, weights_only=False)
+    for name, net in whole.nets.items():
+        for key, value in net.state_dict().items():
+            assert torch.equal(value, state["models"][name][key]), (name, key)
+
+
+def test_resume_refuses_corrupt_or_foreign_checkpoints(tmp_path):
+    cfg = config()
+    folder = tmp_path / "run"
+    train(cfg, folder)
+    (folder / CHECKPOINT).write_bytes(b"not a checkpoint")
+    before = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
+    with pytest.raises(RunError, match="corrupt"):
+        train(config(f"resume={folder}"), tmp_path / "x")
+    assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before  # touched nothing
+    other = tmp_path / "other"
+    train(config("model.actor_hidden=8"), other)
+    (folder / CHECKPOINT).write_bytes((other / CHECKPOINT).read_bytes())
+    with pytest.raises(RunError, match="belongs to another model"):
+        train(config(f"resume={folder}"), tmp_path / "x")
+    with pytest.raises(RunError, match="not a run folder"):
+        train(config(f"resume={tmp_path / 'nowhere'}"), tmp_path / "x")
+
+
+def test_nan_loss_stops_with_a_checkpoint(tmp_path, monkeypatch):
+    trainer = Trainer(config(), tmp_path)
+    real_step = trainer.losses["critic"].forward
+
+    def poisoned(td):
+        out = real_step(td)
+        out["loss_critic"] = out["loss_critic"] * float("nan")
+        return out
+
+    monkeypatch.setattr(trainer.losses["critic"], "forward", poisoned)
+    with pytest.raises(NonFiniteLossError, match="critic loss became nan at actor_critic iteration 2"):
+        trainer.run(progress=False)
+    state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
+    assert state["phase"] == "actor_critic" and state["ac_iteration"] == 1
+    assert all(torch.isfinite(v).all() for v in state["models"]["critic"].values())
+
+
+def run_train(*args, timeout=120):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "train.py", *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def test_smoke_experiment_end_to_end(tmp_path):
+    res = run_train("+experiment=smoke", "run.progress=false", f"hydra.run.dir={tmp_path}/run")
+    assert res.returncode == 0, res.stderr[-2000:]
+    run = tmp_path / "run"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["ac_iterations"] > 0 and "eval" in summary
+    for name in ("config.yaml", CHECKPOINT, "eval.json"):
+        assert (run / name).is_file(), name
+    assert list((run / "images").glob("*.png"))
+    assert (run / "logs" / "scalars" / "train" / "loss_actor.csv").is_file()
+
+
+def test_hydra_names_bad_overrides():
+    res = run_train("+experiment=no_such_experiment")
+    assert res.returncode != 0 and "no_such_experiment" in res.stderr
+    res = run_train("+experiment=smoke", "algorithm.no_such_key=1")
+    assert res.returncode != 0 and "no_such_key" in res.stderr
