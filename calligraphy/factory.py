@@ -15,7 +15,7 @@ from envs.env import StrokeSource
 from losses import DeterministicPolicyGradientLoss, RewardRegressionLoss, WGANDiscriminatorLoss, WGANGeneratorLoss
 
 from .data import StrokeDataset, load_image_folder
-from .models import Actor, Critic, Discriminator, Generator
+from .models import Actor, ActorWithLogits, Critic, Discriminator, Generator
 
 
 def plain(cfg) -> dict:
@@ -74,7 +74,7 @@ def as_modules(nets: dict) -> dict[str, TensorDictModule]:
     return {
         "generator": TensorDictModule(nets["generator"], in_keys=["noise", "label"], out_keys=["generated"]),
         "discriminator": TensorDictModule(nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]),
-        "actor": TensorDictModule(nets["actor"], in_keys=["observation", "label"], out_keys=["action"]),
+        "actor": TensorDictModule(ActorWithLogits(nets["actor"]), in_keys=["observation", "label"], out_keys=["action", "action_logits"]),
         "critic": TensorDictModule(nets["critic"], in_keys=["observation", "action", "label"], out_keys=["state_action_value"]),
     }
 
@@ -88,7 +88,7 @@ def make_losses(algo_cfg, modules: dict) -> dict:
         "discriminator_mixed": WGANDiscriminatorLoss(modules["discriminator"], mix_lambda=a["actor_critic"]["mix_lambda"], **lipschitz),
         "generator": WGANGeneratorLoss(modules["generator"], modules["discriminator"]),
         "critic": RewardRegressionLoss(modules["critic"]),
-        "actor": DeterministicPolicyGradientLoss(modules["actor"], modules["critic"]),
+        "actor": DeterministicPolicyGradientLoss(modules["actor"], modules["critic"], logits_penalty=a["actor_critic"].get("logits_penalty", 0.0)),
     }
 
 
@@ -100,9 +100,10 @@ def make_optimizers(algo_cfg, nets: dict) -> dict[str, torch.optim.Optimizer]:
     actor_params = [p for n, p in actor.named_parameters() if not n.startswith("trunk.")]
     if actor.train_trunk:
         actor_params += list(actor.trunk.parameters())
+    own = lambda name: {**opt, "lr": a.get(f"{name}_lr") or a["lr"]}  # noqa: E731  per-network lr, if set
     return {
-        "generator": torch.optim.Adam(nets["generator"].parameters(), **opt),
-        "discriminator": torch.optim.Adam(nets["discriminator"].parameters(), **opt),
-        "actor": torch.optim.Adam(actor_params, **opt),
-        "critic": torch.optim.Adam(nets["critic"].parameters(), **opt),
+        "generator": torch.optim.Adam(nets["generator"].parameters(), **own("generator")),
+        "discriminator": torch.optim.Adam(nets["discriminator"].parameters(), **own("discriminator")),
+        "actor": torch.optim.Adam(actor_params, **own("actor")),
+        "critic": torch.optim.Adam(nets["critic"].parameters(), **own("critic")),
     }

@@ -89,12 +89,27 @@ class Actor(nn.Module):
         self.fc2 = nn.Linear(hidden, action_dim)
         self.act = nn.LeakyReLU(slope)
 
-    def forward(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+    def logits(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
         h = self.trunk(image)
         if not self.train_trunk:
             h = h.detach()
         h = _with_label(h, label, self.embed)
-        return torch.sigmoid(self.fc2(self.act(self.fc1(h))))
+        return self.fc2(self.act(self.fc1(h)))
+
+    def forward(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        return torch.sigmoid(self.logits(image, label))
+
+
+class ActorWithLogits(nn.Module):
+    """The actor, returning (action, pre-sigmoid logits): the logits let a loss keep it off saturation."""
+
+    def __init__(self, actor: Actor):
+        super().__init__()
+        self.actor = actor
+
+    def forward(self, image: torch.Tensor, label: torch.Tensor | None = None):
+        logits = self.actor.logits(image, label)
+        return torch.sigmoid(logits), logits
 
 
 class Critic(nn.Module):

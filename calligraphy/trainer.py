@@ -55,7 +55,10 @@ class Trainer:
         self.opt = factory.make_optimizers(a, self.nets)
         ex = a.exploration
         self.noise = (
-            SharedOUNoise(self.action_dim, ex.theta, ex.sigma, dt=ex.dt, reset_every=ex.reset_every, seed=cfg.seed).to(self.device)
+            SharedOUNoise(
+                self.action_dim, ex.theta, ex.sigma, dt=ex.dt, reset_every=ex.reset_every, seed=cfg.seed,
+                batch_size=None if ex.get("shared", True) else self.batch,
+            ).to(self.device)
             if ex.type == "ou"
             else None
         )

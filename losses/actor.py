@@ -1,6 +1,9 @@
 """The actor's deterministic policy gradient (Eq. 6): L_A = -mean C(s, A(s)).
 
 The critic's parameters are detached, so the gradient reaches the actor alone (through the action).
+Optionally ``loss_logits_penalty`` = w * mean(logits^2) on the actor's pre-squashing outputs (key
+``action_logits``): a bounded actor whose outputs saturate gets no gradient back, and the penalty
+keeps it off the bounds (w = 0, the paper, disables it).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ class DeterministicPolicyGradientLoss(LossModule):
     @dataclass
     class _AcceptedKeys:
         state_action_value: NestedKey = "state_action_value"
+        action_logits: NestedKey = "action_logits"
 
     default_keys = _AcceptedKeys
     tensor_keys: _AcceptedKeys
@@ -30,8 +34,9 @@ class DeterministicPolicyGradientLoss(LossModule):
     target_critic_network_params: TensorDictParams
     out_keys = ["loss_actor", "pred_value"]
 
-    def __init__(self, actor_network: TensorDictModule, critic_network: TensorDictModule):
+    def __init__(self, actor_network: TensorDictModule, critic_network: TensorDictModule, *, logits_penalty: float = 0.0):
         super().__init__()
+        self.logits_penalty = float(logits_penalty)
         self.convert_to_functional(actor_network, "actor_network", create_target_params=False)
         self.convert_to_functional(critic_network, "critic_network", create_target_params=False)
 
@@ -45,4 +50,7 @@ class DeterministicPolicyGradientLoss(LossModule):
             td = self.actor_network(td)
         with self.critic_network_params.detach().to_module(self.critic_network):
             value = self.critic_network(td).get(self.tensor_keys.state_action_value)
-        return TensorDict({"loss_actor": -value.mean(), **detached_metadata(pred_value=value.mean())}, batch_size=[])
+        out = {"loss_actor": -value.mean(), **detached_metadata(pred_value=value.mean())}
+        if self.logits_penalty > 0:
+            out["loss_logits_penalty"] = self.logits_penalty * td.get(self.tensor_keys.action_logits).pow(2).mean()
+        return TensorDict(out, batch_size=[])

@@ -78,8 +78,42 @@ def _actors(trainer):
     return actors
 
 
+def _write_json(run_dir: Path, out: dict) -> None:
+    tmp = run_dir / (EVAL + ".tmp")
+    tmp.write_text(json.dumps(out, indent=1, ensure_ascii=False))
+    tmp.replace(run_dir / EVAL)
+
+
+def rescore_written(run_dir: str | Path, inception: bool = True) -> dict:
+    """Recompute the image metrics of ``eval.json`` from ``written.pt`` alone (no checkpoint needed),
+    e.g. to add the Inception FID on a CPU machine to a run trained on a GPU."""
+    from omegaconf import OmegaConf
+
+    from ..factory import make_dataset
+    from ..run import CONFIG
+
+    run_dir = Path(run_dir)
+    for need in (CONFIG, EVAL, WRITTEN):
+        if not (run_dir / need).is_file():
+            raise FileNotFoundError(f"{run_dir} holds no {need}: evaluate the run from its checkpoint first")
+    cfg = OmegaConf.load(run_dir / CONFIG)
+    out = json.loads((run_dir / EVAL).read_text())
+    written = torch.load(run_dir / WRITTEN, weights_only=True)
+    train_ds = make_dataset(cfg.data, "train")
+    extractors = make_extractors(train_ds, cache_dir(), inception=inception)
+    out["floor"] = floor(train_ds, extractors, features=real_features(train_ds, extractors, cache_dir()))
+    for name, w in written.items():
+        out[name] = evaluate_images(train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir())
+    out["extractors"] = sorted(extractors)
+    out["fid_stroke"] = out["end"]["all"]["fid_stroke"]
+    _write_json(run_dir, out)
+    return out
+
+
 def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, device: str = "cpu", per_class: int | None = None) -> dict:
     run_dir = Path(run_dir)
+    if trainer is None and not (run_dir / CHECKPOINT).is_file() and (run_dir / WRITTEN).is_file():
+        return rescore_written(run_dir, inception)
     trainer = trainer if trainer is not None else load_trainer(run_dir, device)
     per_class = per_class or int(trainer.cfg.eval.samples_per_class)
     from ..factory import make_dataset, make_writer_config
@@ -103,7 +137,5 @@ def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, dev
         out["fidelity_iou"] = out["fidelity_end"]["all"]["iou"]
     out["fid_stroke"] = out["end"]["all"]["fid_stroke"]
     torch.save(written, run_dir / WRITTEN)
-    tmp = run_dir / (EVAL + ".tmp")
-    tmp.write_text(json.dumps(out, indent=1, ensure_ascii=False))
-    tmp.replace(run_dir / EVAL)
+    _write_json(run_dir, out)
     return out

@@ -255,7 +255,7 @@ def load_or_train_stroke_features(
         "train_accuracy": round(extractor.accuracy(dataset.images, dataset.labels), 4),
         "test_accuracy": round(extractor.accuracy(test.images, test.labels), 4) if test is not None else None,
         "n_test": len(test.labels) if test is not None else 0,
-        "torch": torch.__version__,
+        "torch": str(torch.__version__),
     }
     cfg = {"n_classes": net.n_classes, "feature_dim": net.feature_dim, "width": net.width}
     state = {k: v.detach().cpu() for k, v in net.state_dict().items()}

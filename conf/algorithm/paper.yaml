@@ -3,6 +3,10 @@ name: paper
 batch_size: 64           # Table 1
 lr: 0.001                # Table 1, Adam for all networks
 adam_betas: [0.9, 0.999] # reading: Adam's defaults (the paper names no others)
+actor_lr: null           # per-network learning rates; null: `lr` (the paper uses one for all)
+critic_lr: null
+generator_lr: null
+discriminator_lr: null
 
 gan:
   pretrain_iterations: 2000  # p (Table 1)
@@ -21,6 +25,7 @@ actor_critic:
   discriminator_every: 1000  # every 1,000 iterations ...
   discriminator_steps: 5     # ... the discriminator trains 5 iterations of Eq. 7
   mix_lambda: 0.05           # lambda of Eq. 7 (Table 1)
+  logits_penalty: 0.0        # not in the paper: w * mean(actor logits^2), keeps the sigmoid off saturation
 
 exploration:
   type: ou                   # ou (section 3.5.2) or none
@@ -28,6 +33,7 @@ exploration:
   sigma: 0.2                 # Table 1
   dt: 1.0                    # reading: unit time step, as in the DDPG paper
   reset_every: 1000          # one process shared by the batch, reset every 1,000 iterations
+  shared: true               # the paper: one process for the whole batch; false: one per batch position
 
 stop:                        # the terminal threshold, Eq. 8-10
   tau_d: 0.03
