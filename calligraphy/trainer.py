@@ -146,14 +146,17 @@ class Trainer:
     def score(self, images: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
         return self.nets["discriminator"](images, labels)
 
-    def rollout(self, explore: bool) -> TensorDict:
+    def rollout(self, explore: bool, random_actions: bool = False) -> TensorDict:
         """One batch through the env: state, action (+ shared OU noise), the written image, the reward."""
         state, labels = self.states(self.batch)
         td = self.env.reset(TensorDict({"observation": state, "label": labels}, batch_size=[self.batch], device=self.device))
         with torch.no_grad():
-            self.modules["actor"](td)
-            if explore and self.noise is not None:
-                self.noise(td)
+            if random_actions:  # critic warm-up: uniform actions over the whole action box
+                td["action"] = torch.rand(self.batch, self.action_dim, generator=self.rng).to(self.device)
+            else:
+                self.modules["actor"](td)
+                if explore and self.noise is not None:
+                    self.noise(td)
         td = self.env.step(td)
         if self.cfg.algorithm.actor_critic.reward == "discriminator":
             td["next", "reward"] = self.score(td["next", "written"], labels)
@@ -175,11 +178,12 @@ class Trainer:
         """One actor-critic iteration; True when the terminal threshold says stop."""
         ac = self.cfg.algorithm.actor_critic
         t = self.ac_iteration + 1
-        td = self.rollout(explore=True)
+        warming = t <= ac.get("critic_warmup", 0)
+        td = self.rollout(explore=True, random_actions=warming)
         reward = td["next", "reward"]
-        if t % ac.actor_every == 0:
+        if t % ac.actor_every == 0 and not warming:
             self.step("actor", self.losses["actor"](td))
-        if t % ac.critic_every == 0:
+        if t % ac.critic_every == 0 or warming:
             out = self.losses["critic"](td)
             self.step("critic", out)
             self.last_critic_loss = float(out["loss_critic"].detach())
@@ -190,7 +194,7 @@ class Trainer:
         self.metrics["train/reward"] = score
         if self.noise is not None:
             self.metrics["train/ou_norm"] = float(self.noise.state.norm())
-        if math.isnan(self.last_critic_loss):
+        if math.isnan(self.last_critic_loss) or warming:  # the stop rule judges the actor-critic, not the warm-up
             return False
         stop = self.stop_rule.update(self.last_critic_loss, score)
         self.metrics["train/R_d"], self.metrics["train/R_s"] = self.stop_rule.r_d, self.stop_rule.r_s

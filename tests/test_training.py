@@ -84,25 +84,34 @@ def test_stop_rule_on_a_synthetic_loss_curve():
     assert not any(never.update(1.0 + (t % 2), -1.0) for t in range(500))  # oscillating losses never stop it
 
 
-def test_resume_continues_exactly(tmp_path):
-    overrides = ["algorithm.actor_critic.max_iterations=24", "algorithm.stop.min_iterations=1000"]
-    whole = Trainer(config(*overrides), tmp_path / "whole")
-    whole.run(progress=False)
-    # a run killed after its checkpoint at actor-critic iteration 10 ...
-    cut = config(*overrides, "run.checkpoint_every=10")
-    first = tmp_path / "killed"
-    partial = Trainer(cut, first)
-    partial.cfg.algorithm.actor_critic.max_iterations = 10
-    partial.run(progress=False)
-    (first / "config.yaml").write_text(__import__("omegaconf").OmegaConf.to_yaml(config(*overrides)))
-    # ... resumed from its folder
-    summary = train(config(f"resume={first}"), tmp_path / "unused")
+def test_resume_continues_exactly(tmp_path, monkeypatch):
+    overrides = ["algorithm.actor_critic.max_iterations=24", "algorithm.stop.min_iterations=1000", "run.checkpoint_every=10"]
+    train(config(*overrides), tmp_path / "whole")
+    # a run killed at actor-critic iteration 13, three iterations after its last checkpoint ...
+    original = Trainer._after_iteration
+
+    def dying(self, it, bar, last):
+        out = original(self, it, bar, last)
+        if self.phase == "actor_critic" and self.ac_iteration == 13:
+            raise KeyboardInterrupt
+        return out
+
+    monkeypatch.setattr(Trainer, "_after_iteration", dying)
+    killed = tmp_path / "killed"
+    with pytest.raises(KeyboardInterrupt):
+        train(config(*overrides), killed)
+    monkeypatch.undo()
+    assert torch.load(killed / CHECKPOINT, weights_only=False)["ac_iteration"] == 10
+    # ... resumed from its folder, ends exactly where the uninterrupted run did
+    summary = train(config(f"resume={killed}"), tmp_path / "unused")
     assert summary["resumed"] and summary["ac_iterations"] == 24
     assert not (tmp_path / "unused").exists()
-    state = torch.load(first / CHECKPOINT, weights_only=False)
-    for name, net in whole.nets.items():
-        for key, value in net.state_dict().items():
-            assert torch.equal(value, state["models"][name][key]), (name, key)
+    a = torch.load(tmp_path / "whole" / CHECKPOINT, weights_only=False)
+    b = torch.load(killed / CHECKPOINT, weights_only=False)
+    assert a["counts"] == b["counts"]
+    for name in a["models"]:
+        for key, value in a["models"][name].items():
+            assert torch.equal(value, b["models"][name][key]), (name, key)
 
 
 def test_resume_refuses_corrupt_or_foreign_checkpoints(tmp_path):

@@ -26,6 +26,7 @@ actor_critic:
   discriminator_steps: 5     # ... the discriminator trains 5 iterations of Eq. 7
   mix_lambda: 0.05           # lambda of Eq. 7 (Table 1)
   logits_penalty: 0.0        # not in the paper: w * mean(actor logits^2), keeps the sigmoid off saturation
+  critic_warmup: 0           # not in the paper: first N iterations train the critic alone on uniform random actions
 
 exploration:
   type: ou                   # ou (section 3.5.2) or none
