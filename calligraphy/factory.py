@@ -92,6 +92,16 @@ def make_losses(algo_cfg, modules: dict) -> dict:
     }
 
 
+def make_replay_buffer(algo_cfg, device: torch.device, batch_size: int):
+    """The critic's replay buffer (the paper names none: off by default)."""
+    rb = plain(algo_cfg).get("replay_buffer") or {}
+    if not rb.get("enabled", False):
+        return None
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(int(rb["size"]), device=device), batch_size=batch_size)
+
+
 def make_optimizers(algo_cfg, nets: dict) -> dict[str, torch.optim.Optimizer]:
     a = plain(algo_cfg)
     opt = {"lr": a["lr"], "betas": tuple(a["adam_betas"])}

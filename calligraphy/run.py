@@ -10,7 +10,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from .checkpoint import CHECKPOINT, CheckpointError, fingerprint, load_checkpoint
-from .logging import make_logger
+from .loggers import make_logger
 from .trainer import NonFiniteLossError, Trainer, structure_of
 
 CONFIG = "config.yaml"

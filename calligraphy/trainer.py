@@ -65,6 +65,7 @@ class Trainer:
         if ex.type not in ("ou", "none"):
             raise ValueError(f"unknown exploration {ex.type!r}; expected 'ou' or 'none'")
         self.stop_rule = TerminalThreshold(**factory.plain(a.stop))
+        self.replay = factory.make_replay_buffer(a, self.device, self.batch)
         self.real = self.train_ds.images.to(self.device)
         self.real_labels = self.train_ds.labels.to(self.device)
         self.rng = torch.Generator(device="cpu").manual_seed(cfg.seed)
@@ -183,8 +184,10 @@ class Trainer:
         reward = td["next", "reward"]
         if t % ac.actor_every == 0 and not warming:
             self.step("actor", self.losses["actor"](td))
+        if self.replay is not None:  # the critic learns from past (state, action, reward) too
+            self.replay.extend(td.select("observation", "label", "action", ("next", "reward")).detach())
         if t % ac.critic_every == 0 or warming:
-            out = self.losses["critic"](td)
+            out = self.losses["critic"](td if self.replay is None else self.replay.sample())
             self.step("critic", out)
             self.last_critic_loss = float(out["loss_critic"].detach())
         if ac.discriminator_every and t % ac.discriminator_every == 0:
@@ -296,6 +299,7 @@ class Trainer:
             "rng": rng,
             "history": self.history,
             "actor_at_start": self.actor_at_start,
+            "replay": None if self.replay is None else self.replay.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -311,6 +315,8 @@ class Trainer:
         self.stopped_by, self.last_critic_loss = state["stopped_by"], state["last_critic_loss"]
         self.counts, self.history = Counter(state["counts"]), list(state["history"])
         self.actor_at_start = state.get("actor_at_start")
+        if self.replay is not None and state.get("replay") is not None:
+            self.replay.load_state_dict(state["replay"])
         self.rng.set_state(state["rng"]["data"])
         torch.set_rng_state(state["rng"]["torch"])
         self.env._rng.set_state(state["rng"]["env"])

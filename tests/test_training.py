@@ -171,3 +171,15 @@ def test_hydra_names_bad_overrides():
     assert res.returncode != 0 and "no_such_experiment" in res.stderr
     res = run_train("+experiment=smoke", "algorithm.no_such_key=1")
     assert res.returncode != 0 and "no_such_key" in res.stderr
+
+
+def test_replay_buffer_option_feeds_the_critic_and_is_checkpointed(tmp_path):
+    trainer = Trainer(config("algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.size=200"), tmp_path)
+    summary = trainer.run(progress=False)
+    assert len(trainer.replay) == 200  # 30 iterations x 16 strokes, capped at the buffer size
+    assert summary["counts"]["critic"] == 15
+    state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
+    again = Trainer(config("algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.size=200"), tmp_path / "b")
+    again.load_state_dict(state)
+    assert len(again.replay) == 200
+    assert torch.equal(again.replay[:5]["action"], trainer.replay[:5]["action"])

@@ -42,3 +42,7 @@ stop:                        # the terminal threshold, Eq. 8-10
   lag: 100                   # compared with 100 iterations earlier
   window: 50                 # reading: means over the last 50 iterations on both sides (1: single values, as printed)
   min_iterations: 1000       # reading: not before the first discriminator refresh
+
+replay_buffer:               # the paper names none: the critic learns from the current batch alone
+  enabled: false
+  size: 10000                # (state, action, reward) triples; saved in the checkpoint
