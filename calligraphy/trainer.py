@@ -82,6 +82,15 @@ class Trainer:
         idx = torch.randint(len(self.real), (n,), generator=self.rng).to(self.device)
         return self.real[idx], self.real_labels[idx]
 
+    def real_of_class(self, labels: torch.Tensor) -> torch.Tensor:
+        """A random training image of each requested class."""
+        pick = torch.empty(len(labels), dtype=torch.long)
+        wanted, have = labels.cpu(), self.real_labels.cpu()
+        for k in wanted.unique():
+            pool, where = torch.nonzero(have == k).flatten(), wanted == k
+            pick[where] = pool[torch.randint(len(pool), (int(where.sum()),), generator=self.rng)]
+        return self.real[pick.to(self.device)]
+
     def sample_labels(self, n: int) -> torch.Tensor:
         # classes in the proportions of the training data, so every stroke type is trained
         return self.sample_real(n)[1]
@@ -267,7 +276,7 @@ class Trainer:
         from .show import grid_image, write_png
 
         labels = torch.arange(self.n_classes, device=self.device).repeat_interleave(per_class)
-        state = self.generate(labels) if self.cfg.algorithm.actor_critic.state != "dataset" else self.sample_real(len(labels))[0]
+        state = self.generate(labels) if self.cfg.algorithm.actor_critic.state != "dataset" else self.real_of_class(labels)
         rows = [state.round()]
         if self.phase != "gan":
             rows.append(self.write(self.policy(state, labels)))

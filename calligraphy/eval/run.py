@@ -42,15 +42,6 @@ def load_trainer(run_dir: Path, device: str = "cpu"):
     return trainer
 
 
-def _pick_of_class(labels: torch.Tensor, wanted: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-    """For each wanted label, the index of a random image of that class."""
-    out = torch.empty(len(wanted), dtype=torch.long)
-    for k in wanted.unique():
-        pool, where = torch.nonzero(labels == k).flatten(), wanted == k
-        out[where] = pool[torch.randint(len(pool), (int(where.sum()),), generator=gen)]
-    return out
-
-
 @torch.no_grad()
 def written_strokes(trainer, actor, per_class: int, seed: int = 1234):
     """The actor writing ``per_class`` strokes of each class from the method's own states."""
@@ -60,7 +51,7 @@ def written_strokes(trainer, actor, per_class: int, seed: int = 1234):
     for chunk in labels.split(1024):
         chunk = chunk.to(trainer.device)
         if trainer.cfg.algorithm.actor_critic.state == "dataset":
-            state = trainer.real[_pick_of_class(trainer.real_labels.cpu(), chunk.cpu(), gen).to(trainer.device)]
+            state = trainer.real_of_class(chunk)
         else:
             z = torch.randn(len(chunk), trainer.nets["generator"].noise_dim, generator=gen).to(trainer.device)
             state = trainer.nets["generator"](z, chunk)
