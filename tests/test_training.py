@@ -154,7 +154,7 @@ def run_train(*args, timeout=120):
     return subprocess.run([sys.executable, "train.py", *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
 
 
-def test_smoke_experiment_end_to_end(tmp_path):
+def test_smoke_experiment_end_to_end(tmp_path, capsys):
     res = run_train("+experiment=smoke", "run.progress=false", f"hydra.run.dir={tmp_path}/run")
     assert res.returncode == 0, res.stderr[-2000:]
     run = tmp_path / "run"
@@ -164,6 +164,19 @@ def test_smoke_experiment_end_to_end(tmp_path):
         assert (run / name).is_file(), name
     assert list((run / "images").glob("*.png"))
     assert (run / "logs" / "scalars" / "train" / "loss_actor.csv").is_file()
+    # the evaluation CLI on the run folder, and its rescoring from written.pt alone (no checkpoint)
+    from calligraphy.eval.__main__ import main as eval_main
+
+    eval_main([str(run), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    for part in ("end", "start", "floor", "fidelity_end", "fidelity_start", "fidelity_oracle"):
+        assert "all" in out[part], part
+    assert out["end"]["all"]["fid_stroke"] is not None and 0 <= out["fidelity_end"]["all"]["iou"] <= 1
+    (run / CHECKPOINT).unlink()
+    eval_main([str(run), "--json"])
+    again = json.loads(capsys.readouterr().out)
+    assert again["end"]["all"]["fid_stroke"] == pytest.approx(out["end"]["all"]["fid_stroke"])
+    assert again["fidelity_end"] == out["fidelity_end"]  # kept from the first evaluation
 
 
 def test_hydra_names_bad_overrides():
