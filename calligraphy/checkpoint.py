@@ -26,13 +26,14 @@ def fingerprint(structure: dict) -> str:
     return hashlib.sha256(json.dumps(structure, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def save_atomic(obj, path: str | Path) -> Path:
+def _write_atomic(path: str | Path, write) -> Path:
+    """Write through ``write(binary_file)`` to a temporary file beside ``path``, fsync, rename over it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
+            write(f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -41,6 +42,16 @@ def save_atomic(obj, path: str | Path) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def save_atomic(obj, path: str | Path) -> Path:
+    """``torch.save`` that leaves either the old file or the new one, never half of one."""
+    return _write_atomic(path, lambda f: torch.save(obj, f))
+
+
+def write_json_atomic(path: str | Path, obj) -> Path:
+    text = json.dumps(obj, indent=1, ensure_ascii=False).encode()
+    return _write_atomic(path, lambda f: f.write(text))
 
 
 def load_checkpoint(path: str | Path, expect_fingerprint: str | None = None, map_location="cpu") -> dict:

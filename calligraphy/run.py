@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
-import torch
 from omegaconf import DictConfig, OmegaConf
 
-from .checkpoint import CHECKPOINT, CheckpointError, fingerprint, load_checkpoint
+from .checkpoint import CHECKPOINT, CheckpointError, fingerprint, load_checkpoint, write_json_atomic
 from .loggers import make_logger
 from .trainer import NonFiniteLossError, Trainer, structure_of
 
@@ -62,14 +60,9 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             metrics = evaluate_run(run_dir, trainer=trainer, inception=cfg.eval.inception)
             summary["eval"] = {k: metrics[k] for k in ("fidelity_iou", "fid_stroke") if k in metrics}
         summary["total_wall_s"] = round(time.perf_counter() - start, 2)
-        save_atomic_json(run_dir / "summary.json", summary)
+        write_json_atomic(run_dir / "summary.json", summary)
         return summary
     finally:
         if logger is not None and hasattr(logger, "finish"):
             logger.finish()
 
-
-def save_atomic_json(path: Path, obj) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(obj, indent=1, ensure_ascii=False))
-    tmp.replace(path)

@@ -78,8 +78,11 @@ class Trainer:
         self.actor_at_start: dict | None = None  # the untrained actor, kept for the evaluation's "start"
 
     # ---- sampling ---------------------------------------------------------------------------
+    def _sample_index(self, n: int) -> torch.Tensor:
+        return torch.randint(len(self.real), (n,), generator=self.rng).to(self.device)
+
     def sample_real(self, n: int):
-        idx = torch.randint(len(self.real), (n,), generator=self.rng).to(self.device)
+        idx = self._sample_index(n)
         return self.real[idx], self.real_labels[idx]
 
     def real_of_class(self, labels: torch.Tensor) -> torch.Tensor:
@@ -93,7 +96,7 @@ class Trainer:
 
     def sample_labels(self, n: int) -> torch.Tensor:
         # classes in the proportions of the training data, so every stroke type is trained
-        return self.sample_real(n)[1]
+        return self.real_labels[self._sample_index(n)]
 
     def noise_batch(self, n: int) -> torch.Tensor:
         return torch.randn(n, self.nets["generator"].noise_dim, generator=self.rng).to(self.device)

@@ -15,7 +15,8 @@ from torch import nn
 
 from .inception import InceptionFeatures
 from .metrics import compare, compute_features
-from .stroke_features import _atomic_save, dataset_settings, load_or_train_stroke_features
+from ..checkpoint import save_atomic
+from .stroke_features import dataset_settings, load_or_train_stroke_features
 
 __all__ = ["evaluate_images", "make_extractors", "real_features"]
 
@@ -44,7 +45,7 @@ def real_features(dataset, extractors: Mapping[str, nn.Module], cache_dir: str |
             out[name] = torch.load(path, map_location="cpu", weights_only=True)
         else:
             out.update(compute_features(dataset.images, {name: ex}))
-            _atomic_save(out[name], path)
+            save_atomic(out[name], path)
     return out
 
 

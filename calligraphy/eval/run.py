@@ -15,7 +15,7 @@ from pathlib import Path
 
 import torch
 
-from ..checkpoint import CHECKPOINT, load_checkpoint
+from ..checkpoint import CHECKPOINT, load_checkpoint, save_atomic, write_json_atomic
 from .evaluate import evaluate_images, make_extractors, real_features
 from .fidelity import fidelity, oracle_fidelity
 from .floor import floor
@@ -69,12 +69,6 @@ def _actors(trainer):
     return actors
 
 
-def _write_json(run_dir: Path, out: dict) -> None:
-    tmp = run_dir / (EVAL + ".tmp")
-    tmp.write_text(json.dumps(out, indent=1, ensure_ascii=False))
-    tmp.replace(run_dir / EVAL)
-
-
 def rescore_written(run_dir: str | Path, inception: bool = True) -> dict:
     """Recompute the image metrics of ``eval.json`` from ``written.pt`` alone (no checkpoint needed),
     e.g. to add the Inception FID on a CPU machine to a run trained on a GPU."""
@@ -97,7 +91,7 @@ def rescore_written(run_dir: str | Path, inception: bool = True) -> dict:
         out[name] = evaluate_images(train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir())
     out["extractors"] = sorted(extractors)
     out["fid_stroke"] = out["end"]["all"]["fid_stroke"]
-    _write_json(run_dir, out)
+    write_json_atomic(run_dir / EVAL, out)
     return out
 
 
@@ -127,6 +121,6 @@ def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, dev
         out["fidelity_oracle"] = oracle_fidelity(test_ds, writer_cfg, str(trainer.device))
         out["fidelity_iou"] = out["fidelity_end"]["all"]["iou"]
     out["fid_stroke"] = out["end"]["all"]["fid_stroke"]
-    torch.save(written, run_dir / WRITTEN)
-    _write_json(run_dir, out)
+    save_atomic(written, run_dir / WRITTEN)
+    write_json_atomic(run_dir / EVAL, out)
     return out

@@ -19,7 +19,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -27,6 +26,8 @@ import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
+
+from ..checkpoint import save_atomic
 
 __all__ = [
     "StrokeClassifier",
@@ -197,20 +198,6 @@ def _held_out(dataset):
     return type(dataset)(classes=dataset.classes, split="test", **kwargs)
 
 
-def _atomic_save(obj, path: Path) -> None:
-    # a crash (or a second process) never leaves a half-written extractor under the final name
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def load_or_train_stroke_features(
     dataset,
     cache_dir: str | os.PathLike,
@@ -259,7 +246,8 @@ def load_or_train_stroke_features(
     }
     cfg = {"n_classes": net.n_classes, "feature_dim": net.feature_dim, "width": net.width}
     state = {k: v.detach().cpu() for k, v in net.state_dict().items()}
-    _atomic_save({"config": cfg, "state_dict": state, "meta": meta}, path)
+    # atomic: a crash (or a second process) never leaves a half-written extractor under the final name
+    save_atomic({"config": cfg, "state_dict": state, "meta": meta}, path)
     extractor.meta = dict(meta, path=str(path), loaded=False)
     extractor.cache_key = f"stroke-features/{key}"
     return extractor
