@@ -89,11 +89,11 @@ def bench_iterations(args) -> None:
     import statistics
     import tempfile
 
-    from .trainer import Trainer
+    from .methods import make_trainer
 
     device = torch.device(args.device)
     cfg = compose_config([f"device={args.device}", "logger=none", "run.progress=false", *args.overrides])
-    trainer = Trainer(cfg, tempfile.mkdtemp(prefix="bench-"))
+    trainer = make_trainer(cfg, tempfile.mkdtemp(prefix="bench-"))
     phases = {"gan": trainer.gan_iteration_step, "actor_critic": lambda: trainer.ac_iteration_step()}
     for phase, fn in phases.items():
         if phase == "actor_critic":

@@ -15,7 +15,7 @@ from envs.env import StrokeSource
 from losses import DeterministicPolicyGradientLoss, RewardRegressionLoss, WGANDiscriminatorLoss, WGANGeneratorLoss
 
 from .data import StrokeDataset, load_image_folder
-from .models import Actor, ActorWithLogits, Critic, Discriminator, Generator
+from .models import Actor, ActorWithLogits, CategoricalWaypointPolicy, Critic, Discriminator, Generator, PairedGenerator
 
 
 def plain(cfg) -> dict:
@@ -55,24 +55,48 @@ def make_writer_config(robot_cfg) -> WriterConfig:
 
 def make_env(cfg, dataset, device: torch.device, batch_size: int, seed: int) -> CalligraphyEnv:
     source = StrokeSource(dataset.images, dataset.labels, tuple(dataset.class_names))
-    return CalligraphyEnv(batch_size=batch_size, device=device, writer=RobotWriter(make_writer_config(cfg.robot), seed=seed), source=source, seed=seed)
+    reward = cfg.algorithm.actor_critic.reward
+    if reward not in REWARDS:
+        raise ValueError(f"unknown algorithm.actor_critic.reward {reward!r}; expected one of {sorted(REWARDS)}")
+    # the env computes image rewards itself; a discriminator's score is the learner's (it changes in training)
+    env_reward = reward if reward in ("cosine", "iou") else "cosine"
+    writer = RobotWriter(make_writer_config(cfg.robot), seed=seed)
+    return CalligraphyEnv(batch_size=batch_size, device=device, writer=writer, source=source, seed=seed, reward=env_reward)
 
 
-def make_networks(model_cfg, n_classes: int, action_dim: int, resolution: int) -> dict[str, torch.nn.Module]:
+REWARDS = ("cosine", "discriminator", "iou", "paired_discriminator")
+
+
+def _common(m: dict, n_classes: int) -> dict:
+    return {"n_classes": n_classes if m["conditional"] else 0, "embed_dim": m["embed_dim"], "slope": m["leaky_slope"]}
+
+
+def make_networks(model_cfg, n_classes: int, action_dim: int, resolution: int, paired: bool = False) -> dict[str, torch.nn.Module]:
     m = plain(model_cfg)
-    k = n_classes if m["conditional"] else 0
-    common = {"n_classes": k, "embed_dim": m["embed_dim"], "slope": m["leaky_slope"]}
+    common = _common(m, n_classes)
     generator = Generator(m["noise_dim"], tuple(m["generator_channels"]), resolution=resolution, **common)
-    discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, **common)
+    discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, paired=paired, **common)
     actor = Actor(discriminator.trunk, action_dim, m["actor_hidden"], train_trunk=m["actor_trains_trunk"], **common)
     critic = Critic(resolution * resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], **common)
     return {"generator": generator, "discriminator": discriminator, "actor": actor, "critic": critic}
 
 
-def as_modules(nets: dict) -> dict[str, TensorDictModule]:
+def make_chao_networks(model_cfg, chao_cfg, n_classes: int, n_waypoints: int, resolution: int) -> dict[str, torch.nn.Module]:
+    """Chao et al.'s baseline: a WGAN discriminator (real vs written) and the categorical policy."""
+    m, c = plain(model_cfg), plain(chao_cfg)
+    common = _common(m, n_classes)
+    discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, **common)
+    policy = CategoricalWaypointPolicy(
+        resolution, n_waypoints, tuple(c["bins"]), tuple(m["discriminator_channels"]), m["actor_hidden"], **common
+    )
+    return {"discriminator": discriminator, "actor": policy}
+
+
+def as_modules(nets: dict, paired: bool = False) -> dict[str, TensorDictModule]:
     """TensorDict views of the networks, with the keys the losses and the env use."""
+    generator = PairedGenerator(nets["generator"]) if paired else nets["generator"]
     return {
-        "generator": TensorDictModule(nets["generator"], in_keys=["noise", "label"], out_keys=["generated"]),
+        "generator": TensorDictModule(generator, in_keys=["noise", "label"], out_keys=["generated"]),
         "discriminator": TensorDictModule(nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]),
         "actor": TensorDictModule(ActorWithLogits(nets["actor"]), in_keys=["observation", "label"], out_keys=["action", "action_logits"]),
         "critic": TensorDictModule(nets["critic"], in_keys=["observation", "action", "label"], out_keys=["state_action_value"]),

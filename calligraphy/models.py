@@ -48,9 +48,11 @@ class Generator(nn.Module):
 class ConvTrunk(nn.Module):
     """The discriminator's two convolution layers, shared with the actor (section 3.3)."""
 
-    def __init__(self, channels=(32, 64), slope=0.2, resolution=32):
+    def __init__(self, channels=(32, 64), slope=0.2, resolution=32, in_channels=1):
         super().__init__()
-        self.conv1 = nn.Conv2d(1, channels[0], 4, stride=2, padding=1)
+        # in_channels 2: a pair (state image, candidate image), for the conditional reward
+        self.in_channels = in_channels
+        self.conv1 = nn.Conv2d(in_channels, channels[0], 4, stride=2, padding=1)
         self.conv2 = nn.Conv2d(channels[0], channels[1], 4, stride=2, padding=1)
         self.act = nn.LeakyReLU(slope)
         self.out_features = channels[1] * (resolution // 4) ** 2
@@ -60,9 +62,13 @@ class ConvTrunk(nn.Module):
 
 
 class Discriminator(nn.Module):
-    def __init__(self, channels=(32, 64), hidden=256, n_classes=6, embed_dim=16, slope=0.2, resolution=32):
+    """D(x) of the paper; with ``paired=True``, D(s, x) judges a pair stacked as two channels
+    (state image, written image), real pairs being (x, x) (the ``conditional_reward`` experiment)."""
+
+    def __init__(self, channels=(32, 64), hidden=256, n_classes=6, embed_dim=16, slope=0.2, resolution=32, paired=False):
         super().__init__()
-        self.trunk = ConvTrunk(channels, slope, resolution)
+        self.paired = paired
+        self.trunk = ConvTrunk(channels, slope, resolution, in_channels=2 if paired else 1)
         self.embed = _embedding(n_classes, embed_dim)
         in_dim = self.trunk.out_features + (embed_dim if self.embed is not None else 0)
         self.fc1 = nn.Linear(in_dim, hidden)
@@ -90,6 +96,8 @@ class Actor(nn.Module):
         self.act = nn.LeakyReLU(slope)
 
     def logits(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        if self.trunk.in_channels == 2:  # a paired discriminator's trunk: show it the state as the pair (s, s)
+            image = torch.cat([image, image], dim=1)
         h = self.trunk(image)
         if not self.train_trunk:
             h = h.detach()
@@ -98,6 +106,77 @@ class Actor(nn.Module):
 
     def forward(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
         return torch.sigmoid(self.logits(image, label))
+
+
+def pair(state: torch.Tensor, image: torch.Tensor) -> torch.Tensor:
+    """(N, 1, H, W) x 2 -> (N, 2, H, W): the input of a paired discriminator."""
+    return torch.cat([state, image], dim=1)
+
+
+class PairedGenerator(nn.Module):
+    """G(z) as the pair (G(z), G(z)), so the generator's loss asks the paired D to call it real."""
+
+    def __init__(self, generator: Generator):
+        super().__init__()
+        self.generator = generator
+
+    def forward(self, noise: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        g = self.generator(noise, label)
+        return pair(g, g)
+
+
+class CategoricalWaypointPolicy(nn.Module):
+    """Chao et al.'s policy (section 4.4): the stroke image -> a categorical distribution per waypoint
+    coordinate.  Each waypoint has ``sum(bins)`` outputs (400 + 400 + 4 = 804 by default, the paper's
+    count; the split is a reading).  ``forward`` is the greedy policy (each coordinate's most likely
+    bin, at the bin's centre in [0, 1]), so evaluation and write.py treat it like the paper's actor;
+    ``logits`` feeds the policy-gradient loss and sampling."""
+
+    def __init__(self, resolution=32, n_waypoints=6, bins=(400, 400, 4), channels=(32, 64), hidden=256, n_classes=6, embed_dim=16, slope=0.2):
+        super().__init__()
+        self.n_waypoints, self.bins = n_waypoints, tuple(int(b) for b in bins)
+        self.trunk = ConvTrunk(channels, slope, resolution)  # its own: Chao's D is trained on written images only
+        self.embed = _embedding(n_classes, embed_dim)
+        in_dim = self.trunk.out_features + (embed_dim if self.embed is not None else 0)
+        self.fc1 = nn.Linear(in_dim, hidden)
+        self.fc2 = nn.Linear(hidden, n_waypoints * sum(self.bins))
+        self.act = nn.LeakyReLU(slope)
+
+    @property
+    def outputs_per_waypoint(self) -> int:
+        return sum(self.bins)
+
+    @property
+    def coordinate_bins(self) -> list[int]:
+        """Bins of each of the 3i action coordinates, in action order (x1, y1, z1, x2, ...)."""
+        return list(self.bins) * self.n_waypoints
+
+    def logits(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        h = _with_label(self.trunk(image), label, self.embed)
+        return self.fc2(self.act(self.fc1(h)))  # (N, i * 804), coordinate after coordinate
+
+    def split(self, logits: torch.Tensor) -> list[torch.Tensor]:
+        return list(logits.split(self.coordinate_bins, dim=-1))
+
+    def to_action(self, index: torch.Tensor) -> torch.Tensor:
+        """Bin indices (N, 3i) -> action numbers in [0, 1] at the bins' centres."""
+        n = torch.tensor(self.coordinate_bins, device=index.device, dtype=torch.float32)
+        return (index.float() + 0.5) / n
+
+    def forward(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        index = torch.stack([c.argmax(-1) for c in self.split(self.logits(image, label))], dim=-1)
+        return self.to_action(index)
+
+
+class PolicyLogits(nn.Module):
+    """The categorical policy's logits as a module of its own (what the policy-gradient loss calls)."""
+
+    def __init__(self, policy: CategoricalWaypointPolicy):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        return self.policy.logits(image, label)
 
 
 class ActorWithLogits(nn.Module):

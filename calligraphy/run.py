@@ -9,7 +9,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from .checkpoint import CHECKPOINT, CheckpointError, fingerprint, load_checkpoint, write_json_atomic
 from .loggers import make_logger
-from .trainer import NonFiniteLossError, Trainer, structure_of
+from .methods import make_trainer
+from .trainer import NonFiniteLossError, structure_of
 
 CONFIG = "config.yaml"
 
@@ -45,7 +46,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
         (run_dir / CONFIG).write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
     logger = make_logger(cfg.logger, run_dir, resolved, name=f"{cfg.experiment}-seed{cfg.seed}")
     try:
-        trainer = Trainer(cfg, run_dir, logger=logger)
+        trainer = make_trainer(cfg, run_dir, logger=logger)
         if state is not None:
             trainer.load_state_dict(state)
         start = time.perf_counter()

@@ -18,6 +18,7 @@ from tensordict import TensorDict
 from . import factory
 from .checkpoint import CHECKPOINT, fingerprint, save_atomic
 from .exploration import SharedOUNoise
+from .models import pair
 from .stopping import TerminalThreshold
 
 
@@ -34,6 +35,7 @@ def structure_of(cfg) -> dict:
         "resolution": c["robot"]["resolution"],
         "n_waypoints": c["robot"]["n_waypoints"],
         "method": c["algorithm"]["name"],
+        "reward": c["algorithm"]["actor_critic"]["reward"],  # a paired reward changes D's input
     }
 
 
@@ -49,10 +51,7 @@ class Trainer:
         self.batch = int(a.batch_size)
         self.env = factory.make_env(cfg, self.train_ds, self.device, self.batch, cfg.seed)
         self.action_dim = self.env.writer.config.action_size
-        self.nets = {k: v.to(self.device) for k, v in factory.make_networks(cfg.model, self.n_classes, self.action_dim, cfg.robot.resolution).items()}
-        self.modules = factory.as_modules(self.nets)
-        self.losses = factory.make_losses(a, self.modules)
-        self.opt = factory.make_optimizers(a, self.nets)
+        self.build_networks()
         ex = a.exploration
         self.noise = (
             SharedOUNoise(
@@ -76,6 +75,28 @@ class Trainer:
         self.metrics: dict[str, float] = {}
         self.history: list[dict] = []  # (phase, iteration, metrics) at every log point
         self.actor_at_start: dict | None = None  # the untrained actor, kept for the evaluation's "start"
+
+    def build_networks(self) -> None:
+        a = self.cfg.algorithm
+        nets = factory.make_networks(self.cfg.model, self.n_classes, self.action_dim, self.cfg.robot.resolution, paired=self.paired)
+        self.nets = {k: v.to(self.device) for k, v in nets.items()}
+        self.modules = factory.as_modules(self.nets, paired=self.paired)
+        self.losses = factory.make_losses(a, self.modules)
+        self.opt = factory.make_optimizers(a, self.nets)
+
+    @property
+    def paired(self) -> bool:
+        """The conditional reward: D judges the pair (state, written), real pairs being (x, x)."""
+        return self.cfg.algorithm.actor_critic.reward == "paired_discriminator"
+
+    @property
+    def uses_discriminator(self) -> bool:
+        return self.cfg.algorithm.actor_critic.reward in ("discriminator", "paired_discriminator")
+
+    @property
+    def needs_gan(self) -> bool:
+        """GAN pre-training only where its parts are used: G for the states, D for the reward."""
+        return self.cfg.algorithm.actor_critic.state == "generator" or self.uses_discriminator
 
     # ---- sampling ---------------------------------------------------------------------------
     def _sample_index(self, n: int) -> torch.Tensor:
@@ -142,11 +163,29 @@ class Trainer:
             self.metrics[f"train/{name}_{k}" if not k.startswith("loss_") else f"train/{k}"] = float(v.detach())
 
     # ---- Algorithm 1, lines 2-10 ---------------------------------------------------------------
+    def fakes(self, labels: torch.Tensor) -> torch.Tensor:
+        """The discriminator's "generated" side: G(z), or for the paired D the pairs (G(z), G(z)) and,
+        for a fraction of the batch, mismatched real pairs (x, x') as in GAN-CLS (Reed et al. 2016), so D
+        learns that the written image must match the state, not only look like a stroke."""
+        g = self.generate(labels)
+        if not self.paired:
+            return g
+        fakes = pair(g, g)
+        k = int(round(self.cfg.algorithm.gan.get("mismatch_fraction", 0.5) * len(labels)))
+        if k:
+            state = self.real_of_class(labels[:k])
+            other, _ = self.sample_real(k)
+            fakes[:k] = pair(state, other)
+        return fakes
+
+    def real_pairs(self, real: torch.Tensor) -> torch.Tensor:
+        return pair(real, real) if self.paired else real
+
     def gan_iteration_step(self) -> None:
         g = self.cfg.algorithm.gan
         for _ in range(g.d_steps):
             real, labels = self.sample_real(self.batch)
-            td = TensorDict({"real": real, "generated": self.generate(labels), "label": labels}, batch_size=[self.batch])
+            td = TensorDict({"real": self.real_pairs(real), "generated": self.fakes(labels), "label": labels}, batch_size=[self.batch])
             self.step("discriminator", self.losses["discriminator"](td))
         for _ in range(g.g_steps):
             labels = self.sample_labels(self.batch)
@@ -171,8 +210,9 @@ class Trainer:
                 if explore and self.noise is not None:
                     self.noise(td)
         td = self.env.step(td)
-        if self.cfg.algorithm.actor_critic.reward == "discriminator":
-            td["next", "reward"] = self.score(td["next", "written"], labels)
+        if self.uses_discriminator:
+            written = td["next", "written"]
+            td["next", "reward"] = self.score(pair(state, written) if self.paired else written, labels)
         return td
 
     def refresh_discriminator(self) -> None:
@@ -180,9 +220,12 @@ class Trainer:
         ac = self.cfg.algorithm.actor_critic
         for _ in range(ac.discriminator_steps):
             real, labels = self.sample_real(self.batch)
-            written = self.write(self.policy(self.generate(labels), labels))
+            state = self.generate(labels)
+            written = self.write(self.policy(state, labels))
+            if self.paired:
+                written = pair(state, written)
             td = TensorDict(
-                {"real": real, "generated": self.generate(labels), "written": written, "label": labels}, batch_size=[self.batch]
+                {"real": self.real_pairs(real), "generated": self.fakes(labels), "written": written, "label": labels}, batch_size=[self.batch]
             )
             self.step("discriminator", self.losses["discriminator_mixed"](td))
         self.counts["discriminator_refreshes"] += 1
@@ -202,7 +245,7 @@ class Trainer:
             out = self.losses["critic"](td if self.replay is None else self.replay.sample())
             self.step("critic", out)
             self.last_critic_loss = float(out["loss_critic"].detach())
-        if ac.discriminator_every and t % ac.discriminator_every == 0:
+        if ac.discriminator_every and t % ac.discriminator_every == 0 and self.uses_discriminator:
             self.refresh_discriminator()
         self.ac_iteration = t
         score = float(reward.mean())
@@ -220,7 +263,7 @@ class Trainer:
         from tqdm.auto import tqdm
 
         a = self.cfg.algorithm
-        p, cap = int(a.gan.pretrain_iterations), int(a.actor_critic.max_iterations)
+        p, cap = int(a.gan.pretrain_iterations) if self.needs_gan else 0, int(a.actor_critic.max_iterations)
         bar = tqdm(total=p + cap, initial=self.gan_iteration + self.ac_iteration, disable=not progress, dynamic_ncols=True)
         start, last = time.perf_counter(), time.perf_counter()
         try:

@@ -6,6 +6,7 @@ defaults:
   - algorithm: paper
   - logger: csv
   - _self_
+  - budget: paper        # paper | smoke: iteration counts and sizes; after _self_ so a budget wins over the defaults here
 
 experiment: paper        # the name of the experiment; experiment/*.yaml set it
 seed: 0                  # training seed (networks, noise, sampling); data.seed fixes the data split
@@ -28,11 +29,12 @@ hydra:
     dir: runs/${experiment}/${hydra.job.override_dirname}/${now:%Y-%m-%d_%H-%M-%S}  # the folder names its overrides
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+    subdir: ${hydra.job.num}_${experiment}_${hydra.job.override_dirname}  # e.g. 3_ablation_nonoise_seed=0
+  searchpath: [pkg://sweeps]  # sweeps/sweep/*.yaml: python train.py +sweep=table2 (README: Sweeps and launchers)
   job:
     chdir: false
     config:
       override_dirname:
         kv_sep: "="
         item_sep: ","
-        exclude_keys: [experiment, resume, device, run.progress]
+        exclude_keys: [experiment, sweep, resume, device, run.progress]

@@ -2,6 +2,7 @@
 
 from .actor import DeterministicPolicyGradientLoss
 from .critic import RewardRegressionLoss
+from .policy_gradient import PolicyGradientLoss
 from .wgan import WGANDiscriminatorLoss, WGANGeneratorLoss
 
-__all__ = ["DeterministicPolicyGradientLoss", "RewardRegressionLoss", "WGANDiscriminatorLoss", "WGANGeneratorLoss"]
+__all__ = ["DeterministicPolicyGradientLoss", "PolicyGradientLoss", "RewardRegressionLoss", "WGANDiscriminatorLoss", "WGANGeneratorLoss"]

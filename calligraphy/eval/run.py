@@ -32,12 +32,13 @@ def load_trainer(run_dir: Path, device: str = "cpu"):
     from omegaconf import OmegaConf
 
     from ..run import CONFIG
-    from ..trainer import Trainer, fingerprint, structure_of
+    from ..methods import make_trainer
+    from ..trainer import fingerprint, structure_of
 
     cfg = OmegaConf.load(run_dir / CONFIG)
     cfg.device = device
     state = load_checkpoint(run_dir / CHECKPOINT, expect_fingerprint=fingerprint(structure_of(cfg)))
-    trainer = Trainer(cfg, run_dir)
+    trainer = make_trainer(cfg, run_dir)
     trainer.load_state_dict(state)
     return trainer
 
@@ -69,7 +70,7 @@ def _actors(trainer):
     return actors
 
 
-def rescore_written(run_dir: str | Path, inception: bool = True) -> dict:
+def rescore_written(run_dir: str | Path, inception: bool = True, device: str = "cpu") -> dict:
     """Recompute the image metrics of ``eval.json`` from ``written.pt`` alone (no checkpoint needed),
     e.g. to add the Inception FID on a CPU machine to a run trained on a GPU."""
     from omegaconf import OmegaConf
@@ -85,7 +86,7 @@ def rescore_written(run_dir: str | Path, inception: bool = True) -> dict:
     out = json.loads((run_dir / EVAL).read_text())
     written = torch.load(run_dir / WRITTEN, weights_only=True)
     train_ds = make_dataset(cfg.data, "train")
-    extractors = make_extractors(train_ds, cache_dir(), inception=inception)
+    extractors = {k: v.to(device) for k, v in make_extractors(train_ds, cache_dir(), inception=inception).items()}
     out["floor"] = floor(train_ds, extractors, features=real_features(train_ds, extractors, cache_dir()))
     for name, w in written.items():
         out[name] = evaluate_images(train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir())
@@ -98,13 +99,14 @@ def rescore_written(run_dir: str | Path, inception: bool = True) -> dict:
 def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, device: str = "cpu", per_class: int | None = None) -> dict:
     run_dir = Path(run_dir)
     if trainer is None and not (run_dir / CHECKPOINT).is_file() and (run_dir / WRITTEN).is_file():
-        return rescore_written(run_dir, inception)
+        return rescore_written(run_dir, inception, device)
     trainer = trainer if trainer is not None else load_trainer(run_dir, device)
     per_class = per_class or int(trainer.cfg.eval.samples_per_class)
     from ..factory import make_dataset, make_writer_config
 
     train_ds, test_ds = trainer.train_ds, make_dataset(trainer.cfg.data, "test")
-    extractors = make_extractors(train_ds, cache_dir(), inception=inception)
+    # the feature nets run where the run does (Inception over ~10k images is minutes on a CPU)
+    extractors = {k: v.to(trainer.device) for k, v in make_extractors(train_ds, cache_dir(), inception=inception).items()}
     feats = real_features(train_ds, extractors, cache_dir())
     writer_cfg = make_writer_config(trainer.cfg.robot)
     out = {"run_dir": str(run_dir), "samples_per_class": per_class, "extractors": sorted(extractors)}

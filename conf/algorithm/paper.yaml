@@ -15,11 +15,13 @@ gan:
   lipschitz: gradient_penalty  # reading: the paper uses WGAN losses but names no constraint; or weight_clipping
   penalty_weight: 10.0
   clip_value: 0.01           # for weight_clipping
+  mismatch_fraction: 0.5     # paired reward only: share of D's fakes that are mismatched real pairs (x, x')
 
 actor_critic:
   max_iterations: 5000       # safety cap on top of the terminal threshold
   state: generator           # state = G(z) (Algorithm 1, line 12); dataset: a data set image
-  reward: discriminator      # y = D(x^) (Eq. 5); cosine: Eq. 11 between state and written image
+  reward: discriminator      # y = D(x^) (Eq. 5); cosine: Eq. 11 between state and written image; iou;
+                             # paired_discriminator: D(state, x^) (the conditional_reward experiment)
   actor_every: 1             # the actor every iteration ...
   critic_every: 2            # ... the critic every second (Algorithm 1, line 17)
   discriminator_every: 1000  # every 1,000 iterations ...

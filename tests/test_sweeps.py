@@ -1,0 +1,111 @@
+"""Sweeps (sweeps/sweep/*.yaml) and launchers: what each sweep expands to, and real multiruns under
+joblib, submitit_local and the basic launcher (every experiment at the smoke budget)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from hydra import compose, initialize_config_dir
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+
+from calligraphy.checkpoint import CHECKPOINT
+
+ROOT = Path(__file__).resolve().parents[1]
+# the cheapest runs: no evaluation, no images, no logger, no progress bar, the CPU
+FAST = ["run.progress=false", "eval.at_end=false", "run.images_every=0", "logger=none", "device=cpu"]
+# every experiment the project ships; a missing or an unlisted conf/experiment/*.yaml fails the glob test
+EXPERIMENTS = {"paper", "smoke", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward"}
+SWEEPS = {
+    "table2": ({"paper", "ablation_nonoise", "ablation_cosine_ddpg"}, {0, 1, 2}),
+    "table3": ({"paper", "baseline_chao_gan"}, {0, 1, 2}),
+    "fidelity": ({"paper", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward"}, {0, 1, 2}),
+    "smoke": ({"smoke"}, {0, 1}),
+}
+
+
+def multirun(*args, timeout=240):
+    # one torch thread per run: on a shared 2-core machine, parallel runs with a thread pool each
+    # oversubscribe it (a smoke run goes from ~2 s to ~30 s)
+    path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+    env = {**os.environ, "PYTHONPATH": path, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    res = subprocess.run([sys.executable, "train.py", *args, *FAST], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return res
+
+
+def run_folders(sweep_dir):
+    """The job folders of a multirun: {job number: folder}, each checked to hold a finished run."""
+    folders = {}
+    for d in sorted(Path(sweep_dir).iterdir()):
+        if not d.is_dir() or d.name.startswith("."):
+            continue
+        for name in ("config.yaml", CHECKPOINT, "summary.json"):
+            assert (d / name).is_file(), f"{d.name} has no {name}"
+        summary = json.loads((d / "summary.json").read_text())
+        assert Path(summary["run_dir"]).resolve() == d.resolve()  # the run wrote where Hydra put its job
+        assert summary["ac_iterations"] > 0
+        folders[int(d.name.split("_", 1)[0])] = d
+    return folders
+
+
+def experiment_and_seed(folder):
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    return cfg["experiment"], cfg["seed"]
+
+
+def expand(sweep):
+    """The jobs a sweep launches, each as its overrides, the way Hydra's BasicSweeper makes them
+    (its params, then the command line, through split_arguments), and each job's composed config."""
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=[f"+sweep={sweep}"], return_hydra_config=True)
+        assert cfg.hydra.mode.name == "MULTIRUN"  # a sweep without -m still sweeps
+        assert cfg.hydra.sweeper._target_.endswith("BasicSweeper")
+        params = [f"{k}={v}" for k, v in cfg.hydra.sweeper.params.items()] + [f"+sweep={sweep}"]
+        (batch,) = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(params), max_batch_size=None)
+        jobs = [compose("config", overrides=job) for job in batch]
+    return batch, jobs
+
+
+@pytest.mark.parametrize("sweep", sorted(SWEEPS))
+def test_sweep_expands_to_its_jobs(sweep):
+    experiments, seeds = SWEEPS[sweep]
+    batch, jobs = expand(sweep)
+    assert len(batch) == len(experiments) * len(seeds)  # table2: 9, table3: 6, fidelity: 15, smoke: 2
+    got = [(job.experiment, job.seed) for job in jobs]
+    assert sorted(got) == sorted((e, s) for e in experiments for s in seeds)
+    for job in jobs:  # each job composes its experiment's file (an unknown name fails in compose)
+        assert job.experiment in EXPERIMENTS
+
+
+def test_joblib_runs_the_smoke_sweep(tmp_path):
+    multirun("+sweep=smoke", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={tmp_path}")
+    folders = run_folders(tmp_path)
+    assert sorted(folders) == [0, 1]
+    assert {experiment_and_seed(d) for d in folders.values()} == {("smoke", 0), ("smoke", 1)}
+    assert all(d.name.startswith(f"{n}_smoke_") for n, d in folders.items())  # the folder names the experiment
+    assert (tmp_path / "multirun.yaml").is_file()
+
+
+def test_submitit_local_runs_the_smoke_sweep(tmp_path):
+    multirun(
+        "+sweep=smoke", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
+        "hydra.launcher.cpus_per_task=1", f"hydra.sweep.dir={tmp_path}",
+    )
+    folders = run_folders(tmp_path)  # the run folders sit next to submitit's own .submitit/
+    assert sorted(folders) == [0, 1]
+    assert {experiment_and_seed(d) for d in folders.values()} == {("smoke", 0), ("smoke", 1)}
+    assert list((tmp_path / ".submitit").glob("*/*_log.out"))  # the jobs ran through submitit
+
+
+def test_every_experiment_runs_at_the_smoke_budget(tmp_path):
+    shipped = {p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")}
+    assert shipped == EXPERIMENTS, f"missing: {sorted(EXPERIMENTS - shipped)}, unlisted: {sorted(shipped - EXPERIMENTS)}"
+    multirun("-m", "+experiment=glob(*)", "budget=smoke", f"hydra.sweep.dir={tmp_path}")
+    folders = run_folders(tmp_path)
+    assert sorted(folders) == list(range(len(shipped)))
+    assert {experiment_and_seed(d)[0] for d in folders.values()} == shipped
