@@ -40,7 +40,7 @@ from .checkpoint import CHECKPOINT, CheckpointError
 from .data import STROKE_TYPES, resolve_classes
 # the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
 # given here is treated exactly as the same PNG in a user data folder
-from .data.folder import _PREPROCESS_NORMALISATION, IMAGE_SUFFIXES
+from .data.folder import IMAGE_SUFFIXES, PREPROCESS_NORMALISATION
 from .show import grid_image
 
 __all__ = ["OUTPUTS", "PROFILES", "Trajectory", "WriteError", "joint_trajectory", "preview_size", "read_stroke_image", "write_stroke"]
@@ -105,7 +105,7 @@ def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert=
     if ink.all():
         raise WriteError(f"{where} is ink everywhere after binarisation (no paper: empty image; wrong invert?)")
     norm = data_cfg["normalisation"]
-    target = preprocess_image(gray, size=resolution, normalisation=_PREPROCESS_NORMALISATION[norm], margin=data_cfg["margin"], ink_is_dark=ink_dark)
+    target = preprocess_image(gray, size=resolution, normalisation=PREPROCESS_NORMALISATION[norm], margin=data_cfg["margin"], ink_is_dark=ink_dark)
     if not target.any():
         raise WriteError(f"{where}: the ink is too small to survive the resize to {resolution}x{resolution} (empty image)")
     if target.all():

@@ -16,12 +16,12 @@ import torch
 
 from .records import STROKE_TYPES, resolve_classes
 
-__all__ = ["IMAGE_SUFFIXES", "ImageFolderStrokes", "load_image_folder"]
+__all__ = ["IMAGE_SUFFIXES", "PREPROCESS_NORMALISATION", "ImageFolderStrokes", "load_image_folder"]
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".pbm", ".ppm")
 # The data set's names for the frame -> preprocess_image's: a user image has no character box,
 # so char_box keeps the image's own frame.
-_PREPROCESS_NORMALISATION = {"crop": "crop", "char_box": "none", "none": "none"}
+PREPROCESS_NORMALISATION = {"crop": "crop", "char_box": "none", "none": "none"}
 
 
 def _visible(path: Path) -> bool:
@@ -42,7 +42,7 @@ class ImageFolderStrokes(torch.utils.data.Dataset):
     ):
         from envs.preprocess import preprocess_image  # the camera's own code; imported late, envs is heavier
 
-        if normalisation not in _PREPROCESS_NORMALISATION:
+        if normalisation not in PREPROCESS_NORMALISATION:
             raise ValueError(f"unknown normalisation {normalisation!r}; expected 'crop' or 'char_box'")
         root = Path(root)
         if not root.exists():
@@ -83,7 +83,7 @@ class ImageFolderStrokes(torch.utils.data.Dataset):
                     raise ValueError(f"not a readable image: {path} (expected one of {', '.join(IMAGE_SUFFIXES)})")
                 try:
                     img = preprocess_image(
-                        gray, size=self.resolution, normalisation=_PREPROCESS_NORMALISATION[normalisation], margin=margin
+                        gray, size=self.resolution, normalisation=PREPROCESS_NORMALISATION[normalisation], margin=margin
                     )
                 except ValueError as err:
                     raise ValueError(f"{path}: {err}") from None
