@@ -261,3 +261,31 @@ def test_fidelity_oracle_and_constant_policy(test_ds):
     backwards = table.reshape(len(table), -1, 3).flip(1).reshape(len(table), -1)
     rev = ev.fidelity_from_actions(backwards, test_ds, cfg)
     assert rev["all"]["waypoint_dist_reversed_min"] == 0 and rev["all"]["waypoint_dist"] > 0
+
+
+def test_add_inception_keeps_the_other_numbers(tmp_path, monkeypatch):
+    """`python -m calligraphy.eval RUN --add-inception`: Inception keys join eval.json from written.pt;
+    the stroke-feature numbers already there are not touched."""
+    import json
+
+    from omegaconf import OmegaConf
+
+    from calligraphy.bench import compose_config
+    from calligraphy.eval.run import add_inception
+
+    monkeypatch.setenv("CALLIGRAPHY_CACHE", str(tmp_path / "cache"))
+    cfg = compose_config(["data.classes=[j,k]", "data.max_per_class=10"])
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    before = {"end": {"j": {"name": "横", "fid_stroke": 1.5}, "all": {"fid_stroke": 2.5}}, "fidelity_iou": 0.3}
+    (run / "eval.json").write_text(json.dumps(before))
+    gen = torch.Generator().manual_seed(0)
+    labels = torch.tensor([0] * 4 + [1] * 4)
+    torch.save({"end": {"images": (torch.rand(8, 1, 32, 32, generator=gen) > 0.8).to(torch.uint8), "labels": labels}}, run / "written.pt")
+    out = add_inception(run)
+    again = json.loads((run / "eval.json").read_text())
+    assert again == out
+    assert again["end"]["j"]["fid_stroke"] == 1.5 and again["end"]["all"]["fid_stroke"] == 2.5 and again["fidelity_iou"] == 0.3
+    assert again["end"]["all"]["fid_inception"] > 0 and "kid_inception_mean" in again["end"]["k"]
+    assert "fid_inception" in again["floor"]["all"] and "inception" in again["extractors"]

@@ -5,18 +5,22 @@ from __future__ import annotations
 import argparse
 import json
 
-from .run import evaluate_run
+from .run import add_inception, evaluate_run
 
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval", description=__doc__)
     p.add_argument("run_dir")
     p.add_argument("--inception", action="store_true", help="add the TF-FID Inception-v3 FID (slow on a CPU)")
+    p.add_argument("--add-inception", action="store_true", help="only add the Inception FID/KID to eval.json, from written.pt")
     p.add_argument("--device", default="cpu")
     p.add_argument("--samples-per-class", type=int, default=None)
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
-    out = evaluate_run(a.run_dir, inception=a.inception, device=a.device, per_class=a.samples_per_class)
+    if a.add_inception:
+        out = add_inception(a.run_dir, device=a.device)
+    else:
+        out = evaluate_run(a.run_dir, inception=a.inception, device=a.device, per_class=a.samples_per_class)
     if a.json:
         print(json.dumps(out, ensure_ascii=False))
         return

@@ -96,6 +96,36 @@ def rescore_written(run_dir: str | Path, inception: bool = True, device: str = "
     return out
 
 
+def add_inception(run_dir: str | Path, device: str = "cpu") -> dict:
+    """Add the Inception-v3 FID/KID to ``eval.json`` from ``written.pt``, leaving every other number
+    as it was: a run evaluated on a CPU (where Inception is slow) gets its Inception column on a GPU,
+    or the reverse, without its stroke-feature numbers moving by a float's rounding."""
+    from omegaconf import OmegaConf
+
+    from ..factory import make_dataset
+    from ..run import CONFIG
+    from .inception import InceptionFeatures
+
+    run_dir = Path(run_dir)
+    for need in (CONFIG, EVAL, WRITTEN):
+        if not (run_dir / need).is_file():
+            raise FileNotFoundError(f"{run_dir} holds no {need}: evaluate the run from its checkpoint first")
+    out = json.loads((run_dir / EVAL).read_text())
+    written = torch.load(run_dir / WRITTEN, weights_only=True)
+    train_ds = make_dataset(OmegaConf.load(run_dir / CONFIG).data, "train")
+    extractors = {"inception": InceptionFeatures().to(device)}
+    feats = real_features(train_ds, extractors, cache_dir())
+    parts = {"floor": floor(train_ds, extractors, features=feats)}
+    for name, w in written.items():
+        parts[name] = evaluate_images(train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir())
+    for part, rows in parts.items():
+        for cls, values in rows.items():
+            out.setdefault(part, {}).setdefault(cls, {}).update({k: v for k, v in values.items() if "inception" in k})
+    out["extractors"] = sorted(set(out.get("extractors", [])) | {"inception"})
+    write_json_atomic(run_dir / EVAL, out)
+    return out
+
+
 def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, device: str = "cpu", per_class: int | None = None) -> dict:
     run_dir = Path(run_dir)
     if trainer is None and not (run_dir / CHECKPOINT).is_file() and (run_dir / WRITTEN).is_file():
