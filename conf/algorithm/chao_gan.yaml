@@ -11,7 +11,9 @@ gan:
 actor_critic:
   state: dataset
   reward: discriminator    # D(written): a WGAN critic trained on real vs written strokes
-  max_iterations: 5000     # the only stop: Eq. 8-10 watch a critic loss this method does not have
+  max_iterations: 2000     # the only stop (Eq. 8-10 watch a critic loss this method does not have). Reading:
+                           # about the policy updates the paper's actor gets before its threshold stops it
+                           # (1,200-1,900 here), so the comparison is at a similar number of updates
 exploration:
   type: none               # the categorical policy explores by sampling its own distribution
 chao:
