@@ -29,12 +29,14 @@ hydra:
     dir: runs/${experiment}/${hydra.job.override_dirname}/${now:%Y-%m-%d_%H-%M-%S}  # the folder names its overrides
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${experiment}_${hydra.job.override_dirname}  # e.g. 3_ablation_nonoise_seed=0
+    subdir: ${hydra.job.num}_${experiment}_${hydra.job.override_dirname}  # e.g. 3_ablation_nonoise_seed-0
   searchpath: [pkg://sweeps]  # sweeps/sweep/*.yaml: python train.py +sweep=table2 (README: Sweeps and launchers)
   job:
     chdir: false
     config:
       override_dirname:
-        kv_sep: "="
-        item_sep: ","
+        # "-" and "+", not Hydra's "=" and ",": a run folder's path must pass back unquoted as
+        # resume=<folder> or write.py checkpoint=<folder>, and the override grammar reads = and , itself
+        kv_sep: "-"
+        item_sep: "+"
         exclude_keys: [experiment, sweep, resume, device, run.progress]

@@ -19,3 +19,14 @@ def test_ci_runs_the_readme_commands():
     for marker in ("# --- the README's install command ---", "# --- the README's test command ---"):
         command = ci[ci.index(marker) + 1].strip()
         assert command in readme, f"README lacks CI's command {command!r}"
+
+
+def test_run_folder_names_pass_back_as_overrides():
+    """A run folder is named by its overrides; its path must parse, unquoted, as resume=<folder>."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    sep = OmegaConf.load(ROOT / "conf/config.yaml").hydra.job.config.override_dirname
+    name = f"algorithm.actor_lr{sep.kv_sep}0.0001{sep.item_sep}seed{sep.kv_sep}1"
+    folder = f"multirun/table2/2026-12-13_10-00-00/3_paper_{name}"
+    (override,) = OverridesParser.create().parse_overrides([f"resume={folder}"])
+    assert override.value() == folder
