@@ -289,3 +289,20 @@ def test_add_inception_keeps_the_other_numbers(tmp_path, monkeypatch):
     assert again["end"]["j"]["fid_stroke"] == 1.5 and again["end"]["all"]["fid_stroke"] == 2.5 and again["fidelity_iou"] == 0.3
     assert again["end"]["all"]["fid_inception"] > 0 and "kid_inception_mean" in again["end"]["k"]
     assert "fid_inception" in again["floor"]["all"] and "inception" in again["extractors"]
+
+
+def test_cached_floor_equals_floor_and_is_read_back(train_ds, stroke_extractor, tmp_path):
+    """The floor is the same for every run on a data set: computed once, then read from the cache."""
+    ex = {"stroke": stroke_extractor}
+    direct = ev.floor(train_ds, ex, seed=0)
+    first = ev.cached_floor(train_ds, ex, tmp_path)
+    assert first == direct
+    (cached,) = tmp_path.glob("floor_stroke_*.json")
+    calls = []
+    hook = stroke_extractor.register_forward_hook(lambda m, i, o: calls.append(1))
+    try:
+        assert ev.cached_floor(train_ds, ex, tmp_path) == direct and not calls  # nothing recomputed
+    finally:
+        hook.remove()
+    cached.write_text(cached.read_text().replace(str(direct["all"]["fid_stroke"]), "123.0"))
+    assert ev.cached_floor(train_ds, ex, tmp_path)["all"]["fid_stroke"] == 123.0  # it is the cache that answers

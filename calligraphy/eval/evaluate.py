@@ -18,7 +18,7 @@ from .metrics import compare, compute_features
 from ..checkpoint import save_atomic
 from .stroke_features import dataset_settings, load_or_train_stroke_features
 
-__all__ = ["evaluate_images", "make_extractors", "real_features"]
+__all__ = ["cached_floor", "evaluate_images", "make_extractors", "real_features"]
 
 
 def make_extractors(dataset, cache_dir: str | os.PathLike, inception: bool = True, **stroke_kwargs) -> dict[str, nn.Module]:
@@ -68,3 +68,29 @@ def evaluate_images(
     for letter, name in zip(real_ds.classes, real_ds.class_names):
         result[letter] = {"name": name, **result[letter]}
     return result
+
+
+def cached_floor(dataset, extractors: Mapping[str, nn.Module], cache_dir: str | os.PathLike | None, seed: int = 0) -> dict:
+    """``floor`` (real vs real halves), one extractor at a time, each cached under ``cache_dir`` per
+    (data set, extractor, seed): it is the same for every run on that data set, and its 2048-d
+    FIDs and KIDs cost about as much as a run's own Inception metrics."""
+    from ..checkpoint import write_json_atomic
+    from .floor import floor
+
+    feats = real_features(dataset, extractors, cache_dir)
+    merged: dict = {}
+    for name, ex in extractors.items():
+        key = getattr(ex, "cache_key", None)
+        path = None
+        if cache_dir is not None and key is not None:
+            digest = hashlib.sha256(json.dumps([dataset_settings(dataset), key, "floor", seed], sort_keys=True).encode()).hexdigest()[:16]
+            path = Path(cache_dir) / f"floor_{name}_{digest}.json"
+        if path is not None and path.is_file():
+            part = json.loads(path.read_text())
+        else:
+            part = floor(dataset, {name: ex}, seed, features={name: feats[name]})
+            if path is not None:
+                write_json_atomic(path, part)
+        for cls, values in part.items():
+            merged.setdefault(cls, {}).update(values)
+    return merged

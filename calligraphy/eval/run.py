@@ -16,9 +16,8 @@ from pathlib import Path
 import torch
 
 from ..checkpoint import CHECKPOINT, load_checkpoint, save_atomic, write_json_atomic
-from .evaluate import evaluate_images, make_extractors, real_features
+from .evaluate import cached_floor, evaluate_images, make_extractors
 from .fidelity import fidelity, oracle_fidelity
-from .floor import floor
 
 EVAL = "eval.json"
 WRITTEN = "written.pt"
@@ -87,7 +86,7 @@ def rescore_written(run_dir: str | Path, inception: bool = True, device: str = "
     written = torch.load(run_dir / WRITTEN, weights_only=True)
     train_ds = make_dataset(cfg.data, "train")
     extractors = {k: v.to(device) for k, v in make_extractors(train_ds, cache_dir(), inception=inception).items()}
-    out["floor"] = floor(train_ds, extractors, features=real_features(train_ds, extractors, cache_dir()))
+    out["floor"] = cached_floor(train_ds, extractors, cache_dir())
     for name, w in written.items():
         out[name] = evaluate_images(train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir())
     out["extractors"] = sorted(extractors)
@@ -114,8 +113,7 @@ def add_inception(run_dir: str | Path, device: str = "cpu") -> dict:
     written = torch.load(run_dir / WRITTEN, weights_only=True)
     train_ds = make_dataset(OmegaConf.load(run_dir / CONFIG).data, "train")
     extractors = {"inception": InceptionFeatures().to(device)}
-    feats = real_features(train_ds, extractors, cache_dir())
-    parts = {"floor": floor(train_ds, extractors, features=feats)}
+    parts = {"floor": cached_floor(train_ds, extractors, cache_dir())}
     for name, w in written.items():
         parts[name] = evaluate_images(train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir())
     for part, rows in parts.items():
@@ -137,10 +135,9 @@ def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, dev
     train_ds, test_ds = trainer.train_ds, make_dataset(trainer.cfg.data, "test")
     # the feature nets run where the run does (Inception over ~10k images is minutes on a CPU)
     extractors = {k: v.to(trainer.device) for k, v in make_extractors(train_ds, cache_dir(), inception=inception).items()}
-    feats = real_features(train_ds, extractors, cache_dir())
     writer_cfg = make_writer_config(trainer.cfg.robot)
     out = {"run_dir": str(run_dir), "samples_per_class": per_class, "extractors": sorted(extractors)}
-    out["floor"] = floor(train_ds, extractors, features=feats)
+    out["floor"] = cached_floor(train_ds, extractors, cache_dir())
     written = {}
     for name, actor in _actors(trainer).items():
         actor.eval()
