@@ -1,0 +1,89 @@
+"""``python -m calligraphy.diagnose critic-fit``: can a critic fit the reward it must regress?
+
+The actor-critic learns only as well as its critic predicts the reward from (state image, action).
+This fits critics, offline, to the cosine reward (Eq. 11) of uniform random actions on data set
+states, and prints the held-out R^2 of each: the paper's five-layer MLP on (image 1,024 + action 18)
+and a variant that embeds the action (two layers) before joining it to the image, so 18 numbers
+are not swamped by 1,024 pixels.  A diagnostic, not a test: it prints one JSON line per critic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import torch
+from torch import nn
+
+
+def _cosine(p: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+    p, q = p.flatten(1), q.flatten(1)
+    return ((p * q).sum(1) / (p.norm(dim=1) * q.norm(dim=1)).clamp_min(1e-6))[:, None]
+
+
+class ActionEmbeddingCritic(nn.Module):
+    def __init__(self, image_dim=1024, action_dim=18, hidden=256, slope=0.2):
+        super().__init__()
+        act = nn.LeakyReLU(slope)
+        self.image = nn.Sequential(nn.Linear(image_dim, hidden), act)
+        self.action = nn.Sequential(nn.Linear(action_dim, hidden), act, nn.Linear(hidden, hidden), act)
+        self.head = nn.Sequential(nn.Linear(2 * hidden, hidden), act, nn.Linear(hidden, hidden), act, nn.Linear(hidden, 1))
+
+    def forward(self, image: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.head(torch.cat([self.image(image.flatten(1)), self.action(action)], dim=1))
+
+
+def critic_fit(samples: int, held_out: int, steps: int, batch: int, seed: int) -> list[dict]:
+    from envs import RobotWriter, WriterConfig
+
+    from .data import StrokeDataset
+    from .models import Critic
+
+    torch.manual_seed(seed)
+    ds = StrokeDataset(split="train")
+    writer = RobotWriter(WriterConfig(), seed=seed)
+    n = samples + held_out
+    state = ds.images[torch.randint(len(ds.images), (n,))].float()
+    action = torch.rand(n, writer.config.action_size)
+    with torch.no_grad():
+        written = torch.cat([writer.write(c).image for c in action.split(2048)])
+    reward = _cosine(state, written)
+    test = slice(samples, n)
+    critics = {
+        "paper (5 FC on image + action)": lambda: Critic(1024, action.shape[1], 256, n_classes=0),
+        "action embedding": lambda: ActionEmbeddingCritic(1024, action.shape[1]),
+    }
+    out = []
+    for name, make in critics.items():
+        net, start = make(), time.perf_counter()
+        opt = torch.optim.Adam(net.parameters(), 1e-3)
+        for _ in range(steps):
+            b = torch.randint(samples, (batch,))
+            loss = (net(state[b], action[b]) - reward[b]).pow(2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        with torch.no_grad():
+            err = (net(state[test], action[test]) - reward[test]).pow(2).mean()
+        r2 = 1 - float(err / reward[test].var())
+        out.append({"critic": name, "held_out_r2": round(r2, 3), "steps": steps, "batch": batch, "train_samples": samples, "seconds": round(time.perf_counter() - start, 1)})
+    return out
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(prog="python -m calligraphy.diagnose", description=__doc__)
+    sub = p.add_subparsers(dest="what", required=True)
+    c = sub.add_parser("critic-fit", help="held-out R^2 of critics fitted to the cosine reward of random actions")
+    c.add_argument("--samples", type=int, default=10000)
+    c.add_argument("--held-out", type=int, default=2000)
+    c.add_argument("--steps", type=int, default=3000)
+    c.add_argument("--batch", type=int, default=64)
+    c.add_argument("--seed", type=int, default=0)
+    a = p.parse_args(argv)
+    for row in critic_fit(a.samples, a.held_out, a.steps, a.batch, a.seed):
+        print(json.dumps(row, ensure_ascii=False), flush=True)
+
+
+if __name__ == "__main__":
+    main()
