@@ -45,15 +45,14 @@ class ChaoGANTrainer(Trainer):
             "discriminator": TensorDictModule(self.nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]),
             "policy": TensorDictModule(PolicyLogits(policy), in_keys=["observation", "label"], out_keys=["policy_logits"]),
         }
-        g = factory.plain(a.gan)
         self.losses = {
-            "discriminator": WGANDiscriminatorLoss(
-                self.modules["discriminator"], lipschitz=g["lipschitz"], penalty_weight=g["penalty_weight"], clip_value=g["clip_value"]
-            ),
+            "discriminator": WGANDiscriminatorLoss(self.modules["discriminator"], **factory.lipschitz_settings(a)),
             "actor": PolicyGradientLoss(self.modules["policy"], policy.coordinate_bins, baseline=chao.baseline, entropy_coef=chao.entropy_coef),
         }
-        adam = lambda params, name: torch.optim.Adam(params, lr=a.get(f"{name}_lr") or a.lr, betas=tuple(a.adam_betas))  # noqa: E731
-        self.opt = {"discriminator": adam(self.nets["discriminator"].parameters(), "discriminator"), "actor": adam(policy.parameters(), "actor")}
+        self.opt = {
+            "discriminator": factory.make_adam(a, self.nets["discriminator"].parameters(), "discriminator"),
+            "actor": factory.make_adam(a, policy.parameters(), "actor"),
+        }
 
     def ac_iteration_step(self) -> bool:
         """Sample waypoints, write them, score them with D, a policy-gradient step, then D on real vs written."""

@@ -103,10 +103,21 @@ def as_modules(nets: dict, paired: bool = False) -> dict[str, TensorDictModule]:
     }
 
 
+def lipschitz_settings(algo_cfg) -> dict:
+    """The WGAN discriminator's Lipschitz constraint, as WGANDiscriminatorLoss takes it."""
+    gan = plain(algo_cfg)["gan"]
+    return {"lipschitz": gan["lipschitz"], "penalty_weight": gan["penalty_weight"], "clip_value": gan["clip_value"]}
+
+
+def make_adam(algo_cfg, params, name: str) -> torch.optim.Adam:
+    """Adam for network ``name``: ``algorithm.<name>_lr`` when set, else ``algorithm.lr`` (Table 1)."""
+    a = plain(algo_cfg)
+    return torch.optim.Adam(params, lr=a.get(f"{name}_lr") or a["lr"], betas=tuple(a["adam_betas"]))
+
+
 def make_losses(algo_cfg, modules: dict) -> dict:
     a = plain(algo_cfg)
-    gan = a["gan"]
-    lipschitz = {"lipschitz": gan["lipschitz"], "penalty_weight": gan["penalty_weight"], "clip_value": gan["clip_value"]}
+    lipschitz = lipschitz_settings(a)
     return {
         "discriminator": WGANDiscriminatorLoss(modules["discriminator"], **lipschitz),
         "discriminator_mixed": WGANDiscriminatorLoss(modules["discriminator"], mix_lambda=a["actor_critic"]["mix_lambda"], **lipschitz),
@@ -127,17 +138,14 @@ def make_replay_buffer(algo_cfg, device: torch.device, batch_size: int):
 
 
 def make_optimizers(algo_cfg, nets: dict) -> dict[str, torch.optim.Optimizer]:
-    a = plain(algo_cfg)
-    opt = {"lr": a["lr"], "betas": tuple(a["adam_betas"])}
     actor = nets["actor"]
     # the actor's own layers; the shared convolutions belong to the discriminator's optimiser
     actor_params = [p for n, p in actor.named_parameters() if not n.startswith("trunk.")]
     if actor.train_trunk:
         actor_params += list(actor.trunk.parameters())
-    own = lambda name: {**opt, "lr": a.get(f"{name}_lr") or a["lr"]}  # noqa: E731  per-network lr, if set
     return {
-        "generator": torch.optim.Adam(nets["generator"].parameters(), **own("generator")),
-        "discriminator": torch.optim.Adam(nets["discriminator"].parameters(), **own("discriminator")),
-        "actor": torch.optim.Adam(actor_params, **own("actor")),
-        "critic": torch.optim.Adam(nets["critic"].parameters(), **own("critic")),
+        "generator": make_adam(algo_cfg, nets["generator"].parameters(), "generator"),
+        "discriminator": make_adam(algo_cfg, nets["discriminator"].parameters(), "discriminator"),
+        "actor": make_adam(algo_cfg, actor_params, "actor"),
+        "critic": make_adam(algo_cfg, nets["critic"].parameters(), "critic"),
     }

@@ -135,6 +135,17 @@ class Trainer:
     def write(self, actions: torch.Tensor) -> torch.Tensor:
         return self.env.writer.write(actions).image
 
+    @torch.no_grad()
+    def states_for(self, labels: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """The method's states for these classes: data set images of them, or G(z) (z drawn from
+        ``generator`` when given, so an evaluation does not depend on the training stream)."""
+        if self.cfg.algorithm.actor_critic.state == "dataset":
+            return self.real_of_class(labels)
+        if generator is None:
+            return self.generate(labels)
+        z = torch.randn(len(labels), self.nets["generator"].noise_dim, generator=generator).to(self.device)
+        return self.nets["generator"](z, labels)
+
     def states(self, n: int):
         """The states the actor learns from: G(z) (the paper) or data set images (cosine ablation)."""
         if self.cfg.algorithm.actor_critic.state == "dataset":
@@ -322,7 +333,7 @@ class Trainer:
         from .show import grid_image, write_png
 
         labels = torch.arange(self.n_classes, device=self.device).repeat_interleave(per_class)
-        state = self.generate(labels) if self.cfg.algorithm.actor_critic.state != "dataset" else self.real_of_class(labels)
+        state = self.states_for(labels)
         rows = [state.round()]
         if self.phase != "gan":
             rows.append(self.write(self.policy(state, labels)))

@@ -50,11 +50,7 @@ def written_strokes(trainer, actor, per_class: int, seed: int = 1234):
     images = []
     for chunk in labels.split(1024):
         chunk = chunk.to(trainer.device)
-        if trainer.cfg.algorithm.actor_critic.state == "dataset":
-            state = trainer.real_of_class(chunk)
-        else:
-            z = torch.randn(len(chunk), trainer.nets["generator"].noise_dim, generator=gen).to(trainer.device)
-            state = trainer.nets["generator"](z, chunk)
+        state = trainer.states_for(chunk, generator=gen)
         images.append(trainer.write(actor(state, chunk)).cpu())
     return torch.cat(images), labels
 
@@ -69,22 +65,26 @@ def _actors(trainer):
     return actors
 
 
-def rescore_written(run_dir: str | Path, inception: bool = True, device: str = "cpu") -> dict:
-    """Recompute the image metrics of ``eval.json`` from ``written.pt`` alone (no checkpoint needed),
-    e.g. to add the Inception FID on a CPU machine to a run trained on a GPU."""
+def _evaluated_run(run_dir: Path):
+    """(eval.json, written.pt, the training set) of an evaluated run folder; no checkpoint needed."""
     from omegaconf import OmegaConf
 
     from ..factory import make_dataset
     from ..run import CONFIG
 
-    run_dir = Path(run_dir)
     for need in (CONFIG, EVAL, WRITTEN):
         if not (run_dir / need).is_file():
             raise FileNotFoundError(f"{run_dir} holds no {need}: evaluate the run from its checkpoint first")
-    cfg = OmegaConf.load(run_dir / CONFIG)
     out = json.loads((run_dir / EVAL).read_text())
     written = torch.load(run_dir / WRITTEN, weights_only=True)
-    train_ds = make_dataset(cfg.data, "train")
+    return out, written, make_dataset(OmegaConf.load(run_dir / CONFIG).data, "train")
+
+
+def rescore_written(run_dir: str | Path, inception: bool = True, device: str = "cpu") -> dict:
+    """Recompute the image metrics of ``eval.json`` from ``written.pt`` alone (no checkpoint needed),
+    e.g. to add the Inception FID on a CPU machine to a run trained on a GPU."""
+    run_dir = Path(run_dir)
+    out, written, train_ds = _evaluated_run(run_dir)
     extractors = {k: v.to(device) for k, v in make_extractors(train_ds, cache_dir(), inception=inception).items()}
     out["floor"] = cached_floor(train_ds, extractors, cache_dir())
     for name, w in written.items():
@@ -99,19 +99,10 @@ def add_inception(run_dir: str | Path, device: str = "cpu") -> dict:
     """Add the Inception-v3 FID/KID to ``eval.json`` from ``written.pt``, leaving every other number
     as it was: a run evaluated on a CPU (where Inception is slow) gets its Inception column on a GPU,
     or the reverse, without its stroke-feature numbers moving by a float's rounding."""
-    from omegaconf import OmegaConf
-
-    from ..factory import make_dataset
-    from ..run import CONFIG
     from .inception import InceptionFeatures
 
     run_dir = Path(run_dir)
-    for need in (CONFIG, EVAL, WRITTEN):
-        if not (run_dir / need).is_file():
-            raise FileNotFoundError(f"{run_dir} holds no {need}: evaluate the run from its checkpoint first")
-    out = json.loads((run_dir / EVAL).read_text())
-    written = torch.load(run_dir / WRITTEN, weights_only=True)
-    train_ds = make_dataset(OmegaConf.load(run_dir / CONFIG).data, "train")
+    out, written, train_ds = _evaluated_run(run_dir)
     extractors = {"inception": InceptionFeatures().to(device)}
     parts = {"floor": cached_floor(train_ds, extractors, cache_dir())}
     for name, w in written.items():
