@@ -120,6 +120,7 @@ def bench_iterations(args) -> None:
             "p10_ms": round(times[len(times) // 10], 3),
             "p90_ms": round(times[(9 * len(times)) // 10], 3),
             "iterations": args.iterations,
+            "cuda_graph": trainer.graph_note if phase == "actor_critic" else None,  # "captured" or why not
         }
         print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 

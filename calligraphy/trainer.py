@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections import Counter
 from pathlib import Path
 
@@ -75,6 +76,8 @@ class Trainer:
         self.metrics: dict[str, float] = {}
         self.history: list[dict] = []  # (phase, iteration, metrics) at every log point
         self.actor_at_start: dict | None = None  # the untrained actor, kept for the evaluation's "start"
+        self._graphed = None  # the CUDA-graph iteration (built on first use), False where not used
+        self.graph_note: str | None = None
 
     def build_networks(self) -> None:
         a = self.cfg.algorithm
@@ -156,22 +159,30 @@ class Trainer:
     # ---- one optimiser step -----------------------------------------------------------------
     def step(self, name: str, out: TensorDict) -> None:
         loss = sum(v for k, v in out.items() if k.startswith("loss_"))
-        if not torch.isfinite(loss):
-            self.save()  # nothing has been applied yet: this is the last good state
-            where = f"{self.phase} iteration {self.gan_iteration if self.phase == 'gan' else self.ac_iteration + 1}"
-            raise NonFiniteLossError(
-                f"the {name} loss became {float(loss)} at {where}; the run stopped and saved its last good state to "
-                f"{self.run_dir / CHECKPOINT} (try a lower algorithm.lr or gan.lipschitz=gradient_penalty)"
-            )
+        self._guard(name, float(loss.detach()))
         opt = self.opt[name]
         opt.zero_grad(set_to_none=True)
         loss.backward()
-        opt.step()
+        self._apply(name, {k: float(v.detach()) for k, v in out.items()})
+
+    def _guard(self, name: str, loss: float) -> None:
+        """The NaN guard: a non-finite loss stops the run before its step, with the last good state saved."""
+        if not math.isfinite(loss):
+            self.save()  # nothing has been applied yet: this is the last good state
+            where = f"{self.phase} iteration {self.gan_iteration if self.phase == 'gan' else self.ac_iteration + 1}"
+            raise NonFiniteLossError(
+                f"the {name} loss became {loss} at {where}; the run stopped and saved its last good state to "
+                f"{self.run_dir / CHECKPOINT} (try a lower algorithm.lr or gan.lipschitz=gradient_penalty)"
+            )
+
+    def _apply(self, name: str, values: dict[str, float]) -> None:
+        """The optimiser step of ``name`` on the gradients in place, and its metrics."""
+        self.opt[name].step()
         if name == "discriminator":
             self.losses["discriminator"].clip_weights()
         self.counts[name] += 1
-        for k, v in out.items():
-            self.metrics[f"train/{name}_{k}" if not k.startswith("loss_") else f"train/{k}"] = float(v.detach())
+        for k, v in values.items():
+            self.metrics[f"train/{name}_{k}" if not k.startswith("loss_") else f"train/{k}"] = v
 
     # ---- Algorithm 1, lines 2-10 ---------------------------------------------------------------
     def fakes(self, labels: torch.Tensor) -> torch.Tensor:
@@ -246,6 +257,21 @@ class Trainer:
         ac = self.cfg.algorithm.actor_critic
         t = self.ac_iteration + 1
         warming = t <= ac.get("critic_warmup", 0)
+        graphed = None if warming else self.graphed()
+        score = self._graphed_updates(graphed, t) if graphed is not None else self._eager_updates(t, warming)
+        if ac.discriminator_every and t % ac.discriminator_every == 0 and self.uses_discriminator:
+            self.refresh_discriminator()
+        self.ac_iteration = t
+        self.metrics["train/reward"] = score
+        if math.isnan(self.last_critic_loss) or warming:  # the stop rule judges the actor-critic, not the warm-up
+            return False
+        stop = self.stop_rule.update(self.last_critic_loss, score)
+        self.metrics["train/R_d"], self.metrics["train/R_s"] = self.stop_rule.r_d, self.stop_rule.r_s
+        return stop
+
+    def _eager_updates(self, t: int, warming: bool) -> float:
+        """Lines 12-17 of Algorithm 1 through the TorchRL env and losses, op by op; the mean reward."""
+        ac = self.cfg.algorithm.actor_critic
         td = self.rollout(explore=True, random_actions=warming)
         reward = td["next", "reward"]
         if t % ac.actor_every == 0 and not warming:
@@ -256,18 +282,56 @@ class Trainer:
             out = self.losses["critic"](td if self.replay is None else self.replay.sample())
             self.step("critic", out)
             self.last_critic_loss = float(out["loss_critic"].detach())
-        if ac.discriminator_every and t % ac.discriminator_every == 0 and self.uses_discriminator:
-            self.refresh_discriminator()
-        self.ac_iteration = t
-        score = float(reward.mean())
-        self.metrics["train/reward"] = score
         if self.noise is not None:
             self.metrics["train/ou_norm"] = float(self.noise.state.norm())
-        if math.isnan(self.last_critic_loss) or warming:  # the stop rule judges the actor-critic, not the warm-up
-            return False
-        stop = self.stop_rule.update(self.last_critic_loss, score)
-        self.metrics["train/R_d"], self.metrics["train/R_s"] = self.stop_rule.r_d, self.stop_rule.r_s
-        return stop
+        return float(reward.mean())
+
+    def _graphed_updates(self, graphed, t: int) -> float:
+        """The same lines as one CUDA-graph replay (calligraphy/graphed.py) and the optimiser steps."""
+        ac = self.cfg.algorithm.actor_critic
+        if graphed.capture and graphed.graph is None:
+            try:
+                graphed.build()
+            except RuntimeError as e:  # a capture the driver refuses: the eager path still trains
+                if str(self.cfg.algorithm.get("cuda_graph", "auto")).lower() == "true":
+                    raise
+                warnings.warn(f"CUDA-graph capture failed, the actor-critic runs eagerly: {e}")
+                self._graphed, self.graph_note = False, f"capture failed: {str(e)[:200]}"
+                return self._eager_updates(t, False)
+        s = graphed.run()
+        flagged = s["unreachable"] > 0 and self.env.writer.config.on_unreachable == "error"
+        if s["action_ok"] < 1 or flagged:
+            self.env.writer.write(graphed.action())  # the checked write raises the error that names it
+        if t % ac.actor_every == 0:
+            values = {"loss_actor": s["loss_actor"], "pred_value": s["actor_pred_value"]}
+            if self.losses["actor"].logits_penalty > 0:
+                values["loss_logits_penalty"] = s["loss_logits_penalty"]
+            self._guard("actor", sum(v for k, v in values.items() if k.startswith("loss_")))
+            graphed.attach("actor")
+            self._apply("actor", values)
+        if t % ac.critic_every == 0:
+            self._guard("critic", s["loss_critic"])
+            graphed.attach("critic")
+            self._apply("critic", {"loss_critic": s["loss_critic"], "pred_value": s["critic_pred_value"], "target_value": s["critic_target_value"]})
+            self.last_critic_loss = s["loss_critic"]
+        if self.noise is not None:
+            self.metrics["train/ou_norm"] = s["ou_norm"]
+        return s["reward"]
+
+    def graphed(self):
+        """The CUDA-graph iteration when ``algorithm.cuda_graph`` allows it and the run supports it."""
+        if self._graphed is None:
+            from .graphed import GraphedActorCritic, unsupported
+
+            mode = str(self.cfg.algorithm.get("cuda_graph", "auto")).lower()
+            if mode not in ("auto", "true", "false"):
+                raise ValueError(f"algorithm.cuda_graph must be auto, true or false, got {mode!r}")
+            why = unsupported(self) if mode != "false" else "algorithm.cuda_graph=false"
+            if why is not None and mode == "true":
+                raise ValueError(f"algorithm.cuda_graph=true, but this run cannot use a CUDA graph: {why}")
+            self._graphed = False if why is not None else GraphedActorCritic(self)
+            self.graph_note = why or "captured"
+        return self._graphed or None
 
     # ---- the whole run -------------------------------------------------------------------------
     def run(self, progress: bool = True) -> dict:
@@ -303,6 +367,7 @@ class Trainer:
             "counts": dict(self.counts),
             "ou_resets": int(self.noise.resets) if self.noise is not None else 0,
             "wall_s": round(time.perf_counter() - start, 2),
+            "cuda_graph": self.graph_note,  # "captured", or why the actor-critic iterations ran eagerly
         }
 
     def _after_iteration(self, it: int, bar, last: float) -> float:

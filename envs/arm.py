@@ -9,6 +9,7 @@ move the brush exactly as they would move a real one.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -37,7 +38,7 @@ class ArmGeometry:
     j4: float = 0.0  # wrist, fixed while writing (section 3.4)
 
     def limits(self, device=None) -> torch.Tensor:
-        return torch.tensor([self.j1_limits, self.j2_limits, self.j3_limits], device=device).deg2rad()
+        return _limits_tensor(tuple(self.j1_limits), tuple(self.j2_limits), tuple(self.j3_limits), torch.device(device or "cpu"))
 
 
 @dataclass
@@ -64,6 +65,12 @@ class BoardFrame:
         v = 0.5 - (x - self.centre[0]) / self.side
         u = 0.5 - (y - self.centre[1]) / self.side
         return torch.stack([u, v, -zz / self.press_max], dim=-1)
+
+
+@functools.lru_cache(maxsize=32)
+def _limits_tensor(j1, j2, j3, device: torch.device) -> torch.Tensor:
+    # made once per device: a host-to-device copy on every call would also break CUDA-graph capture
+    return torch.tensor([j1, j2, j3], device=device).deg2rad()
 
 
 @dataclass
@@ -156,14 +163,18 @@ class Arm:
         if self.on_unreachable not in ("error", "clamp"):
             raise ValueError(f"on_unreachable must be 'error' or 'clamp', got {self.on_unreachable!r}")
 
-    def joints_for(self, uvz: torch.Tensor, samples_per_waypoint: int = 1):
+    def joints_for(self, uvz: torch.Tensor, samples_per_waypoint: int = 1, check: bool = True):
         """(B, S, 3) board targets -> joints (B, S, 3) and a per-stroke 'was clamped' flag (B,).
 
         ``samples_per_waypoint`` maps a dense sample back to the waypoint interval it belongs to, so
-        an error names the waypoint a user gave rather than an internal sample.
+        an error names the waypoint a user gave rather than an internal sample.  ``check=False``
+        never reads the flag back to the host (no synchronisation, so it can run inside a CUDA graph):
+        it always clamps, which leaves reachable joints unchanged, and the caller reads the flag.
         """
         joints, ok = inverse_kinematics(self.board.to_base(uvz), self.geometry)
         bad = ~ok
+        if not check:
+            return clamp_joints(joints, self.geometry), bad.any(dim=-1)
         if bool(bad.any()):
             if self.on_unreachable == "error":
                 b, s = (int(i) for i in bad.nonzero()[0])
@@ -177,9 +188,9 @@ class Arm:
             joints = clamp_joints(joints, self.geometry)
         return joints, bad.any(dim=-1)
 
-    def tip_path(self, uvz: torch.Tensor, generator: torch.Generator | None = None, samples_per_waypoint: int = 1):
+    def tip_path(self, uvz: torch.Tensor, generator: torch.Generator | None = None, samples_per_waypoint: int = 1, check: bool = True):
         """(B, S, 3) board targets -> (B, S, 3) the brush tip's real path (u, v, z) and the clamp flag."""
-        joints, flagged = self.joints_for(uvz, samples_per_waypoint)
+        joints, flagged = self.joints_for(uvz, samples_per_waypoint, check)
         joints = apply_servos(joints, self.servo, generator)
         tips = forward_kinematics_warp(joints, self.geometry)
         return self.board.from_base(tips), flagged

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import torch
 
 from . import warp_bridge
-from .kernels.brush import brush_ink
+from .kernels.brush import CAPSULE_FIELDS, brush_capsules, brush_ink, capsule
 from .path import trailing_directions
 
 SHAPES = ("teardrop", "disc")
@@ -51,42 +51,44 @@ class BrushConfig:
         return self.tail_length if self.shape == "teardrop" else 0.0
 
 
-def brush_inputs(tip: torch.Tensor, brush: BrushConfig):
-    """(B, S, 3) tip path (u, v, z) -> kernel inputs: (u, v, radius), trailing unit vectors, bounding boxes."""
+def stroke_inputs(tip: torch.Tensor, brush: BrushConfig):
+    """(B, S, 3) tip path (u, v, z) -> kernel inputs: (u, v, radius) and the bounding box of everything the
+    brush may touch (all -1 for a stroke that never touches the paper)."""
     uv = tip[..., :2]
     radius = brush.radius(tip[..., 2])
     path = torch.cat([uv, radius[..., None]], dim=-1).float().contiguous()
-    trail = trailing_directions(uv).float().contiguous()
     reach = radius.clamp_min(0.0) * max(1.0, 1.0 + brush.tail)  # the tail sticks out past the disc
     lo = (uv - reach[..., None]).amin(dim=1)
     hi = (uv + reach[..., None]).amax(dim=1)
     touching = (radius > 0).any(dim=1, keepdim=True)
     bbox = torch.where(touching, torch.cat([lo, hi], dim=-1), torch.full_like(torch.cat([lo, hi], -1), -1.0))
-    return path, trail, bbox.float().contiguous()
+    return path, bbox.float().contiguous()
+
+
+def brush_inputs(tip: torch.Tensor, brush: BrushConfig):
+    """The torch renderer's inputs: ``stroke_inputs`` and the trailing unit vectors."""
+    path, bbox = stroke_inputs(tip, brush)
+    return path, trailing_directions(path[..., :2]).contiguous(), bbox
 
 
 def render(tip: torch.Tensor, brush: BrushConfig, size: int) -> torch.Tensor:
-    """(B, S, 3) tip path -> (B, size, size) ink in [0, 1] through the Warp kernel."""
-    path, trail, bbox = brush_inputs(tip, brush)
-    b = path.shape[0]
+    """(B, S, 3) tip path -> (B, size, size) ink in [0, 1] through the Warp kernels."""
+    path, bbox = stroke_inputs(tip, brush)
+    b, s = path.shape[:2]
     ink = torch.empty((b, size, size), device=path.device, dtype=torch.float32)
     if b == 0:
         return ink
     wp = warp_bridge.warp_module()
+    edge = float(brush.edge_px / size)
+    caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=path.device, dtype=torch.float32)
+    caps_wp = warp_bridge.as_warp(caps, capsule)
     warp_bridge.launch(
-        brush_ink,
-        dim=(b, size, size),
-        inputs=[
-            warp_bridge.as_warp(path, wp.vec3),
-            warp_bridge.as_warp(trail, wp.vec2),
-            warp_bridge.as_warp(bbox),
-            float(brush.tail),
-            float(brush.tail_tip),
-            float(brush.edge_px / size),
-            warp_bridge.as_warp(ink),
-        ],
+        brush_capsules,
+        dim=(b, 2 * s - 1),
+        inputs=[warp_bridge.as_warp(path, wp.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, caps_wp],
         device=path.device,
     )
+    warp_bridge.launch(brush_ink, dim=(b, size, size), inputs=[caps_wp, warp_bridge.as_warp(bbox), edge, warp_bridge.as_warp(ink)], device=path.device)
     return ink
 
 

@@ -109,17 +109,28 @@ class RobotWriter:
         self.arm = Arm(c.geometry, c.board, c.servo, c.on_unreachable)
         self.camera = Camera(c.camera, seed=seed) if c.path == "camera" else None
 
-    def tip_path(self, action: torch.Tensor, generator: torch.Generator | None = None):
+    def tip_path(self, action: torch.Tensor, generator: torch.Generator | None = None, check: bool = True):
         c = self.config
-        check_action(action, c.n_waypoints)
+        if check:
+            check_action(action, c.n_waypoints)
         waypoints = action.reshape(action.shape[0], c.n_waypoints, 3)
         dense = dense_path(waypoints, c.samples_per_segment, c.interpolation)
-        return self.arm.tip_path(dense, generator, samples_per_waypoint=c.samples_per_segment)
+        return self.arm.tip_path(dense, generator, samples_per_waypoint=c.samples_per_segment, check=check)
 
-    def write(self, action: torch.Tensor, generator: torch.Generator | None = None) -> Written:
-        """(B, 3 * n_waypoints) actions in [0, 1] -> the written images."""
+    @property
+    def capturable(self) -> bool:
+        """Can ``write(..., check=False)`` run inside a CUDA graph?  Not through the camera (OpenCV runs on
+        the host) or with servo noise (its random stream would be frozen into the graph)."""
+        return self.camera is None and self.config.servo.noise_deg == 0
+
+    def write(self, action: torch.Tensor, generator: torch.Generator | None = None, check: bool = True) -> Written:
+        """(B, 3 * n_waypoints) actions in [0, 1] -> the written images.
+
+        ``check=False`` skips the host-side checks of the action and of the arm's reach (they read
+        values back from the GPU): for a caller that checks ``action`` and ``flagged`` itself, as the
+        CUDA-graph training step does, and replays through ``write(action)`` to get the error."""
         c = self.config
-        tip, flagged = self.tip_path(action, generator)
+        tip, flagged = self.tip_path(action, generator, check)
         render = RENDERERS[c.renderer]
         if self.camera is None:
             ink = render(tip, c.brush, c.resolution)

@@ -17,6 +17,10 @@ gan:
   clip_value: 0.01           # for weight_clipping
   mismatch_fraction: 0.5     # paired reward only: share of D's fakes that are mismatched real pairs (x, x')
 
+cuda_graph: auto         # not in the paper, speed only: on a GPU one actor-critic iteration is replayed as a
+                         # CUDA graph (calligraphy/graphed.py; same updates as the eager path); false: eager;
+                         # true: fail where a run cannot use one (camera path, servo noise, replay buffer)
+
 actor_critic:
   max_iterations: 5000       # safety cap on top of the terminal threshold
   state: generator           # state = G(z) (Algorithm 1, line 12); dataset: a data set image
