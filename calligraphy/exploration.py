@@ -57,3 +57,31 @@ class SharedOUNoise(TensorDictModuleBase):
 
     def load_state_dict_extra(self, state: dict) -> None:
         self.generator.set_state(state["generator"])
+
+
+class GaussianNoise(TensorDictModuleBase):
+    """Not in the paper (``exploration.type: gaussian``): independent N(0, sigma^2) noise per stroke and
+    coordinate, drawn afresh every iteration (clamped to [0, 1]).  The shared OU process moves the whole
+    batch the same way, so the critic sees almost no action variation around the policy within a batch;
+    per-sample noise gives it the local spread the deterministic policy gradient needs."""
+
+    def __init__(self, action_dim: int, sigma=0.1, action_key="action", seed=0):
+        super().__init__()
+        self.in_keys = self.out_keys = [action_key]
+        self.action_key, self.sigma = action_key, float(sigma)
+        self.register_buffer("state", torch.zeros(action_dim))  # the last draw's mean, for the ou_norm metric
+        self.register_buffer("resets", torch.zeros((), dtype=torch.long))  # never reset: kept for the run summary
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get(self.action_key)
+        noise = self.sigma * torch.randn(action.shape, generator=self.generator).to(action.device, action.dtype)
+        self.state.copy_(noise.mean(0))
+        tensordict.set(self.action_key, (action + noise).clamp(0.0, 1.0))
+        return tensordict
+
+    def state_dict_extra(self) -> dict:
+        return {"generator": self.generator.get_state()}
+
+    def load_state_dict_extra(self, state: dict) -> None:
+        self.generator.set_state(state["generator"])

@@ -15,7 +15,7 @@ from envs.env import StrokeSource
 from losses import DeterministicPolicyGradientLoss, RewardRegressionLoss, WGANDiscriminatorLoss, WGANGeneratorLoss
 
 from .data import StrokeDataset, load_image_folder
-from .models import Actor, ActorWithLogits, CategoricalWaypointPolicy, Critic, Discriminator, Generator, PairedGenerator
+from .models import Actor, ActorWithLogits, CategoricalWaypointPolicy, Critic, Discriminator, Generator, PairedGenerator, StructuredCritic
 
 
 def plain(cfg) -> dict:
@@ -77,7 +77,16 @@ def make_networks(model_cfg, n_classes: int, action_dim: int, resolution: int, p
     generator = Generator(m["noise_dim"], tuple(m["generator_channels"]), resolution=resolution, **common)
     discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, paired=paired, **common)
     actor = Actor(discriminator.trunk, action_dim, m["actor_hidden"], train_trunk=m["actor_trains_trunk"], **common)
-    critic = Critic(resolution * resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], **common)
+    arch = m.get("critic_arch", "mlp")
+    if arch == "mlp":  # the paper's five FC layers on (image, action)
+        critic = Critic(resolution * resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], **common)
+    elif arch in ("conv", "action_embedding"):
+        critic = StructuredCritic(
+            resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], image="conv" if arch == "conv" else "flat",
+            channels=tuple(m["discriminator_channels"]), **common,
+        )
+    else:
+        raise ValueError(f"unknown model.critic_arch {arch!r}; expected mlp, action_embedding or conv")
     return {"generator": generator, "discriminator": discriminator, "actor": actor, "critic": critic}
 
 

@@ -209,3 +209,36 @@ class Critic(nn.Module):
         for layer in self.hidden:
             h = self.act(layer(h))
         return self.out(h)
+
+
+class StructuredCritic(nn.Module):
+    """Not in the paper (``model.critic_arch``): the critic reads the image and the action through
+    separate encoders before joining them, so 18 action numbers are not swamped by 1,024 pixels
+    (``calligraphy.diagnose critic-fit``: the paper's 5-FC critic explains 37% of the cosine reward's
+    variance).  ``conv``: the image through a small convolution trunk of the critic's own;
+    ``action_embedding``: one FC layer on the flat image.  The action always passes two FC layers."""
+
+    def __init__(self, resolution=32, action_dim=18, hidden=256, n_classes=6, embed_dim=16, slope=0.2, layers=5, image="conv", channels=(32, 64)):
+        super().__init__()
+        act = nn.LeakyReLU(slope)
+        if image == "conv":
+            trunk = ConvTrunk(channels, slope, resolution)
+            self.image = nn.Sequential(trunk, nn.Linear(trunk.out_features, hidden), act)
+        elif image == "flat":
+            self.image = nn.Sequential(nn.Flatten(1), nn.Linear(resolution * resolution, hidden), act)
+        else:
+            raise ValueError(f"unknown critic image encoder {image!r}")
+        self.action = nn.Sequential(nn.Linear(action_dim, hidden), act, nn.Linear(hidden, hidden), act)
+        self.embed = _embedding(n_classes, embed_dim)
+        dims = [2 * hidden + (embed_dim if self.embed is not None else 0)] + [hidden] * max(layers - 3, 1)
+        head = []
+        for a, b in zip(dims[:-1], dims[1:]):
+            head += [nn.Linear(a, b), act]
+        self.head = nn.Sequential(*head, nn.Linear(dims[-1], 1))
+
+    def forward(self, image: torch.Tensor, action: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
+        if image.dim() == 2:
+            side = int(round(image.shape[1] ** 0.5))
+            image = image.view(-1, 1, side, side)
+        h = _with_label(torch.cat([self.image(image), self.action(action)], dim=-1), label, self.embed)
+        return self.head(h)

@@ -18,7 +18,7 @@ from tensordict import TensorDict
 
 from . import factory
 from .checkpoint import CHECKPOINT, fingerprint, save_atomic
-from .exploration import SharedOUNoise
+from .exploration import GaussianNoise, SharedOUNoise
 from .models import pair
 from .stopping import TerminalThreshold
 
@@ -54,16 +54,17 @@ class Trainer:
         self.action_dim = self.env.writer.config.action_size
         self.build_networks()
         ex = a.exploration
-        self.noise = (
-            SharedOUNoise(
+        if ex.type == "ou":
+            self.noise = SharedOUNoise(
                 self.action_dim, ex.theta, ex.sigma, dt=ex.dt, reset_every=ex.reset_every, seed=cfg.seed,
                 batch_size=None if ex.get("shared", True) else self.batch,
             ).to(self.device)
-            if ex.type == "ou"
-            else None
-        )
-        if ex.type not in ("ou", "none"):
-            raise ValueError(f"unknown exploration {ex.type!r}; expected 'ou' or 'none'")
+        elif ex.type == "gaussian":  # not in the paper: per-stroke noise (conf/algorithm/paper.yaml)
+            self.noise = GaussianNoise(self.action_dim, ex.sigma, seed=cfg.seed).to(self.device)
+        elif ex.type == "none":
+            self.noise = None
+        else:
+            raise ValueError(f"unknown exploration {ex.type!r}; expected 'ou', 'gaussian' or 'none'")
         self.stop_rule = TerminalThreshold(**factory.plain(a.stop))
         self.replay = factory.make_replay_buffer(a, self.device, self.batch)
         self.real = self.train_ds.images.to(self.device)
@@ -279,8 +280,10 @@ class Trainer:
         if self.replay is not None:  # the critic learns from past (state, action, reward) too
             self.replay.extend(td.select("observation", "label", "action", ("next", "reward")).detach())
         if t % ac.critic_every == 0 or warming:
-            out = self.losses["critic"](td if self.replay is None else self.replay.sample())
-            self.step("critic", out)
+            # critic_steps > 1 (not in the paper): several regression steps per iteration, on replayed batches
+            for _ in range(int(ac.get("critic_steps", 1)) if self.replay is not None else 1):
+                out = self.losses["critic"](td if self.replay is None else self.replay.sample())
+                self.step("critic", out)
             self.last_critic_loss = float(out["loss_critic"].detach())
         if self.noise is not None:
             self.metrics["train/ou_norm"] = float(self.noise.state.norm())

@@ -33,9 +33,11 @@ actor_critic:
   mix_lambda: 0.05           # lambda of Eq. 7 (Table 1)
   logits_penalty: 0.0        # not in the paper: w * mean(actor logits^2), keeps the sigmoid off saturation
   critic_warmup: 0           # not in the paper: first N iterations train the critic alone on uniform random actions
+  critic_steps: 1            # not in the paper: critic regression steps per critic update (replayed batches; needs replay_buffer)
 
 exploration:
-  type: ou                   # ou (section 3.5.2) or none
+  type: ou                   # ou (section 3.5.2) or none; not in the paper: gaussian, N(0, sigma^2) per stroke and
+                             # coordinate each iteration (the shared OU moves the whole batch alike: no local spread for the critic)
   theta: 0.15                # Table 1
   sigma: 0.2                 # Table 1
   dt: 1.0                    # reading: unit time step, as in the DDPG paper

@@ -10,6 +10,9 @@ discriminator_hidden: 256        # the first of the two FC layers
 actor_hidden: 256
 critic_hidden: 256
 critic_layers: 5                 # five fully connected layers (section 3.3)
+critic_arch: mlp                 # mlp: the paper's FC layers on (image, action). Not in the paper: action_embedding
+                                 # (image and action each encoded before they meet) or conv (the image through the
+                                 # critic's own 2-conv trunk): the 5-FC critic fits the reward poorly (diagnose critic-fit)
 leaky_slope: 0.2                 # leaky ReLU everywhere but output layers
 conditional: true                # a label embedding in every network: one model writes all six strokes
 embed_dim: 16
