@@ -277,12 +277,18 @@ class Trainer:
         reward = td["next", "reward"]
         if t % ac.actor_every == 0 and not warming:
             self.step("actor", self.losses["actor"](td))
+        rescore = self.replay is not None and self.uses_discriminator and self.cfg.algorithm.replay_buffer.get("rescore", False)
         if self.replay is not None:  # the critic learns from past (state, action, reward) too
-            self.replay.extend(td.select("observation", "label", "action", ("next", "reward")).detach())
+            keys = ["observation", "label", "action", ("next", "reward")] + ([("next", "written")] if rescore else [])
+            self.replay.extend(td.select(*keys).detach())
         if t % ac.critic_every == 0 or warming:
             # critic_steps > 1 (not in the paper): several regression steps per iteration, on replayed batches
             for _ in range(int(ac.get("critic_steps", 1)) if self.replay is not None else 1):
-                out = self.losses["critic"](td if self.replay is None else self.replay.sample())
+                batch = td if self.replay is None else self.replay.sample()
+                if rescore:  # the discriminator of now scores the replayed writing (it changes at each refresh)
+                    written = batch["next", "written"]
+                    batch["next", "reward"] = self.score(pair(batch["observation"], written) if self.paired else written, batch["label"])
+                out = self.losses["critic"](batch)
                 self.step("critic", out)
             self.last_critic_loss = float(out["loss_critic"].detach())
         if self.noise is not None:

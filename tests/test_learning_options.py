@@ -53,3 +53,14 @@ def test_options_run_and_count_critic_steps(tmp_path):
     summary = Trainer(cfg, tmp_path).run(progress=False)
     assert summary["counts"]["critic"] == 3 * 6
     assert isinstance(Trainer(cfg, tmp_path / "b").nets["critic"], StructuredCritic)
+
+
+def test_replay_rescore_runs_with_the_discriminator_reward(tmp_path):
+    cfg = config(
+        "algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.rescore=true", "algorithm.actor_critic.critic_every=1",
+        "algorithm.actor_critic.max_iterations=6", "algorithm.stop.min_iterations=1000",
+    )
+    trainer = Trainer(cfg, tmp_path)
+    trainer.run(progress=False)
+    assert ("next", "written") in trainer.replay.sample().keys(include_nested=True)
+    assert trainer.counts["critic"] == 6

@@ -54,3 +54,5 @@ stop:                        # the terminal threshold, Eq. 8-10
 replay_buffer:               # the paper names none: the critic learns from the current batch alone
   enabled: false
   size: 10000                # (state, action, reward) triples; saved in the checkpoint
+  rescore: false             # not in the paper: keep the written image and re-score it with the current
+                             # discriminator when sampled (a refreshed D makes stored rewards stale); D rewards only
