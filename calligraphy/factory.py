@@ -132,7 +132,9 @@ def make_losses(algo_cfg, modules: dict) -> dict:
         "discriminator_mixed": WGANDiscriminatorLoss(modules["discriminator"], mix_lambda=a["actor_critic"]["mix_lambda"], **lipschitz),
         "generator": WGANGeneratorLoss(modules["generator"], modules["discriminator"]),
         "critic": RewardRegressionLoss(modules["critic"]),
-        "actor": DeterministicPolicyGradientLoss(modules["actor"], modules["critic"], logits_penalty=a["actor_critic"].get("logits_penalty", 0.0)),
+        "actor": DeterministicPolicyGradientLoss(modules["actor"], modules["critic"], logits_penalty=a["actor_critic"].get("logits_penalty", 0.0),
+            invert_gradients=a["actor_critic"].get("invert_gradients", False),
+        ),
     }
 
 

@@ -64,3 +64,32 @@ def test_replay_rescore_runs_with_the_discriminator_reward(tmp_path):
     trainer.run(progress=False)
     assert ("next", "written") in trainer.replay.sample().keys(include_nested=True)
     assert trainer.counts["critic"] == 6
+
+
+def test_inverting_gradients_move_a_saturated_actor_back():
+    from tensordict.nn import TensorDictModule
+    from torch import nn
+
+    from losses import DeterministicPolicyGradientLoss
+
+    class Fixed(nn.Module):  # logits as parameters: one saturated high, one in the middle
+        def __init__(self):
+            super().__init__()
+            self.logits = nn.Parameter(torch.tensor([[12.0, 0.0]]))
+
+        def forward(self, obs):
+            return torch.sigmoid(self.logits).expand(len(obs), 2), self.logits.expand(len(obs), 2)
+
+    class MinusA(nn.Module):  # C(s, a) = -sum(a): wants every action down
+        def forward(self, obs, action):
+            return -action.sum(-1, keepdim=True)
+
+    actor = TensorDictModule(Fixed(), in_keys=["observation"], out_keys=["action", "action_logits"])
+    critic = TensorDictModule(MinusA(), in_keys=["observation", "action"], out_keys=["state_action_value"])
+    td = TensorDict({"observation": torch.zeros(4, 3)}, [4])
+    for invert, expect_moves in ((False, False), (True, True)):
+        actor.module.logits.grad = None
+        DeterministicPolicyGradientLoss(actor, critic, invert_gradients=invert)(td)["loss_actor"].backward()
+        g = actor.module.logits.grad[0]
+        assert (abs(float(g[0])) > 0.5) == expect_moves  # sigmoid'(12) ~ 6e-6: no gradient without inverting
+        assert float(g[1]) > 0  # descent lowers the middle one either way

@@ -33,6 +33,8 @@ actor_critic:
   mix_lambda: 0.05           # lambda of Eq. 7 (Table 1)
   logits_penalty: 0.0        # not in the paper: w * mean(actor logits^2), keeps the sigmoid off saturation
   critic_warmup: 0           # not in the paper: first N iterations train the critic alone on uniform random actions
+  invert_gradients: false    # not in the paper: Hausknecht & Stone's inverting gradients for the bounded actor (the
+                             # sigmoid's derivative skipped, the push scaled by the room to the bound): no lock-up at saturation
   critic_steps: 1            # not in the paper: critic regression steps per critic update (replayed batches; needs replay_buffer)
 
 exploration:
