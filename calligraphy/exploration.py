@@ -46,9 +46,13 @@ class SharedOUNoise(TensorDictModuleBase):
         self.steps += 1
         return self.state
 
+    def draw(self, shape, device) -> torch.Tensor:
+        """This iteration's noise (broadcast over ``shape``): one step of the process."""
+        return self.advance()
+
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get(self.action_key)
-        noisy = (action + self.advance().to(action.dtype)).clamp(0.0, 1.0)  # shared: the same x_t for the whole batch
+        noisy = (action + self.draw(action.shape, action.device).to(action.dtype)).clamp(0.0, 1.0)  # shared: the same x_t for the whole batch
         tensordict.set(self.action_key, noisy)
         return tensordict
 
@@ -73,10 +77,15 @@ class GaussianNoise(TensorDictModuleBase):
         self.register_buffer("resets", torch.zeros((), dtype=torch.long))  # never reset: kept for the run summary
         self.generator = torch.Generator().manual_seed(seed)
 
+    def draw(self, shape, device) -> torch.Tensor:
+        """This iteration's noise, one draw per stroke and coordinate."""
+        noise = self.sigma * torch.randn(tuple(shape), generator=self.generator).to(device)
+        self.state.copy_(noise.mean(0))
+        return noise
+
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get(self.action_key)
-        noise = self.sigma * torch.randn(action.shape, generator=self.generator).to(action.device, action.dtype)
-        self.state.copy_(noise.mean(0))
+        noise = self.draw(action.shape, action.device).to(action.dtype)
         tensordict.set(self.action_key, (action + noise).clamp(0.0, 1.0))
         return tensordict
 

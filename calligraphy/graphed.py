@@ -52,7 +52,7 @@ class GraphedActorCritic:
         self.index = torch.zeros(b, dtype=torch.long, device=dev)  # data set rows (state = data set image)
         self.labels = torch.zeros(b, dtype=torch.long, device=dev)
         self.z = torch.zeros(b, t.nets["generator"].noise_dim, device=dev) if not self.from_dataset else None
-        self.noise = torch.zeros_like(t.noise.state) if t.noise is not None else None
+        self.noise = torch.zeros(b, t.action_dim, device=dev) if t.noise is not None else None
         self.graph: torch.cuda.CUDAGraph | None = None
         self.grads: dict[str, list[torch.Tensor]] = {}
         self.stats: torch.Tensor | None = None
@@ -91,7 +91,7 @@ class GraphedActorCritic:
             "critic_pred_value": critic["pred_value"],
             "critic_target_value": critic["target_value"],
             "reward": reward.mean(),
-            "ou_norm": self.noise.norm() if self.noise is not None else zero,
+            "ou_norm": t.noise.state.norm() if t.noise is not None else zero,  # the process's state, as the eager metric
             "action_ok": (finite & (action >= 0).all() & (action <= 1).all()).float(),
             "unreachable": written.flagged.any().float(),
         }
@@ -135,7 +135,7 @@ class GraphedActorCritic:
             self.labels.copy_(labels)
             self.z.copy_(t.noise_batch(t.batch))
         if self.noise is not None:
-            self.noise.copy_(t.noise.advance())
+            self.noise.copy_(t.noise.draw(self.noise.shape, self.noise.device))  # OU's (action,) broadcasts
 
     def run(self) -> dict[str, float]:
         """Fill, replay (or run) the body; the gradients are then in place for ``attach``."""

@@ -44,9 +44,12 @@ def run_ac(trainer, n):
         trainer.ac_iteration_step()
 
 
-@pytest.mark.parametrize("experiment", ["paper", "ablation_cosine_ddpg", "conditional_reward"])
-def test_graphed_iteration_makes_the_eager_updates(tmp_path, device, experiment):
-    overrides = ["algorithm.actor_critic.discriminator_every=5", "algorithm.exploration.reset_every=4"]
+GAUSSIAN = ("algorithm.exploration.type=gaussian", "model.critic_arch=conv", "algorithm.actor_critic.invert_gradients=true")
+
+
+@pytest.mark.parametrize("experiment, extra", [("paper", ()), ("ablation_cosine_ddpg", ()), ("conditional_reward", ()), ("paper", GAUSSIAN)])
+def test_graphed_iteration_makes_the_eager_updates(tmp_path, device, experiment, extra):
+    overrides = ["algorithm.actor_critic.discriminator_every=5", "algorithm.exploration.reset_every=4", *extra]
     eager = Trainer(config(experiment, device, "algorithm.cuda_graph=false", *overrides), tmp_path / "eager")
     graphed = graphed_trainer(config(experiment, device, *overrides), tmp_path / "graphed", device)
     n = 11  # two OU resets, two discriminator refreshes, critic on even iterations
