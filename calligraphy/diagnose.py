@@ -1,4 +1,5 @@
-"""``python -m calligraphy.diagnose critic-fit``: can a critic fit the reward it must regress?
+"""``python -m calligraphy.diagnose critic-fit | learning-probe``: can a critic fit the reward it must
+regress, and does the actor-critic learn?  (``learning-probe`` is described at ``learning_probe``.)
 
 The actor-critic learns only as well as its critic predicts the reward from (state image, action).
 This fits critics, offline, to the cosine reward (Eq. 11) of uniform random actions on data set
@@ -71,6 +72,51 @@ def critic_fit(samples: int, held_out: int, steps: int, batch: int, seed: int) -
     return out
 
 
+def learning_probe(overrides: list[str], iterations: int, every: int, strokes: int = 300, run_dir=None):
+    """Yield one row every ``every`` actor-critic iterations (the first: the untrained actor): the
+    deterministic actor's mean IoU and cosine on ``strokes`` fixed held-out test strokes, the share of
+    its outputs within 0.02 of a bound (saturation), the ink it lays down, the reward and critic loss.
+    GAN pre-training runs first where the method needs it; the terminal threshold is not applied."""
+    import tempfile
+    from pathlib import Path
+
+    from envs.env import cosine_similarity, iou
+
+    from .bench import compose_config
+    from .factory import make_dataset
+    from .methods import make_trainer
+
+    cfg = compose_config(["logger=none", "run.images_every=0", "run.checkpoint_every=0", "run.progress=false", *overrides])
+    trainer = make_trainer(cfg, Path(run_dir or tempfile.mkdtemp(prefix="probe-")))
+    test = make_dataset(cfg.data, "test")
+    pick = torch.randperm(len(test.images), generator=torch.Generator().manual_seed(0))[:strokes]
+    images, labels = test.images[pick].float(), test.labels[pick]
+    start = time.perf_counter()
+    while trainer.needs_gan and trainer.gan_iteration < int(cfg.algorithm.gan.pretrain_iterations):
+        trainer.gan_iteration_step()
+    trainer.phase = "actor_critic"
+
+    def row(it: int) -> dict:
+        action = trainer.policy(images, labels).cpu()
+        written = trainer.write(action).cpu()
+        return {
+            "iteration": it,
+            "iou": round(float(iou(images, written).mean()), 4),
+            "cosine": round(float(cosine_similarity(images, written).mean()), 4),
+            "saturated": round(float(((action < 0.02) | (action > 0.98)).float().mean()), 3),
+            "ink": round(float(written.mean()), 3),
+            "reward": round(trainer.metrics.get("train/reward", float("nan")), 4),
+            "critic_loss": round(trainer.last_critic_loss, 5),
+            "seconds": round(time.perf_counter() - start, 1),
+        }
+
+    yield row(0)
+    for t in range(1, iterations + 1):
+        trainer.ac_iteration_step()
+        if t % every == 0:
+            yield row(t)
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(prog="python -m calligraphy.diagnose", description=__doc__)
     sub = p.add_subparsers(dest="what", required=True)
@@ -80,8 +126,18 @@ def main(argv=None) -> None:
     c.add_argument("--steps", type=int, default=3000)
     c.add_argument("--batch", type=int, default=64)
     c.add_argument("--seed", type=int, default=0)
+    lp = sub.add_parser("learning-probe", help="does the actor-critic learn? IoU/cosine on held-out strokes every K iterations")
+    lp.add_argument("--iterations", type=int, default=2000)
+    lp.add_argument("--every", type=int, default=250)
+    lp.add_argument("--strokes", type=int, default=300)
+    lp.add_argument("overrides", nargs="*", help="Hydra overrides, as for train.py (e.g. +experiment=ablation_cosine_ddpg learner=stable)")
     a = p.parse_args(argv)
-    for row in critic_fit(a.samples, a.held_out, a.steps, a.batch, a.seed):
+    rows = (
+        critic_fit(a.samples, a.held_out, a.steps, a.batch, a.seed)
+        if a.what == "critic-fit"
+        else learning_probe(a.overrides, a.iterations, a.every, a.strokes)
+    )
+    for row in rows:
         print(json.dumps(row, ensure_ascii=False), flush=True)
 
 

@@ -14,3 +14,12 @@ def test_action_embedding_critic_shape():
 
     out = ActionEmbeddingCritic()(torch.rand(3, 1, 32, 32), torch.rand(3, 18))
     assert out.shape == (3, 1)
+
+
+def test_learning_probe_rows():
+    from calligraphy.diagnose import learning_probe
+
+    rows = list(learning_probe(["+experiment=ablation_cosine_ddpg", "learner=stable", "budget=smoke", "device=cpu"], iterations=4, every=2, strokes=20))
+    assert [r["iteration"] for r in rows] == [0, 2, 4]
+    assert all(0 <= r["iou"] <= 1 and 0 <= r["saturated"] <= 1 for r in rows)
+    assert rows[0]["critic_loss"] != rows[0]["critic_loss"]  # NaN: the untrained actor has no critic loss yet

@@ -25,7 +25,10 @@ SWEEPS = {
     "table3": ({"paper", "baseline_chao_gan"}, {0, 1, 2}),
     "fidelity": ({"paper", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward"}, {0, 1, 2}),
     "smoke": ({"smoke"}, {0, 1}),
+    "learning": ({"paper", "conditional_reward"}, {0, 1, 2}),
+    "learning_cosine": ({"ablation_cosine_ddpg"}, {0, 1, 2}),
 }
+RECIPES = {"learning": "stable_adversarial", "learning_cosine": "stable"}  # conf/learner/ of each sweep
 
 
 def multirun(*args, timeout=240):
@@ -80,6 +83,18 @@ def test_sweep_expands_to_its_jobs(sweep):
     assert sorted(got) == sorted((e, s) for e in experiments for s in seeds)
     for job in jobs:  # each job composes its experiment's file (an unknown name fails in compose)
         assert job.experiment in EXPERIMENTS
+        assert job.recipe == RECIPES.get(sweep, "paper")
+
+
+def test_every_learner_runs_with_every_reward(tmp_path):
+    """The learner settings (conf/learner/) compose with each reward and train at the smoke budget."""
+    multirun("-m", "+experiment=smoke,ablation_cosine_ddpg,conditional_reward", "learner=stable,stable_adversarial", "budget=smoke", f"hydra.sweep.dir={tmp_path}")
+    folders = run_folders(tmp_path)
+    assert len(folders) == 6
+    for d in folders.values():
+        cfg = yaml.safe_load((d / "config.yaml").read_text())
+        assert cfg["model"]["critic_arch"] == "conv" and cfg["algorithm"]["replay_buffer"]["enabled"]
+        assert cfg["algorithm"]["actor_critic"]["invert_gradients"] == (cfg["recipe"] == "stable_adversarial")
 
 
 def test_joblib_runs_the_smoke_sweep(tmp_path):

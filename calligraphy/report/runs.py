@@ -28,7 +28,9 @@ class Run:
 
     @property
     def method(self) -> str:
-        return str(self.config.get("experiment", "unnamed"))
+        """The experiment, and the learner where it is not the paper's (conf/learner/): "paper+stable_adversarial"."""
+        name, recipe = str(self.config.get("experiment", "unnamed")), self.config.get("recipe", "paper")
+        return name if recipe in (None, "paper") else f"{name}+{recipe}"
 
     @property
     def seed(self):
