@@ -12,7 +12,7 @@ vector (losses, reward, validity flags) and applies the optimiser steps.
 The eager path (``Trainer.ac_iteration_step`` through ``CalligraphyEnv.step``) stays the reference:
 ``tests/test_graphed.py`` checks that both give the same parameters, on CPU (the body run without
 capture) and on CUDA (captured).  What a graph cannot hold falls back to the eager path, named by
-``GraphedActorCritic.unsupported``: the camera path and servo noise (host-side OpenCV, a random
+``unsupported``: the camera path and servo noise (host-side OpenCV, a random
 stream), the critic's replay buffer, the critic warm-up's uniform actions.
 """
 
@@ -84,7 +84,7 @@ class GraphedActorCritic:
         zero = torch.zeros((), device=t.device)
         finite = torch.isfinite(action).all()
         values = {
-            "loss_actor": actor_loss.detach(),
+            "loss_actor": actor["loss_actor"].detach(),  # the term alone, as the eager metric; the guard adds the penalty
             "actor_pred_value": actor["pred_value"],
             "loss_logits_penalty": actor.get("loss_logits_penalty", zero).detach(),
             "loss_critic": critic["loss_critic"].detach(),

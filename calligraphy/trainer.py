@@ -302,7 +302,7 @@ class Trainer:
             try:
                 graphed.build()
             except RuntimeError as e:  # a capture the driver refuses: the eager path still trains
-                if str(self.cfg.algorithm.get("cuda_graph", "auto")).lower() == "true":
+                if self.graph_mode == "true":
                     raise
                 warnings.warn(f"CUDA-graph capture failed, the actor-critic runs eagerly: {e}")
                 self._graphed, self.graph_note = False, f"capture failed: {str(e)[:200]}"
@@ -332,7 +332,7 @@ class Trainer:
         if self._graphed is None:
             from .graphed import GraphedActorCritic, unsupported
 
-            mode = str(self.cfg.algorithm.get("cuda_graph", "auto")).lower()
+            mode = self.graph_mode = str(self.cfg.algorithm.get("cuda_graph", "auto")).lower()
             if mode not in ("auto", "true", "false"):
                 raise ValueError(f"algorithm.cuda_graph must be auto, true or false, got {mode!r}")
             why = unsupported(self) if mode != "false" else "algorithm.cuda_graph=false"

@@ -44,7 +44,7 @@ def run_ac(trainer, n):
         trainer.ac_iteration_step()
 
 
-GAUSSIAN = ("algorithm.exploration.type=gaussian", "model.critic_arch=conv", "algorithm.actor_critic.invert_gradients=true")
+GAUSSIAN = ("algorithm.exploration.type=gaussian", "model.critic_arch=conv", "algorithm.actor_critic.invert_gradients=true", "algorithm.actor_critic.logits_penalty=0.01")
 
 
 @pytest.mark.parametrize("experiment, extra", [("paper", ()), ("ablation_cosine_ddpg", ()), ("conditional_reward", ()), ("paper", GAUSSIAN)])
