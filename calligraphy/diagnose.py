@@ -23,16 +23,13 @@ def _cosine(p: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
     return ((p * q).sum(1) / (p.norm(dim=1) * q.norm(dim=1)).clamp_min(1e-6))[:, None]
 
 
-class ActionEmbeddingCritic(nn.Module):
-    def __init__(self, image_dim=1024, action_dim=18, hidden=256, slope=0.2):
-        super().__init__()
-        act = nn.LeakyReLU(slope)
-        self.image = nn.Sequential(nn.Linear(image_dim, hidden), act)
-        self.action = nn.Sequential(nn.Linear(action_dim, hidden), act, nn.Linear(hidden, hidden), act)
-        self.head = nn.Sequential(nn.Linear(2 * hidden, hidden), act, nn.Linear(hidden, hidden), act, nn.Linear(hidden, 1))
+def ActionEmbeddingCritic(image_dim=1024, action_dim=18, hidden=256, slope=0.2) -> nn.Module:
+    """The image (flat, one layer) and the action (two layers) encoded apart, then three layers to the
+    value: ``models.StructuredCritic`` with the flat image encoder (``model.critic_arch=action_embedding``),
+    unconditional as the paper's critic here."""
+    from .models import StructuredCritic
 
-    def forward(self, image: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return self.head(torch.cat([self.image(image.flatten(1)), self.action(action)], dim=1))
+    return StructuredCritic(int(round(image_dim**0.5)), action_dim, hidden, n_classes=0, slope=slope, layers=5, image="flat")
 
 
 def critic_fit(samples: int, held_out: int, steps: int, batch: int, seed: int) -> list[dict]:

@@ -15,7 +15,30 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 
-class SharedOUNoise(TensorDictModuleBase):
+class _ActionNoise(TensorDictModuleBase):
+    """What both noises share: ``forward`` adds ``draw``'s noise to ``action`` and clamps it to [0, 1];
+    the host generator ``draw`` samples from is saved with the checkpoint."""
+
+    action_key: str
+    generator: torch.Generator
+
+    def draw(self, shape, device) -> torch.Tensor:
+        raise NotImplementedError
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get(self.action_key)
+        noise = self.draw(action.shape, action.device).to(action.dtype)
+        tensordict.set(self.action_key, (action + noise).clamp(0.0, 1.0))
+        return tensordict
+
+    def state_dict_extra(self) -> dict:
+        return {"generator": self.generator.get_state()}
+
+    def load_state_dict_extra(self, state: dict) -> None:
+        self.generator.set_state(state["generator"])
+
+
+class SharedOUNoise(_ActionNoise):
     """Adds x_t to ``action`` (clamped to [0, 1]); x_{t+1} = x_t + theta (mu - x_t) dt + sigma sqrt(dt) N(0, 1)."""
 
     def __init__(
@@ -47,23 +70,11 @@ class SharedOUNoise(TensorDictModuleBase):
         return self.state
 
     def draw(self, shape, device) -> torch.Tensor:
-        """This iteration's noise (broadcast over ``shape``): one step of the process."""
+        """This iteration's noise: one step of the process (shared: the same x_t broadcast over the batch)."""
         return self.advance()
 
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get(self.action_key)
-        noisy = (action + self.draw(action.shape, action.device).to(action.dtype)).clamp(0.0, 1.0)  # shared: the same x_t for the whole batch
-        tensordict.set(self.action_key, noisy)
-        return tensordict
 
-    def state_dict_extra(self) -> dict:
-        return {"generator": self.generator.get_state()}
-
-    def load_state_dict_extra(self, state: dict) -> None:
-        self.generator.set_state(state["generator"])
-
-
-class GaussianNoise(TensorDictModuleBase):
+class GaussianNoise(_ActionNoise):
     """Not in the paper (``exploration.type: gaussian``): independent N(0, sigma^2) noise per stroke and
     coordinate, drawn afresh every iteration (clamped to [0, 1]).  The shared OU process moves the whole
     batch the same way, so the critic sees almost no action variation around the policy within a batch;
@@ -82,15 +93,3 @@ class GaussianNoise(TensorDictModuleBase):
         noise = self.sigma * torch.randn(tuple(shape), generator=self.generator).to(device)
         self.state.copy_(noise.mean(0))
         return noise
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get(self.action_key)
-        noise = self.draw(action.shape, action.device).to(action.dtype)
-        tensordict.set(self.action_key, (action + noise).clamp(0.0, 1.0))
-        return tensordict
-
-    def state_dict_extra(self) -> dict:
-        return {"generator": self.generator.get_state()}
-
-    def load_state_dict_extra(self, state: dict) -> None:
-        self.generator.set_state(state["generator"])
