@@ -1,5 +1,6 @@
-"""``python -m calligraphy.diagnose critic-fit | learning-probe``: can a critic fit the reward it must
-regress, and does the actor-critic learn?  (``learning-probe`` is described at ``learning_probe``.)
+"""``python -m calligraphy.diagnose critic-fit | learning-probe | discriminator-labels``: can a critic
+fit the reward it must regress, does the actor-critic learn, and does a run's discriminator tell the
+stroke classes apart?  (``learning-probe`` and ``discriminator-labels`` are described at their functions.)
 
 The actor-critic learns only as well as its critic predicts the reward from (state image, action).
 This fits critics, offline, to the cosine reward (Eq. 11) of uniform random actions on data set
@@ -114,6 +115,37 @@ def learning_probe(overrides: list[str], iterations: int, every: int, strokes: i
             yield row(t)
 
 
+@torch.no_grad()
+def discriminator_labels(run_dir, per_class: int = 300, device: str = "cpu") -> list[dict]:
+    """A run's discriminator scores real training strokes of each class under each of the labels.
+    The paper's reward D(written, label) asks the actor for a stroke of the shown class only as far as
+    D's score depends on the label: one row per class, with the mean score under its own label and,
+    per other label, how much higher (positive) or lower the same strokes score there."""
+    from pathlib import Path
+
+    from .eval.run import load_trainer
+
+    trainer = load_trainer(Path(run_dir), device)
+    if trainer.paired or not trainer.uses_discriminator:
+        raise ValueError(f"{run_dir}: discriminator-labels needs a run whose reward is the class-conditional D(written, label), not a paired or cosine reward")
+    D, ds = trainer.nets["discriminator"].eval(), trainer.train_ds
+    names = [f"{k} {n}" for k, n in zip(ds.classes, ds.class_names)]  # "j 横", as in the reports
+    images, labels = ds.images.float().to(trainer.device), ds.labels.to(trainer.device)
+    rows = []
+    for c, name in enumerate(names):
+        x = images[labels == c][:per_class]
+        score = [float(D(x, torch.full((len(x),), k, device=trainer.device)).mean()) for k in range(len(names))]
+        diff = {names[k]: round(score[k] - score[c], 3) for k in range(len(names)) if k != c}
+        rows.append({
+            "class": name,
+            "strokes": len(x),
+            "own_label": round(score[c], 3),
+            "other_minus_own": diff,
+            "scores_higher_under": [k for k, d in diff.items() if d > 0],  # as printed, to 3 decimals
+        })
+    return rows
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(prog="python -m calligraphy.diagnose", description=__doc__)
     sub = p.add_subparsers(dest="what", required=True)
@@ -128,12 +160,17 @@ def main(argv=None) -> None:
     lp.add_argument("--every", type=int, default=250)
     lp.add_argument("--strokes", type=int, default=300)
     lp.add_argument("overrides", nargs="*", help="Hydra overrides, as for train.py (e.g. +experiment=ablation_cosine_ddpg learner=stable)")
+    dl = sub.add_parser("discriminator-labels", help="a run's D: real strokes of each class scored under every label")
+    dl.add_argument("run_dir")
+    dl.add_argument("--per-class", type=int, default=300)
+    dl.add_argument("--device", default="cpu")
     a = p.parse_args(argv)
-    rows = (
-        critic_fit(a.samples, a.held_out, a.steps, a.batch, a.seed)
-        if a.what == "critic-fit"
-        else learning_probe(a.overrides, a.iterations, a.every, a.strokes)
-    )
+    if a.what == "critic-fit":
+        rows = critic_fit(a.samples, a.held_out, a.steps, a.batch, a.seed)
+    elif a.what == "learning-probe":
+        rows = learning_probe(a.overrides, a.iterations, a.every, a.strokes)
+    else:
+        rows = discriminator_labels(a.run_dir, a.per_class, a.device)
     for row in rows:
         print(json.dumps(row, ensure_ascii=False), flush=True)
 

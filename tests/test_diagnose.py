@@ -23,3 +23,25 @@ def test_learning_probe_rows():
     assert [r["iteration"] for r in rows] == [0, 2, 4]
     assert all(0 <= r["iou"] <= 1 and 0 <= r["saturated"] <= 1 for r in rows)
     assert rows[0]["critic_loss"] != rows[0]["critic_loss"]  # NaN: the untrained actor has no critic loss yet
+
+
+def test_discriminator_labels_rows(tmp_path):
+    """On a smoke run of the paper's reward: one row per class, each label compared with its own;
+    a cosine-reward run (no discriminator reward) is refused with a message that says why."""
+    import pytest
+    from calligraphy.bench import compose_config
+    from calligraphy.diagnose import discriminator_labels
+    from calligraphy.run import train
+
+    def smoke_run(name, *overrides):
+        cfg = compose_config([*overrides, "budget=smoke", "device=cpu", "logger=none", "eval.at_end=false", "run.progress=false"])
+        train(cfg, tmp_path / name)
+        return tmp_path / name
+
+    rows = discriminator_labels(smoke_run("paper", "+experiment=paper"), per_class=8)
+    assert len(rows) == 6 and rows[0]["class"].startswith("j ")
+    for r in rows:
+        assert len(r["other_minus_own"]) == 5 and r["class"] not in r["other_minus_own"]
+        assert r["scores_higher_under"] == [k for k, v in r["other_minus_own"].items() if v > 0]
+    with pytest.raises(ValueError, match="class-conditional D"):
+        discriminator_labels(smoke_run("cosine", "+experiment=ablation_cosine_ddpg"), per_class=8)
