@@ -117,10 +117,11 @@ def learning_probe(overrides: list[str], iterations: int, every: int, strokes: i
 
 @torch.no_grad()
 def discriminator_labels(run_dir, per_class: int = 300, device: str = "cpu") -> list[dict]:
-    """A run's discriminator scores real training strokes of each class under each of the labels.
-    The paper's reward D(written, label) asks the actor for a stroke of the shown class only as far as
-    D's score depends on the label: one row per class, with the mean score under its own label and,
-    per other label, how much higher (positive) or lower the same strokes score there."""
+    """A run's discriminator scores real training strokes of every class under each label.  The
+    paper's reward D(written, label) asks the actor for a stroke of the shown class only as far as,
+    under that label, D scores the class's own strokes above those of the other classes: one row per
+    label, with the mean score of its own strokes and, per other class, how much higher (positive)
+    or lower that class's strokes score under this label."""
     from pathlib import Path
 
     from .eval.run import load_trainer
@@ -131,17 +132,18 @@ def discriminator_labels(run_dir, per_class: int = 300, device: str = "cpu") -> 
     D, ds = trainer.nets["discriminator"].eval(), trainer.train_ds
     names = [f"{k} {n}" for k, n in zip(ds.classes, ds.class_names)]  # "j 横", as in the reports
     images, labels = ds.images.float().to(trainer.device), ds.labels.to(trainer.device)
+    strokes = [images[labels == c][:per_class] for c in range(len(names))]
     rows = []
-    for c, name in enumerate(names):
-        x = images[labels == c][:per_class]
-        score = [float(D(x, torch.full((len(x),), k, device=trainer.device)).mean()) for k in range(len(names))]
-        diff = {names[k]: round(score[k] - score[c], 3) for k in range(len(names)) if k != c}
+    for k, name in enumerate(names):
+        label = lambda x: torch.full((len(x),), k, device=trainer.device)
+        score = [float(D(x, label(x)).mean()) for x in strokes]
+        diff = {names[c]: round(score[c] - score[k], 3) for c in range(len(names)) if c != k}
         rows.append({
-            "class": name,
-            "strokes": len(x),
-            "own_label": round(score[c], 3),
+            "label": name,
+            "strokes": len(strokes[k]),
+            "own_strokes": round(score[k], 3),
             "other_minus_own": diff,
-            "scores_higher_under": [k for k, d in diff.items() if d > 0],  # as printed, to 3 decimals
+            "outscored_by": [c for c, d in diff.items() if d > 0],  # as printed, to 3 decimals
         })
     return rows
 
@@ -160,7 +162,7 @@ def main(argv=None) -> None:
     lp.add_argument("--every", type=int, default=250)
     lp.add_argument("--strokes", type=int, default=300)
     lp.add_argument("overrides", nargs="*", help="Hydra overrides, as for train.py (e.g. +experiment=ablation_cosine_ddpg learner=stable)")
-    dl = sub.add_parser("discriminator-labels", help="a run's D: real strokes of each class scored under every label")
+    dl = sub.add_parser("discriminator-labels", help="a run's D: under each label, real strokes of every class scored")
     dl.add_argument("run_dir")
     dl.add_argument("--per-class", type=int, default=300)
     dl.add_argument("--device", default="cpu")

@@ -192,6 +192,14 @@ class Trainer:
         learns that the written image must match the state, not only look like a stroke."""
         g = self.generate(labels)
         if not self.paired:
+            # not in the paper, off by default: a share of the fakes are real strokes of another class under
+            # this label (GAN-CLS's mismatched negatives for a class label), so D(x, label) must check the
+            # class, and the reward D(written, label) asks for a stroke of the class shown
+            k = int(round(self.cfg.algorithm.gan.get("class_mismatch_fraction", 0.0) * len(labels)))
+            if k and self.n_classes > 1:
+                shift = torch.randint(1, self.n_classes, (k,), generator=self.rng).to(labels.device)
+                g = g.clone()
+                g[:k] = self.real_of_class((labels[:k] + shift) % self.n_classes)
             return g
         fakes = pair(g, g)
         k = int(round(self.cfg.algorithm.gan.get("mismatch_fraction", 0.5) * len(labels)))

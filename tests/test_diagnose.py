@@ -26,7 +26,7 @@ def test_learning_probe_rows():
 
 
 def test_discriminator_labels_rows(tmp_path):
-    """On a smoke run of the paper's reward: one row per class, each label compared with its own;
+    """On a smoke run of the paper's reward: one row per label, each other class compared with its own;
     a cosine-reward run (no discriminator reward) is refused with a message that says why."""
     import pytest
     from calligraphy.bench import compose_config
@@ -39,9 +39,9 @@ def test_discriminator_labels_rows(tmp_path):
         return tmp_path / name
 
     rows = discriminator_labels(smoke_run("paper", "+experiment=paper"), per_class=8)
-    assert len(rows) == 6 and rows[0]["class"].startswith("j ")
+    assert len(rows) == 6 and rows[0]["label"].startswith("j ")
     for r in rows:
-        assert len(r["other_minus_own"]) == 5 and r["class"] not in r["other_minus_own"]
-        assert r["scores_higher_under"] == [k for k, v in r["other_minus_own"].items() if v > 0]
+        assert len(r["other_minus_own"]) == 5 and r["label"] not in r["other_minus_own"]
+        assert r["outscored_by"] == [k for k, v in r["other_minus_own"].items() if v > 0]
     with pytest.raises(ValueError, match="class-conditional D"):
         discriminator_labels(smoke_run("cosine", "+experiment=ablation_cosine_ddpg"), per_class=8)

@@ -42,6 +42,24 @@ def test_defaults_are_the_papers(tmp_path):
     cfg = config()
     assert cfg.model.critic_arch == "mlp" and cfg.algorithm.actor_critic.critic_steps == 1
     assert cfg.algorithm.exploration.type == "ou"
+    assert cfg.algorithm.gan.class_mismatch_fraction == 0.0
+
+
+def test_class_mismatch_fakes_are_real_strokes_of_another_class(tmp_path):
+    """With class_mismatch_fraction f, the first f of D's fakes are training strokes of a class other
+    than the label they are scored under; the rest stay G(z); at 0 the fakes are G(z) alone."""
+    trainer = Trainer(config("algorithm.gan.class_mismatch_fraction=0.5"), tmp_path)
+    labels = trainer.sample_labels(16)
+    fakes = trainer.fakes(labels)
+    real, real_labels = trainer.real.flatten(1), trainer.real_labels
+    for i in range(16):
+        same = (real == fakes[i].flatten()).all(dim=1)
+        if i < 8:
+            assert same.any() and bool((real_labels[same] != labels[i]).all()), i
+        else:
+            assert not same.any(), i  # a generated image, not a training stroke
+    plain = Trainer(config(), tmp_path / "b")
+    assert not any(((plain.real.flatten(1) == f.flatten()).all(dim=1)).any() for f in plain.fakes(labels))
 
 
 def test_options_run_and_count_critic_steps(tmp_path):

@@ -27,8 +27,9 @@ SWEEPS = {
     "smoke": ({"smoke"}, {0, 1}),
     "learning": ({"paper", "conditional_reward"}, {0, 1, 2}),
     "learning_cosine": ({"ablation_cosine_ddpg"}, {0, 1, 2}),
+    "learning_class_aware": ({"paper"}, {0, 1, 2}),
 }
-RECIPES = {"learning": "stable_adversarial", "learning_cosine": "stable"}  # conf/learner/ of each sweep
+RECIPES = {"learning": "stable_adversarial", "learning_cosine": "stable", "learning_class_aware": "class_aware"}  # conf/learner/ of each sweep
 
 
 def multirun(*args, timeout=240):

@@ -16,6 +16,8 @@ gan:
   penalty_weight: 10.0
   clip_value: 0.01           # for weight_clipping
   mismatch_fraction: 0.5     # paired reward only: share of D's fakes that are mismatched real pairs (x, x')
+  class_mismatch_fraction: 0.0  # not in the paper (0: off): class-conditional D only, share of D's fakes that
+                             # are real strokes of another class under the label (GAN-CLS), so D checks the class
 
 cuda_graph: auto         # not in the paper, speed only: on a GPU one actor-critic iteration is replayed as a
                          # CUDA graph (calligraphy/graphed.py; same updates as the eager path); false: eager;
