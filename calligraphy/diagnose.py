@@ -135,8 +135,7 @@ def discriminator_labels(run_dir, per_class: int = 300, device: str = "cpu") -> 
     strokes = [images[labels == c][:per_class] for c in range(len(names))]
     rows = []
     for k, name in enumerate(names):
-        label = lambda x: torch.full((len(x),), k, device=trainer.device)
-        score = [float(D(x, label(x)).mean()) for x in strokes]
+        score = [float(D(x, torch.full((len(x),), k, device=trainer.device)).mean()) for x in strokes]
         diff = {names[c]: round(score[c] - score[k], 3) for c in range(len(names)) if c != k}
         rows.append({
             "label": name,

@@ -4,7 +4,7 @@ defaults:
   - robot: default
   - model: paper
   - algorithm: paper
-  - learner: paper      # paper | stable | stable_adversarial: settings beyond the paper that make it learn (conf/learner/)
+  - learner: paper      # paper | stable | stable_adversarial | class_aware: settings beyond the paper that make it learn (conf/learner/)
   - logger: csv
   - _self_
   - budget: paper        # paper | smoke: iteration counts and sizes; after _self_ so a budget wins over the defaults here

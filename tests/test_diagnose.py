@@ -1,5 +1,7 @@
 """The critic-fit diagnostic runs end to end (tiny sizes) and reports one row per critic."""
 
+import pytest
+
 from calligraphy.diagnose import ActionEmbeddingCritic, critic_fit
 
 
@@ -28,7 +30,6 @@ def test_learning_probe_rows():
 def test_discriminator_labels_rows(tmp_path):
     """On a smoke run of the paper's reward: one row per label, each other class compared with its own;
     a cosine-reward run (no discriminator reward) is refused with a message that says why."""
-    import pytest
     from calligraphy.bench import compose_config
     from calligraphy.diagnose import discriminator_labels
     from calligraphy.run import train
