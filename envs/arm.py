@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import torch
 
 from . import warp_bridge
-from .kernels.fk import forward_kinematics
+from .kernels.fk import fk_kernel
 
 
 class UnreachableWaypointError(ValueError):
@@ -127,27 +127,38 @@ def apply_servos(joints: torch.Tensor, servo: ServoModel, generator: torch.Gener
 
 
 def forward_kinematics_warp(joints: torch.Tensor, geo: ArmGeometry) -> torch.Tensor:
-    """(B, S, 3) joints -> (B, S, 3) tip positions through the Warp kernel."""
+    """(B, S, 3) joints -> (B, S, 3) tip positions through the Warp kernel (differentiable).
+
+    float64 joints run the float64 kernel (gradient checks); any other dtype runs in float32."""
     if joints.dim() != 3 or joints.shape[-1] != 3:
         raise ValueError(f"joints must be (batch, samples, 3), got {tuple(joints.shape)}")
-    joints = joints.contiguous().float()
-    tips = torch.empty_like(joints)
-    wp = warp_bridge.warp_module()
-    warp_bridge.launch(
-        forward_kinematics,
-        dim=joints.shape[:2],
-        inputs=[
-            warp_bridge.as_warp(joints, wp.vec3),
-            float(geo.shoulder_height),
-            float(geo.upper_arm),
-            float(geo.forearm),
-            float(geo.tool_offset),
-            float(geo.brush_length),
-            warp_bridge.as_warp(tips, wp.vec3),
-        ],
-        device=joints.device,
-    )
-    return tips
+    return _ForwardKinematics.apply(warp_bridge.kernel_dtype(joints), geo)
+
+
+def _fk_launch(joints: torch.Tensor, geo: ArmGeometry, tips: torch.Tensor, adj: tuple | None = None) -> None:
+    kernel = fk_kernel(warp_bridge.scalar_type(joints.dtype))
+    vec3 = warp_bridge.warp_module().types.vector(length=3, dtype=warp_bridge.scalar_type(joints.dtype))
+    lengths = [float(v) for v in (geo.shoulder_height, geo.upper_arm, geo.forearm, geo.tool_offset, geo.brush_length)]
+    wrap = warp_bridge.as_warp
+    adj_inputs = None if adj is None else [wrap(adj[0], vec3), *[0.0] * len(lengths), wrap(adj[1], vec3)]
+    warp_bridge.launch(kernel, dim=joints.shape[:2], inputs=[wrap(joints, vec3), *lengths, wrap(tips, vec3)], device=joints.device, adj_inputs=adj_inputs)
+
+
+class _ForwardKinematics(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, joints, geo: ArmGeometry):
+        tips = torch.empty_like(joints)
+        _fk_launch(joints, geo, tips)
+        ctx.save_for_backward(joints)
+        ctx.geo = geo
+        return tips
+
+    @staticmethod
+    def backward(ctx, grad_tips):
+        (joints,) = ctx.saved_tensors
+        grad_joints = torch.zeros_like(joints)
+        _fk_launch(joints, ctx.geo, torch.empty_like(joints), adj=(grad_joints, grad_tips.to(joints.dtype).contiguous()))
+        return grad_joints, None
 
 
 @dataclass

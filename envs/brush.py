@@ -1,7 +1,9 @@
 """The brush: its width law, its footprint, and the two renderers of the same ink field.
 
-``render`` runs the Warp kernel (``envs.kernels.brush``); ``render_reference`` is the same mathematics
-in plain torch broadcasting, used to test the kernel and as the benchmark's baseline.
+``render`` runs the Warp kernels (``envs.kernels.brush``) and is differentiable: when the path
+requires grad, the backward pass runs the kernels' adjoints (the hard minimum differentiated through
+its arg-min; see the kernels' docstring).  ``render_reference`` is the same mathematics in plain
+torch broadcasting, used to test the kernels (and their gradient) and as the benchmark's baseline.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from dataclasses import dataclass
 import torch
 
 from . import warp_bridge
-from .kernels.brush import CAPSULE_FIELDS, brush_capsules, brush_ink, capsule
+from .kernels.brush import CAPSULE_FIELDS, brush_kernels
 from .path import trailing_directions
 
 SHAPES = ("teardrop", "disc")
@@ -56,13 +58,14 @@ def stroke_inputs(tip: torch.Tensor, brush: BrushConfig):
     brush may touch (all -1 for a stroke that never touches the paper)."""
     uv = tip[..., :2]
     radius = brush.radius(tip[..., 2])
-    path = torch.cat([uv, radius[..., None]], dim=-1).float().contiguous()
+    path = warp_bridge.kernel_dtype(torch.cat([uv, radius[..., None]], dim=-1))
     reach = radius.clamp_min(0.0) * max(1.0, 1.0 + brush.tail)  # the tail sticks out past the disc
     lo = (uv - reach[..., None]).amin(dim=1)
     hi = (uv + reach[..., None]).amax(dim=1)
     touching = (radius > 0).any(dim=1, keepdim=True)
     bbox = torch.where(touching, torch.cat([lo, hi], dim=-1), torch.full_like(torch.cat([lo, hi], -1), -1.0))
-    return path, bbox.float().contiguous()
+    # the box only culls pixels whose ink is 0 whatever the path does nearby: no gradient through it
+    return path, bbox.detach().to(path.dtype).contiguous()
 
 
 def brush_inputs(tip: torch.Tensor, brush: BrushConfig):
@@ -72,24 +75,64 @@ def brush_inputs(tip: torch.Tensor, brush: BrushConfig):
 
 
 def render(tip: torch.Tensor, brush: BrushConfig, size: int) -> torch.Tensor:
-    """(B, S, 3) tip path -> (B, size, size) ink in [0, 1] through the Warp kernels."""
+    """(B, S, 3) tip path -> (B, size, size) ink in [0, 1] through the Warp kernels (differentiable)."""
     path, bbox = stroke_inputs(tip, brush)
-    b, s = path.shape[:2]
-    ink = torch.empty((b, size, size), device=path.device, dtype=torch.float32)
-    if b == 0:
+    return _BrushInk.apply(path, bbox, brush, size)
+
+
+class _BrushInk(torch.autograd.Function):
+    """path (B, S, 3: u, v, radius) -> ink (B, H, W); backward through the kernels' adjoints."""
+
+    @staticmethod
+    def forward(ctx, path, bbox, brush: BrushConfig, size: int):
+        b, s = path.shape[:2]
+        ink = torch.empty((b, size, size), device=path.device, dtype=path.dtype)
+        if b == 0:
+            return ink
+        k = brush_kernels(warp_bridge.scalar_type(path.dtype))
+        edge = float(brush.edge_px / size)
+        caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
+        wrap = warp_bridge.as_warp
+        warp_bridge.launch(
+            k.brush_capsules,
+            dim=(b, 2 * s - 1),
+            inputs=[wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps, k.capsule)],
+            device=path.device,
+        )
+        grad = ctx.needs_input_grad[0]
+        arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
+        warp_bridge.launch(k.brush_ink, dim=(b, size, size), inputs=[wrap(caps, k.capsule), wrap(bbox), edge, wrap(ink), wrap(arg)], device=path.device)
+        if grad:
+            ctx.save_for_backward(path, caps, arg)
+            ctx.brush, ctx.edge = brush, edge
         return ink
-    wp = warp_bridge.warp_module()
-    edge = float(brush.edge_px / size)
-    caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=path.device, dtype=torch.float32)
-    caps_wp = warp_bridge.as_warp(caps, capsule)
-    warp_bridge.launch(
-        brush_capsules,
-        dim=(b, 2 * s - 1),
-        inputs=[warp_bridge.as_warp(path, wp.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, caps_wp],
-        device=path.device,
-    )
-    warp_bridge.launch(brush_ink, dim=(b, size, size), inputs=[caps_wp, warp_bridge.as_warp(bbox), edge, warp_bridge.as_warp(ink)], device=path.device)
-    return ink
+
+    @staticmethod
+    def backward(ctx, grad_ink):
+        path, caps, arg = ctx.saved_tensors
+        brush, edge = ctx.brush, ctx.edge
+        k = brush_kernels(warp_bridge.scalar_type(path.dtype))
+        wrap = warp_bridge.as_warp
+        b, s = path.shape[:2]
+        grad_ink = grad_ink.to(path.dtype).contiguous()
+        grad_caps = torch.zeros_like(caps)
+        replay = torch.empty_like(grad_ink)  # brush_ink_at's own output, rewritten by the adjoint's replay
+        warp_bridge.launch(
+            k.brush_ink_at,
+            dim=tuple(grad_ink.shape),
+            inputs=[wrap(caps, k.capsule), wrap(arg), edge, wrap(replay)],
+            adj_inputs=[wrap(grad_caps, k.capsule), None, 0.0, wrap(grad_ink)],
+            device=path.device,
+        )
+        grad_path = torch.zeros_like(path)
+        warp_bridge.launch(
+            k.brush_capsules,
+            dim=(b, 2 * s - 1),
+            inputs=[wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps.clone(), k.capsule)],
+            adj_inputs=[wrap(grad_path, k.vec3), 0.0, 0.0, 0.0, wrap(grad_caps, k.capsule)],
+            device=path.device,
+        )
+        return grad_path, None, None, None
 
 
 def _uneven_capsule(p, a, b, ra, rb):
@@ -117,7 +160,7 @@ def _uneven_capsule(p, a, b, ra, rb):
 def render_reference(tip: torch.Tensor, brush: BrushConfig, size: int, chunk: int = 256) -> torch.Tensor:
     """The same ink field as ``render`` in plain torch (no culling: every pixel meets every capsule)."""
     path, trail, _ = brush_inputs(tip, brush)
-    pix = (torch.arange(size, device=path.device, dtype=torch.float32) + 0.5) / size
+    pix = (torch.arange(size, device=path.device, dtype=path.dtype) + 0.5) / size
     gy, gx = torch.meshgrid(pix, pix, indexing="ij")
     p = torch.stack([gx, gy], dim=-1).reshape(-1, 2)
     edge = brush.edge_px / size

@@ -32,20 +32,38 @@ def as_warp(t: torch.Tensor, dtype=None):
     wp = _warp()
     if not t.is_contiguous():
         raise ValueError("Warp kernels need contiguous tensors")
+    t = t.detach()  # the same storage; autograd is the caller's business (envs.brush, envs.arm)
     return wp.from_torch(t, dtype=dtype) if dtype is not None else wp.from_torch(t)
 
 
-def launch(kernel, dim: Sequence[int], inputs: Sequence, device: torch.device) -> None:
-    """Launch ``kernel`` over ``dim`` on ``device``; tensors in ``inputs`` must already be wrapped."""
+def launch(kernel, dim: Sequence[int], inputs: Sequence, device: torch.device, adj_inputs: Sequence | None = None) -> None:
+    """Launch ``kernel`` over ``dim`` on ``device``; tensors in ``inputs`` must already be wrapped.
+
+    With ``adj_inputs`` (one entry per kernel argument: a wrapped gradient buffer for an array, 0 for
+    a scalar, None for an array without a gradient) this is the kernel's adjoint launch: Warp replays
+    the kernel and accumulates the gradients of ``inputs`` into ``adj_inputs`` from those of its outputs.
+    """
     wp = _warp()
     device = torch.device(device)
+    extra = {} if adj_inputs is None else {"adj_inputs": list(adj_inputs), "adjoint": True}
     if device.type == "cuda":
         stream = wp.stream_from_torch(torch.cuda.current_stream(device))
-        wp.launch(kernel, dim=tuple(dim), inputs=list(inputs), device=stream.device, stream=stream)
+        wp.launch(kernel, dim=tuple(dim), inputs=list(inputs), device=stream.device, stream=stream, **extra)
     elif device.type == "cpu":
-        wp.launch(kernel, dim=tuple(dim), inputs=list(inputs), device="cpu")
+        wp.launch(kernel, dim=tuple(dim), inputs=list(inputs), device="cpu", **extra)
     else:
         raise ValueError(f"unsupported device {device}; Warp kernels run on cpu or cuda")
+
+
+def scalar_type(dtype: torch.dtype):
+    """The Warp scalar type of the kernels for tensors of ``dtype`` (float64 for gradient checks)."""
+    wp = _warp()
+    return wp.float64 if dtype == torch.float64 else wp.float32
+
+
+def kernel_dtype(t: torch.Tensor) -> torch.Tensor:
+    """``t`` as the kernels take it: float64 stays float64 (gradient checks), anything else is float32."""
+    return t.contiguous() if t.dtype in (torch.float32, torch.float64) else t.float().contiguous()
 
 
 def warp_module():

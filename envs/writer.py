@@ -26,6 +26,9 @@ class WriterConfig:
     resolution: int = 32  # the discriminator's input size
     path: str = "fast"  # "fast": render at `resolution`; "camera": board render -> frame -> OpenCV
     binarize: bool = True  # the paper's camera module binarises; False returns the soft ink (fast path)
+    # gradients (actions.requires_grad): the binarised image is a step function, so they flow through the
+    # soft ink (Written.ink); True gives Written.image the soft ink's gradient too (straight-through)
+    straight_through: bool = False
     renderer: str = "warp"  # "warp" (the kernel) or "torch" (the same ink field in plain torch, slower)
     on_unreachable: str = "error"  # or "clamp" (clamp joints to their limits and flag the stroke)
     geometry: ArmGeometry = field(default_factory=ArmGeometry)
@@ -100,6 +103,7 @@ class Written:
     image: torch.Tensor  # (B, 1, H, W) what the camera module hands on
     tip: torch.Tensor  # (B, S, 3) the brush tip's real path (u, v, z)
     flagged: torch.Tensor  # (B,) a target was clamped to the arm's limits
+    ink: torch.Tensor  # (B, 1, H, W) the soft ink on the board (differentiable in the actions)
 
 
 class RobotWriter:
@@ -126,6 +130,10 @@ class RobotWriter:
     def write(self, action: torch.Tensor, generator: torch.Generator | None = None, check: bool = True) -> Written:
         """(B, 3 * n_waypoints) actions in [0, 1] -> the written images.
 
+        Differentiable: with ``action.requires_grad`` the soft ink (``Written.ink``) carries the exact
+        gradient through the spline, the inverse kinematics, the Warp forward kinematics and the Warp
+        brush (``envs.brush``); the binarised image carries it only with ``straight_through``.
+
         ``check=False`` skips the host-side checks of the action and of the arm's reach (they read
         values back from the GPU): for a caller that checks ``action`` and ``flagged`` itself, as the
         CUDA-graph training step does, and replays through ``write(action)`` to get the error."""
@@ -134,11 +142,15 @@ class RobotWriter:
         render = RENDERERS[c.renderer]
         if self.camera is None:
             ink = render(tip, c.brush, c.resolution)
-            image = (ink >= 0.5).float() if c.binarize else ink
+            image = ink
+            if c.binarize:
+                image = (ink >= 0.5).to(ink.dtype)
+                if c.straight_through:
+                    image = image + (ink - ink.detach())
         else:
             board_tip = torch.cat([self.camera.board_uv(tip[..., :2]), tip[..., 2:]], dim=-1)
             scale = c.camera.board_resolution / self.camera.board_px  # the brush is drawn on a bigger board
             brush = replace(c.brush, r_min=c.brush.r_min * scale, r_max=c.brush.r_max * scale)
             ink = render(board_tip, brush, self.camera.board_px)
-            image = self.camera.capture(ink, c.resolution)
-        return Written(image=image[:, None], tip=tip, flagged=flagged)
+            image = self.camera.capture(ink, c.resolution)  # OpenCV on the host: no gradient
+        return Written(image=image[:, None], tip=tip, flagged=flagged, ink=ink[:, None])

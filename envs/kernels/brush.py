@@ -1,17 +1,35 @@
-"""The brush-ink rasteriser: two Warp kernels, one over (batch, capsule), one over (batch, y, x).
+"""The brush-ink rasteriser: Warp kernels over (batch, capsule) and (batch, y, x), with their gradient.
 
 The brush footprint is swept along the dense tip path.  Between consecutive samples the swept disc
 is the convex hull of two circles (an "uneven capsule"), so coverage is continuous however sparse
 the samples.  For the teardrop brush each sample also carries a tail: a cone from the disc to a thin
 tip trailing opposite to the motion, which gives strokes the pointed entry of a Kai brush.  Ink is a
-smooth step of the signed distance (soft edges, width ``edge`` in image units), so the same field can
-be differentiated later; ``ink >= 0.5`` is exactly ``distance <= 0`` (the binarised paper path).
+smooth step of the signed distance (soft edges, width ``edge`` in image units), so the field has a
+gradient; ``ink >= 0.5`` is exactly ``distance <= 0`` (the binarised paper path).
 
-Why two kernels: every pixel of a stroke meets the same 2S - 1 capsules, so what depends on the
-capsule alone (its axis, 1 / |axis|^2, the hull's cone, a culling box) is computed once per capsule
-by ``brush_capsules`` instead of once per pixel; ``brush_ink`` is then a loop of multiply-adds with
-one square root per capsule that is near the pixel.
+Why two forward kernels: every pixel of a stroke meets the same 2S - 1 capsules, so what depends on
+the capsule alone (its axis, 1 / |axis|^2, the hull's cone, a culling box) is computed once per
+capsule by ``brush_capsules`` instead of once per pixel; ``brush_ink`` is then a loop of multiply-adds
+with one square root per capsule that is near the pixel.
+
+The gradient (``envs.brush.render`` when the path requires grad).  A pixel's distance is the minimum
+over capsules, found by a loop that stops early; neither a data-dependent loop nor its early exit
+has a generated adjoint.  We keep the hard minimum, so the forward ink is the same pixels, and
+differentiate it exactly where it is differentiable: the gradient of a minimum is the gradient of
+its arg-min.  ``brush_ink`` records the arg-min capsule of every pixel in the soft band (where the
+smooth step is neither 0 nor 1; elsewhere the ink is flat and its gradient is 0, which is also why
+the early exit, taken only once the ink is saturated, loses nothing); ``brush_ink_at`` recomputes
+that one capsule's distance in straight-line code, whose Warp adjoint carries d ink to d capsule;
+``brush_capsules``' adjoint carries it on to the path.  A smooth minimum (log-sum-exp with a
+temperature) was the alternative: it would blur the ink itself and change the paper's pixels, and
+its gradient leaks to capsules far from the pixel.  The price of the hard minimum: at the rare
+pixels where two capsules tie, the gradient is that of one of them (a one-sided derivative).
+
+One set of kernels per scalar type: float32 for the robot, float64 for finite-difference checks.
 """
+
+import functools
+from types import SimpleNamespace
 
 import warp as wp
 
@@ -19,134 +37,172 @@ import warp as wp
 # cx = sqrt(h - dr^2)), then its culling box x0, y0, x1, y1 (grown by the larger radius and half the
 # soft edge; an empty box, x0 > x1, for a capsule that leaves no ink).
 CAPSULE_FIELDS = 14
-capsule = wp.types.vector(length=CAPSULE_FIELDS, dtype=wp.float32)
+NO_CAPSULE = -1  # brush_ink's arg-min for a pixel whose ink is flat (0 or 1)
 
 
-@wp.func
-def trailing(path: wp.array2d(dtype=wp.vec3), b: int, s: int) -> wp.vec2:
-    """Unit vector opposite to the motion at sample s (central differences; a standing brush falls back to
-    the stroke's overall heading), as ``envs.path.trailing_directions``."""
-    n = path.shape[1]
-    ahead = path[b, wp.min(s + 1, n - 1)]
-    behind = path[b, wp.max(s - 1, 0)]
-    m = wp.vec2(ahead[0] - behind[0], ahead[1] - behind[1])
-    if wp.length(m) <= 1.0e-9:
-        last = path[b, n - 1]
-        first = path[b, 0]
-        m = wp.vec2(last[0] - first[0], last[1] - first[1])
-    return -m / wp.max(wp.length(m), 1.0e-9)
+@functools.cache
+def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
+    """The brush kernels and types for one scalar type (wp.float32 or wp.float64)."""
+    vec2 = wp.types.vector(length=2, dtype=scalar)
+    vec3 = wp.types.vector(length=3, dtype=scalar)
+    capsule = wp.types.vector(length=CAPSULE_FIELDS, dtype=scalar)
 
+    @wp.func
+    def trailing(path: wp.array2d(dtype=vec3), b: int, s: int) -> vec2:
+        """Unit vector opposite to the motion at sample s (central differences; a standing brush falls back
+        to the stroke's overall heading), as ``envs.path.trailing_directions``."""
+        n = path.shape[1]
+        ahead = path[b, wp.min(s + 1, n - 1)]
+        behind = path[b, wp.max(s - 1, 0)]
+        m = vec2(ahead[0] - behind[0], ahead[1] - behind[1])
+        if wp.length(m) <= scalar(1.0e-9):
+            last = path[b, n - 1]
+            first = path[b, 0]
+            m = vec2(last[0] - first[0], last[1] - first[1])
+        return -m / wp.max(wp.length(m), scalar(1.0e-9))
 
-@wp.func
-def make_capsule(a: wp.vec2, bpt: wp.vec2, ra: float, rb: float, grow: float) -> capsule:
-    c = capsule()
-    pb = bpt - a
-    h = wp.dot(pb, pb)
-    dr = ra - rb
-    c[0] = a[0]
-    c[1] = a[1]
-    c[2] = pb[0]
-    c[3] = pb[1]
-    c[4] = ra
-    c[5] = rb
-    c[6] = 1.0 / wp.max(h, 1.0e-30)
-    c[7] = wp.sqrt(wp.max(h - dr * dr, 0.0))
-    c[8] = dr
-    c[9] = h
-    r = wp.max(ra, rb) + grow
-    c[10] = wp.min(a[0], bpt[0]) - r
-    c[11] = wp.min(a[1], bpt[1]) - r
-    c[12] = wp.max(a[0], bpt[0]) + r
-    c[13] = wp.max(a[1], bpt[1]) + r
-    return c
+    @wp.func
+    def make_capsule(a: vec2, bpt: vec2, ra: scalar, rb: scalar, grow: scalar) -> capsule:
+        pb = bpt - a
+        h = wp.dot(pb, pb)
+        dr = ra - rb
+        r = wp.max(ra, rb) + grow
+        return capsule(
+            a[0],
+            a[1],
+            pb[0],
+            pb[1],
+            ra,
+            rb,
+            scalar(1.0) / wp.max(h, scalar(1.0e-30)),
+            wp.sqrt(wp.max(h - dr * dr, scalar(0.0))),
+            dr,
+            h,
+            wp.min(a[0], bpt[0]) - r,
+            wp.min(a[1], bpt[1]) - r,
+            wp.max(a[0], bpt[0]) + r,
+            wp.max(a[1], bpt[1]) + r,
+        )
 
+    @wp.func
+    def no_capsule() -> capsule:
+        c = capsule()
+        c[10] = scalar(1.0)
+        c[12] = scalar(-1.0)  # x0 > x1: every pixel is outside the box
+        return c
 
-@wp.func
-def no_capsule() -> capsule:
-    c = capsule()
-    c[10] = 1.0
-    c[12] = -1.0  # x0 > x1: every pixel is outside the box
-    return c
-
-
-@wp.kernel
-def brush_capsules(
-    path: wp.array2d(dtype=wp.vec3),  # (B, S): u, v in [0, 1] image units, radius (<= 0: lifted)
-    tail_length: float,  # tail length / radius (0: plain disc)
-    tail_tip: float,  # tail tip radius / radius
-    pad: float,  # half the soft-edge width
-    caps: wp.array2d(dtype=capsule),  # (B, 2S - 1) out: S - 1 segments, then S tails
-):
-    b, k = wp.tid()
-    n = path.shape[1]
-    if k < n - 1:  # the hull swept between samples k and k + 1
-        cs = path[b, k]
-        cn = path[b, k + 1]
-        if cs[2] > 0.0 or cn[2] > 0.0:
-            # a lifted end (radius <= 0) is a point: the hull tapers to it
-            caps[b, k] = make_capsule(wp.vec2(cs[0], cs[1]), wp.vec2(cn[0], cn[1]), wp.max(cs[2], 0.0), wp.max(cn[2], 0.0), pad)
+    @wp.kernel(module="unique")
+    def brush_capsules(
+        path: wp.array2d(dtype=vec3),  # (B, S): u, v in [0, 1] image units, radius (<= 0: lifted)
+        tail_length: scalar,  # tail length / radius (0: plain disc)
+        tail_tip: scalar,  # tail tip radius / radius
+        pad: scalar,  # half the soft-edge width
+        caps: wp.array2d(dtype=capsule),  # (B, 2S - 1) out: S - 1 segments, then S tails
+    ):
+        b, k = wp.tid()
+        n = path.shape[1]
+        zero = scalar(0.0)
+        if k < n - 1:  # the hull swept between samples k and k + 1
+            cs = path[b, k]
+            cn = path[b, k + 1]
+            if cs[2] > zero or cn[2] > zero:
+                # a lifted end (radius <= 0) is a point: the hull tapers to it
+                caps[b, k] = make_capsule(vec2(cs[0], cs[1]), vec2(cn[0], cn[1]), wp.max(cs[2], zero), wp.max(cn[2], zero), pad)
+            else:
+                caps[b, k] = no_capsule()
+            return
+        s = k - (n - 1)  # the tail of sample s
+        cs = path[b, s]
+        ra = cs[2]
+        if tail_length > zero and ra > zero:
+            a = vec2(cs[0], cs[1])
+            tip = a + trailing(path, b, s) * (tail_length * ra)
+            caps[b, k] = make_capsule(a, tip, ra, tail_tip * ra, pad)
         else:
             caps[b, k] = no_capsule()
-        return
-    s = k - (n - 1)  # the tail of sample s
-    cs = path[b, s]
-    ra = cs[2]
-    if tail_length > 0.0 and ra > 0.0:
-        a = wp.vec2(cs[0], cs[1])
-        tip = a + trailing(path, b, s) * (tail_length * ra)
-        caps[b, k] = make_capsule(a, tip, ra, tail_tip * ra, pad)
-    else:
-        caps[b, k] = no_capsule()
 
+    @wp.func
+    def capsule_distance(p: vec2, c: capsule) -> scalar:
+        """Signed distance to the convex hull of circle (a, ra) and circle (b, rb) (after I. Quilez)."""
+        pa = vec2(p[0] - c[0], p[1] - c[1])
+        ra = c[4]
+        rb = c[5]
+        h = c[9]
+        dr = c[8]
+        if h <= dr * dr + scalar(1.0e-12):
+            # one circle holds the other (or the two coincide): the hull is the bigger circle
+            pbp = vec2(pa[0] - c[2], pa[1] - c[3])
+            return wp.min(wp.length(pa) - ra, wp.length(pbp) - rb)
+        inv_h = c[6]
+        cx = c[7]
+        qx = wp.abs(pa[0] * c[3] - pa[1] * c[2]) * inv_h
+        qy = (pa[0] * c[2] + pa[1] * c[3]) * inv_h
+        kk = cx * qy - dr * qx
+        nn = qx * qx + qy * qy
+        if kk < scalar(0.0):
+            return wp.sqrt(h * nn) - ra
+        if kk > cx:
+            return wp.sqrt(wp.max(h * (nn + scalar(1.0) - scalar(2.0) * qy), scalar(0.0))) - rb
+        return cx * qx + dr * qy - ra
 
-@wp.func
-def capsule_distance(p: wp.vec2, c: capsule) -> float:
-    """Signed distance to the convex hull of circle (a, ra) and circle (b, rb) (after I. Quilez)."""
-    pa = wp.vec2(p[0] - c[0], p[1] - c[1])
-    ra = c[4]
-    rb = c[5]
-    h = c[9]
-    dr = c[8]
-    if h <= dr * dr + 1.0e-12:
-        # one circle holds the other (or the two coincide): the hull is the bigger circle
-        pbp = wp.vec2(pa[0] - c[2], pa[1] - c[3])
-        return wp.min(wp.length(pa) - ra, wp.length(pbp) - rb)
-    inv_h = c[6]
-    cx = c[7]
-    qx = wp.abs(pa[0] * c[3] - pa[1] * c[2]) * inv_h
-    qy = (pa[0] * c[2] + pa[1] * c[3]) * inv_h
-    kk = cx * qy - dr * qx
-    nn = qx * qx + qy * qy
-    if kk < 0.0:
-        return wp.sqrt(h * nn) - ra
-    if kk > cx:
-        return wp.sqrt(wp.max(h * (nn + 1.0 - 2.0 * qy), 0.0)) - rb
-    return cx * qx + dr * qy - ra
+    @wp.func
+    def pixel_centre(x: int, y: int, width: int, height: int) -> vec2:
+        return vec2((scalar(x) + scalar(0.5)) / scalar(width), (scalar(y) + scalar(0.5)) / scalar(height))
 
+    @wp.func
+    def smooth_step(d: scalar, edge: scalar) -> scalar:
+        t = wp.clamp(scalar(0.5) - d / edge, scalar(0.0), scalar(1.0))
+        return t * t * (scalar(3.0) - scalar(2.0) * t)
 
-@wp.kernel
-def brush_ink(
-    caps: wp.array2d(dtype=capsule),  # (B, K) from brush_capsules
-    bbox: wp.array2d(dtype=float),  # (B, 4): u0, v0, u1, v1 of everything the brush may touch
-    edge: float,  # soft-edge width in image units
-    ink: wp.array3d(dtype=float),  # (B, H, W) out
-):
-    b, y, x = wp.tid()
-    height = ink.shape[1]
-    width = ink.shape[2]
-    p = wp.vec2((float(x) + 0.5) / float(width), (float(y) + 0.5) / float(height))
-    pad = 0.5 * edge
-    if p[0] < bbox[b, 0] - pad or p[0] > bbox[b, 2] + pad or p[1] < bbox[b, 1] - pad or p[1] > bbox[b, 3] + pad:
-        ink[b, y, x] = 0.0
-        return
-    d = float(1.0e9)
-    for k in range(caps.shape[1]):
-        # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min can only lower d,
-        # so no later capsule can change this pixel
-        if d <= -pad:
-            break
-        c = caps[b, k]
-        if p[0] >= c[10] and p[0] <= c[12] and p[1] >= c[11] and p[1] <= c[13]:
-            d = wp.min(d, capsule_distance(p, c))
-    t = wp.clamp(0.5 - d / edge, 0.0, 1.0)
-    ink[b, y, x] = t * t * (3.0 - 2.0 * t)
+    @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's (module docstring)
+    def brush_ink(
+        caps: wp.array2d(dtype=capsule),  # (B, K) from brush_capsules
+        bbox: wp.array2d(dtype=scalar),  # (B, 4): u0, v0, u1, v1 of everything the brush may touch
+        edge: scalar,  # soft-edge width in image units
+        ink: wp.array3d(dtype=scalar),  # (B, H, W) out
+        arg: wp.array3d(dtype=wp.int32),  # (B, H, W) out: the arg-min capsule in the soft band; shape (0, 0, 0): skip
+    ):
+        b, y, x = wp.tid()
+        record = arg.shape[0] > 0
+        p = pixel_centre(x, y, ink.shape[2], ink.shape[1])
+        pad = scalar(0.5) * edge
+        if p[0] < bbox[b, 0] - pad or p[0] > bbox[b, 2] + pad or p[1] < bbox[b, 1] - pad or p[1] > bbox[b, 3] + pad:
+            ink[b, y, x] = scalar(0.0)
+            if record:
+                arg[b, y, x] = NO_CAPSULE
+            return
+        d = scalar(1.0e9)
+        best = int(NO_CAPSULE)
+        for k in range(caps.shape[1]):
+            # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min can only lower d,
+            # so no later capsule can change this pixel
+            if d <= -pad:
+                break
+            c = caps[b, k]
+            if p[0] >= c[10] and p[0] <= c[12] and p[1] >= c[11] and p[1] <= c[13]:
+                dk = capsule_distance(p, c)
+                if dk < d:
+                    d = dk
+                    best = k
+        ink[b, y, x] = smooth_step(d, edge)
+        if record:
+            # only the soft band has a gradient: outside it the smooth step is clamped flat
+            arg[b, y, x] = wp.where(d > -pad and d < pad, best, NO_CAPSULE)
+
+    @wp.kernel(module="unique")
+    def brush_ink_at(
+        caps: wp.array2d(dtype=capsule),  # (B, K)
+        arg: wp.array3d(dtype=wp.int32),  # (B, H, W) from brush_ink
+        edge: scalar,
+        ink: wp.array3d(dtype=scalar),  # (B, H, W) out: the soft-band pixels' ink, from their arg-min capsule
+    ):
+        """Straight-line twin of ``brush_ink`` for the soft band: its Warp adjoint is d ink / d capsule."""
+        b, y, x = wp.tid()
+        k = arg[b, y, x]
+        if k >= 0:
+            p = pixel_centre(x, y, ink.shape[2], ink.shape[1])
+            ink[b, y, x] = smooth_step(capsule_distance(p, caps[b, k]), edge)
+
+    return SimpleNamespace(
+        scalar=scalar, vec3=vec3, capsule=capsule, brush_capsules=brush_capsules, brush_ink=brush_ink, brush_ink_at=brush_ink_at
+    )
