@@ -1,4 +1,5 @@
-"""Write a given stroke with a trained run: ``python write.py checkpoint=<run folder> image=<png> [stroke=j]``.
+"""Write a given stroke with a trained run: ``python write.py checkpoint=<run folder> image=<png> [stroke=j]``,
+or with waypoints fitted to the image itself: ``python write.py method=fit image=<png>`` (no checkpoint).
 
 Preprocesses the image as a user data folder's images are, runs the run's actor, and writes
 ``waypoints.json``, ``joints.csv`` (joint angles at ``control_rate_hz``) and ``preview.png`` into
@@ -21,13 +22,15 @@ from calligraphy.write import WriteError, write_stroke
 
 @hydra.main(config_path="conf", config_name="write", version_base="1.3")
 def main(cfg: DictConfig) -> dict:
-    missing = [k for k in ("checkpoint", "image") if OmegaConf.is_missing(cfg, k)]
+    needs = ("checkpoint", "image") if cfg.method == "policy" else ("image",)
+    missing = [k for k in needs if OmegaConf.is_missing(cfg, k)]
     if missing:
-        print(f"error: give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>)", file=sys.stderr)
+        usage = "python write.py checkpoint=<run folder> image=<png>, or method=fit image=<png>"
+        print(f"error: give {' and '.join(f'{k}=...' for k in missing)} ({usage})", file=sys.stderr)
         sys.exit(1)
     try:
         result = write_stroke(
-            cfg.checkpoint,
+            None if OmegaConf.is_missing(cfg, "checkpoint") else cfg.checkpoint,
             cfg.image,
             stroke=cfg.stroke,
             out_dir=cfg.out,
@@ -38,6 +41,7 @@ def main(cfg: DictConfig) -> dict:
             device=cfg.device,
             invert=cfg.invert,
             seed=cfg.seed,
+            method=cfg.method,
         )
     except WriteError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -18,12 +18,13 @@ an error (``WriteError``) leaves no partial output.  ``write.py`` is the command
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import cv2
@@ -350,8 +351,63 @@ def _check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert) -> 
     return rate, speed, duration
 
 
+def _policy_source(run_dir, gray, image_path, stroke, invert, device):
+    """The run's trained actor: its robot, its data preprocessing, its class label."""
+    trainer, run_dir = load_run(run_dir, device)
+    from .factory import make_writer_config, plain
+
+    cfg = trainer.cfg
+    writer_cfg = make_writer_config(cfg.robot)
+    target, ink_dark = preprocess_stroke(gray, plain(cfg.data), writer_cfg.resolution, invert, where=f"image {image_path}")
+    label, letter = class_label(trainer, stroke)
+    images = torch.from_numpy(target)[None, None].to(trainer.device)
+    actions = trainer.policy(images, torch.tensor([label], device=trainer.device)).detach().float()
+    try:
+        check_action(actions, writer_cfg.n_waypoints)
+    except ValueError as e:
+        raise WriteError(f"checkpoint: the policy of {run_dir} does not give {writer_cfg.n_waypoints} waypoints in [0, 1]: {e}") from None
+    record = {
+        "run_dir": str(run_dir.resolve()),
+        "fingerprint": trainer.fingerprint,
+        "experiment": cfg.get("experiment"),
+        "method": cfg.algorithm.get("name"),
+        "seed": cfg.get("seed"),
+        "gan_iterations": trainer.gan_iteration,
+        "ac_iterations": trainer.ac_iteration,
+    }
+    return actions, writer_cfg, target, ink_dark, label, letter, record, cfg.data.normalisation
+
+
+def _fit_source(run_dir, gray, image_path, stroke, invert, device, fit_config=None):
+    """Waypoints fitted to the image itself (no run): the default robot and data preprocessing."""
+    from .factory import make_device
+    from .fit import FitConfig, fit_strokes
+
+    if run_dir is not None:
+        raise WriteError("method=fit uses no checkpoint: leave checkpoint= out (or use method=policy)")
+    try:
+        dev = make_device(device)
+    except (ValueError, RuntimeError) as e:
+        raise WriteError(f"device: {e}") from None
+    writer_cfg, data_cfg = WriterConfig(), {"normalisation": "crop", "margin": 0.125}
+    target, ink_dark = preprocess_stroke(gray, data_cfg, writer_cfg.resolution, invert, where=f"image {image_path}")
+    letter = None
+    if stroke is not None:
+        try:
+            (letter,) = resolve_classes([str(stroke)])
+        except ValueError:
+            raise WriteError(f"unknown stroke class {stroke!r}; expected one of cnchar's letters or names ({', '.join(STROKE_TYPES)})") from None
+    fit_config = fit_config or FitConfig()
+    fitted = fit_strokes(torch.from_numpy(target)[None, None], writer_cfg, fit_config, dev)
+    record = {"fit": {"iou": round(float(fitted.iou[0]), 4), "start_iou": round(float(fitted.start_iou[0]), 4), **asdict(fit_config)}}
+    return fitted.actions.to(dev), writer_cfg, target, ink_dark, None, letter, record, data_cfg["normalisation"]
+
+
+METHODS = ("policy", "fit")
+
+
 def write_stroke(
-    run_dir: str | Path,
+    run_dir: str | Path | None,
     image_path: str | Path,
     stroke: str | None = None,
     out_dir: str | Path | None = None,
@@ -362,8 +418,14 @@ def write_stroke(
     device: str = "cpu",
     invert="auto",
     seed: int = 0,
+    method: str = "policy",
+    fit_config=None,
 ) -> dict:
     """Write the stroke in ``image_path`` with the run in ``run_dir``; returns a summary (paths, class, IoU).
+
+    ``method="fit"`` needs no run: the waypoints are fitted to the image by gradient descent through
+    the differentiable writer (``calligraphy.fit``), with the default robot and data settings
+    (``fit_config``: a ``calligraphy.fit.FitConfig``, default its defaults).
 
     ``out_dir`` defaults to ``<image folder>/<image stem>_write/``; files of an earlier write there
     are replaced.  Raises ``WriteError`` (and writes nothing) for any input it cannot use.
@@ -373,21 +435,11 @@ def write_stroke(
     if out_dir.exists() and not out_dir.is_dir():
         raise WriteError(f"out: {out_dir} exists and is not a folder")
     control_rate_hz, speed_m_s, duration_s = _check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
+    if method not in METHODS:
+        raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
     gray = read_stroke_image(image_path)  # before the (slower) run: a typo in the path fails at once
-    trainer, run_dir = load_run(run_dir, device)
-    from .factory import make_writer_config, plain
-
-    cfg = trainer.cfg
-    writer_cfg = make_writer_config(cfg.robot)
-    target, ink_dark = preprocess_stroke(gray, plain(cfg.data), writer_cfg.resolution, invert, where=f"image {image_path}")
-    label, letter = class_label(trainer, stroke)
-
-    images = torch.from_numpy(target)[None, None].to(trainer.device)
-    actions = trainer.policy(images, torch.tensor([label], device=trainer.device)).detach().float()
-    try:
-        check_action(actions, writer_cfg.n_waypoints)
-    except ValueError as e:
-        raise WriteError(f"checkpoint: the policy of {run_dir} does not give {writer_cfg.n_waypoints} waypoints in [0, 1]: {e}") from None
+    source = _policy_source if method == "policy" else functools.partial(_fit_source, fit_config=fit_config)
+    actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = source(run_dir, gray, image_path, stroke, invert, device)
     try:
         written = RobotWriter(writer_cfg, seed=seed).write(actions, torch.Generator(device=actions.device).manual_seed(seed))
     except UnreachableWaypointError as e:
@@ -422,16 +474,9 @@ def write_stroke(
             "interpolation": writer_cfg.interpolation,
         },
         "image": {"path": str(image_path.resolve()), "ink_is_dark": bool(ink_dark), "resolution": writer_cfg.resolution,
-                  "normalisation": cfg.data.normalisation},
-        "run": {
-            "run_dir": str(run_dir.resolve()),
-            "fingerprint": trainer.fingerprint,
-            "experiment": cfg.get("experiment"),
-            "method": cfg.algorithm.get("name"),
-            "seed": cfg.get("seed"),
-            "gan_iterations": trainer.gan_iteration,
-            "ac_iterations": trainer.ac_iteration,
-        },
+                  "normalisation": data_norm},
+        "method": method,
+        "run": run_record,
         "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",
     }
     files = {

@@ -1,6 +1,8 @@
 # python write.py checkpoint=<run folder> image=<png> [stroke=j] : write one given stroke with a trained run.
 # Outputs (calligraphy/write.py): waypoints.json, joints.csv, preview.png in one out folder.
-checkpoint: ???          # a run folder of train.py (config.yaml + checkpoint.pt), or its checkpoint.pt
+method: policy           # policy: the run's trained actor; fit: waypoints fitted to the image by gradient
+                         # descent through the differentiable writer (calligraphy.fit; no checkpoint)
+checkpoint: ???          # a run folder of train.py (config.yaml + checkpoint.pt), or its checkpoint.pt (method=policy)
 image: ???               # the stroke image (png, jpg, ...): preprocessed as a user data folder's images are
 stroke: null             # the class, letter (j) or Chinese name (横); needed when the model writes several classes
                          # (Hydra's grammar wants a Chinese name quoted: 'stroke="横"')

@@ -1,0 +1,106 @@
+"""calligraphy.fit: the skeleton start, gradient descent through the writer, the command line."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from calligraphy.data import StrokeDataset
+from calligraphy.fit import FitConfig, fit_strokes
+from calligraphy.fit.__main__ import main as fit_main
+from calligraphy.fit.skeleton import initial_waypoints, longest_path, thin
+from calligraphy.write import write_stroke
+
+
+def _line_image(size=32, width=5, a=(6, 8), b=(25, 22)):
+    img = np.zeros((size, size), np.uint8)
+    cv2.line(img, a, b, 1, width)
+    return torch.from_numpy(img).float()[None, None]
+
+
+def test_thinning_leaves_a_one_pixel_path_between_the_line_ends():
+    img = _line_image()
+    skel = thin(img[:, 0])[0]
+    assert 0 < skel.sum() < (img > 0).sum() / 3
+    path = longest_path(skel.numpy())
+    ends = {tuple(path[0].astype(int)), tuple(path[-1].astype(int))}
+    # thinning eats into a line's round caps: its ends lie within the line's width of the drawn ends
+    assert any(np.hypot(x - 6, y - 8) <= 5 for x, y in ends) and any(np.hypot(x - 25, y - 22) <= 5 for x, y in ends)
+    steps = np.abs(np.diff(path, axis=0)).max(axis=1)
+    assert (steps == 1).all()  # 8-connected, in order
+
+
+def test_initial_waypoints_follow_the_skeleton_and_read_the_width():
+    wps, _ = initial_waypoints(torch.cat([_line_image(width=3), _line_image(width=7)]), 6, 0.012, 0.2)
+    assert wps.shape == (2, 6, 3) and wps.min() >= 0 and wps.max() <= 1
+    assert wps[1, :, 2].mean() > wps[0, :, 2].mean()  # the thicker line asks for a deeper press
+
+
+def test_a_fitted_stroke_improves_on_its_start():
+    ds = StrokeDataset(split="test", max_per_class=40)
+    images = ds.images[torch.tensor([0, len(ds) // 2, len(ds) - 1])]
+    result = fit_strokes(images, config=FitConfig(steps=40))
+    assert (result.iou > result.start_iou + 0.05).all(), (result.start_iou, result.iou)
+    assert result.iou.mean() > 0.85
+    assert result.actions.shape == (3, 18) and result.actions.min() >= 0 and result.actions.max() <= 1
+
+
+@pytest.mark.parametrize("fill, problem", [(0.0, "no ink"), (1.0, "no paper")])
+def test_fit_refuses_an_image_with_nothing_to_fit(fill, problem):
+    with pytest.raises(ValueError, match=problem):
+        fit_strokes(torch.full((2, 1, 32, 32), fill))
+    with pytest.raises(ValueError, match="must be"):
+        fit_strokes(torch.zeros(2, 32, 32))
+
+
+def _png(path, array):
+    cv2.imwrite(str(path), array)
+    return path
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda d: _png(d / "white.png", np.full((40, 40), 255, np.uint8)), "empty image"),
+        (lambda d: _png(d / "black.png", np.zeros((40, 40), np.uint8)), "empty image"),
+        (lambda d: (d / "broken.png").write_bytes(b"not a png") and d / "broken.png", "not a readable image"),
+        (lambda d: d / "missing.png", "not found"),
+    ],
+)
+def test_fit_image_errors_write_nothing(tmp_path, capsys, make, message):
+    image = make(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert fit_main(["--image", str(image)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and message in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_fit_folder_without_images_is_an_error(tmp_path, capsys):
+    (tmp_path / "j").mkdir()
+    assert fit_main(["--folder", str(tmp_path), "--json"]) == 1
+    assert "holds no images" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == ["j"]
+
+
+def test_fit_image_writes_what_write_py_writes(tmp_path, capsys):
+    big = np.full((120, 160), 255, np.uint8)
+    cv2.line(big, (20, 30), (140, 90), 0, 12)
+    image = _png(tmp_path / "stroke.png", big)
+    assert fit_main(["--image", str(image), "--steps", "30"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    record = json.loads((tmp_path / "stroke_write" / "waypoints.json").read_text())
+    assert record["method"] == "fit" and len(record["waypoints"]) == 6
+    assert summary["iou"] > 0.8 and summary["iou"] == record["written"]["iou"]
+    assert (tmp_path / "stroke_write" / "joints.csv").read_text().startswith("t_s,j1_rad")
+    with pytest.raises(Exception, match="no checkpoint"):
+        write_stroke(tmp_path, image, method="fit")
+
+
+def test_fit_split_reports_every_class(capsys):
+    assert fit_main(["--split", "test", "--limit", "1", "--steps", "5", "--json", "--device", "cpu"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["fit"]) == {"j", "l", "h", "s", "e", "k", "all"} and out["strokes"] == 6
+    assert out["fit"]["all"]["iou"] >= out["start"]["all"]["iou"]
