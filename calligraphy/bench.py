@@ -38,6 +38,27 @@ def time_writes(writer: RobotWriter, actions: torch.Tensor, min_seconds: float, 
             return repeats * actions.shape[0] / elapsed
 
 
+def time_backward(writer: RobotWriter, actions: torch.Tensor, min_seconds: float, max_repeats: int = 50) -> float:
+    """Strokes per second of a write and the backward pass of a loss on its soft ink to the actions."""
+    device = actions.device
+    weights = torch.rand((actions.shape[0], 1, writer.config.resolution, writer.config.resolution), device=device)
+
+    def step():
+        a = actions.detach().requires_grad_(True)
+        (writer.write(a, check=False).ink * weights).sum().backward()
+
+    step()
+    _sync(device)
+    repeats, start = 0, time.perf_counter()
+    while True:
+        step()
+        repeats += 1
+        _sync(device)
+        elapsed = time.perf_counter() - start
+        if elapsed >= min_seconds or repeats >= max_repeats:
+            return repeats * actions.shape[0] / elapsed
+
+
 def random_actions(batch: int, n_waypoints: int, device, seed: int = 0) -> torch.Tensor:
     g = torch.Generator().manual_seed(seed)
     return torch.rand(batch, 3 * n_waypoints, generator=g).to(device)
@@ -49,12 +70,26 @@ def bench_writing(args) -> None:
         raise SystemExit("--device cuda asked for, but torch sees no CUDA device")
     defaults = {"cpu": {"fast": [256, 4096], "camera": [64]}, "cuda": {"fast": [4096, 65536], "camera": [64]}}[device.type]
     machine = describe(device)
-    for path in args.paths.split(","):
+    paths = "fast" if args.backward else args.paths  # the camera path has no gradient (OpenCV)
+    for path in paths.split(","):
         batches = [int(b) for b in args.batch.split(",")] if args.batch else defaults[path]
         for batch in batches:
             base = WriterConfig(path=path)
             actions = random_actions(batch, base.n_waypoints, device)
             warp_rate = time_writes(RobotWriter(base), actions, args.min_seconds)
+            if args.backward:
+                row = {
+                    "bench": "writing_backward",
+                    "device": str(device),
+                    "machine": machine,
+                    "batch": batch,
+                    "resolution": base.resolution,
+                    "forward_strokes_per_s": round(warp_rate, 1),
+                    "forward_backward_strokes_per_s": round(time_backward(RobotWriter(base), actions, args.min_seconds), 1),
+                    "what": "write (spline, IK, Warp FK, Warp brush) + backward of a weighted sum of the soft ink to the actions",
+                }
+                print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+                continue
             ref_batch = min(batch, args.reference_batch) if args.reference_batch else batch
             ref_rate = time_writes(RobotWriter(replace(base, renderer="torch")), actions[:ref_batch], args.min_seconds)
             row = {
@@ -135,6 +170,7 @@ def main(argv=None) -> None:
     w.add_argument("--reference-batch", type=int, default=None, help="cap the torch reference's batch (memory)")
     w.add_argument("--min-seconds", type=float, default=2.0)
     w.add_argument("--json", action="store_true", help="one JSON object per line")
+    w.add_argument("--backward", action="store_true", help="forward + backward through the differentiable writer (fast path)")
     it = sub.add_parser("iteration", help="median time of one GAN and one actor-critic iteration")
     it.add_argument("--device", default="cpu")
     it.add_argument("--iterations", type=int, default=200)

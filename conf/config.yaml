@@ -24,6 +24,8 @@ eval:
   at_end: true           # evaluate the trained actor when training ends (eval.json in the run folder)
   inception: false       # also the Inception-v3 FID (slow on a CPU; `python -m calligraphy.eval RUN` adds it later)
   samples_per_class: 600 # written strokes per class for FID (the paper's scale)
+  fit: true              # the "fit" fidelity row beside the oracle: the test strokes fitted by gradient descent
+                         # through the writer (python -m calligraphy.fit), cached once per data set and robot
 
 hydra:
   run:

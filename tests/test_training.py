@@ -169,9 +169,11 @@ def test_smoke_experiment_end_to_end(tmp_path, capsys):
 
     eval_main([str(run), "--json"])
     out = json.loads(capsys.readouterr().out)
-    for part in ("end", "start", "floor", "fidelity_end", "fidelity_start", "fidelity_oracle"):
+    for part in ("end", "start", "floor", "fidelity_end", "fidelity_start", "fidelity_oracle", "fidelity_fit"):
         assert "all" in out[part], part
     assert out["end"]["all"]["fid_stroke"] is not None and 0 <= out["fidelity_end"]["all"]["iou"] <= 1
+    # the fitter writes the test strokes far better than the oracle's median replay (0.82 at full scale)
+    assert out["fidelity_fit"]["all"]["iou"] > max(0.9, out["fidelity_oracle"]["all"]["iou"])
     (run / CHECKPOINT).unlink()
     eval_main([str(run), "--json"])
     again = json.loads(capsys.readouterr().out)

@@ -192,6 +192,15 @@ class StrokeDataset(torch.utils.data.Dataset):
         hw = self._cached(_HALF_WIDTH_CACHE, key, compute)
         return torch.from_numpy(np.stack(hw)) if hw else torch.zeros(0, n)
 
+    def fitted_waypoints(self, writer=None, config=None, device="cpu", cache=None) -> torch.Tensor:
+        """(N, n, 3) float32 (u, v, z) in [0, 1]: the waypoints fitted to each image by gradient descent
+        through the differentiable writer (``calligraphy.fit``), from the images alone; fitted once per
+        (data set, robot ``writer``, fit ``config``) and cached (``calligraphy.fit.cache``)."""
+        from ..fit.cache import fitted
+
+        result = fitted(self, writer, config, device, cache)
+        return result.actions.reshape(len(self), -1, 3).float()
+
     def oracle_waypoints(
         self,
         n: int = 6,

@@ -10,21 +10,17 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 from pathlib import Path
 
 import torch
 
+from ..cache import cache_dir
 from ..checkpoint import CHECKPOINT, load_checkpoint, save_atomic, write_json_atomic
 from .evaluate import cached_floor, evaluate_images, make_extractors
-from .fidelity import fidelity, oracle_fidelity
+from .fidelity import fidelity, fidelity_from_actions, oracle_fidelity
 
 EVAL = "eval.json"
 WRITTEN = "written.pt"
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("CALLIGRAPHY_CACHE", Path.home() / ".cache" / "calligraphy"))
 
 
 def load_trainer(run_dir: Path, device: str = "cpu"):
@@ -139,6 +135,10 @@ def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, dev
             out[f"fidelity_{name}"] = fidelity(lambda x, y, a=actor: a(x.to(trainer.device), y.to(trainer.device)), test_ds, writer_cfg, str(trainer.device))
     if test_ds is not None:
         out["fidelity_oracle"] = oracle_fidelity(test_ds, writer_cfg, str(trainer.device))
+        # .get: the run folders of earlier versions have no eval.fit (re-evaluated, they stay without the row)
+        if trainer.cfg.eval.get("fit", False) and writer_cfg.path == "fast":
+            fitted = test_ds.fitted_waypoints(writer_cfg, device=trainer.device).reshape(len(test_ds), -1)
+            out["fidelity_fit"] = fidelity_from_actions(fitted, test_ds, writer_cfg, str(trainer.device))
         out["fidelity_iou"] = out["fidelity_end"]["all"]["iou"]
     out["fid_stroke"] = out["end"]["all"]["fid_stroke"]
     save_atomic(written, run_dir / WRITTEN)

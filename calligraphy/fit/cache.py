@@ -1,0 +1,41 @@
+"""Fitted waypoints as a cached data product: a data set's strokes fitted once per (data set, robot,
+fit settings), like the real-vs-real floor, and reused by every run that needs them (the ``fit``
+row of the evaluation, behaviour cloning)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+from envs import WriterConfig
+
+from ..cache import cache_dir
+from .optimise import FitConfig, FitResult, fit_strokes
+
+__all__ = ["fitted"]
+
+
+def _key(dataset, writer: WriterConfig, config: FitConfig) -> str:
+    from ..eval.stroke_features import dataset_settings
+
+    blob = json.dumps([dataset_settings(dataset), asdict(writer), asdict(config)], sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def fitted(dataset, writer: WriterConfig | None = None, config: FitConfig | None = None, device="cpu", cache: str | os.PathLike | None = None) -> FitResult:
+    """``fit_strokes`` of every image of ``dataset``, read from the cache when it was fitted before."""
+    from ..checkpoint import save_atomic
+
+    writer, config = writer or WriterConfig(), config or FitConfig()
+    path = Path(cache if cache is not None else cache_dir()) / f"fitted_{_key(dataset, writer, config)}.pt"
+    if path.is_file():
+        saved = torch.load(path, map_location="cpu", weights_only=True)
+        return FitResult(actions=saved["actions"], iou=saved["iou"], start_iou=saved["start_iou"])
+    result = fit_strokes(dataset.images, writer, config, device)
+    save_atomic({"actions": result.actions, "iou": result.iou, "start_iou": result.start_iou}, path)
+    return result
