@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from .chao import ChaoGANTrainer
+from .pathwise import PathwiseTrainer, SupervisedTrainer
 from .trainer import Trainer
 
-TRAINERS = {"paper": Trainer, "chao_gan": ChaoGANTrainer}
+TRAINERS = {"paper": Trainer, "chao_gan": ChaoGANTrainer, "pathwise": PathwiseTrainer, "supervised": SupervisedTrainer}
 
 
 def make_trainer(cfg, run_dir, logger=None) -> Trainer:

@@ -37,6 +37,9 @@ def structure_of(cfg) -> dict:
         "n_waypoints": c["robot"]["n_waypoints"],
         "method": c["algorithm"]["name"],
         "reward": c["algorithm"]["actor_critic"]["reward"],  # a paired reward changes D's input
+        # the pathwise learner's reward may pair D's input too (only its runs carry the key, so the
+        # fingerprints of every other run stay as they were)
+        **({"pathwise_reward": c["algorithm"]["pathwise"]["reward"]} if c["algorithm"]["name"] == "pathwise" else {}),
     }
 
 

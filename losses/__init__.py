@@ -2,7 +2,17 @@
 
 from .actor import DeterministicPolicyGradientLoss
 from .critic import RewardRegressionLoss
+from .pathwise import PathwiseLoss
 from .policy_gradient import PolicyGradientLoss
+from .supervised import BehaviourCloningLoss
 from .wgan import WGANDiscriminatorLoss, WGANGeneratorLoss
 
-__all__ = ["DeterministicPolicyGradientLoss", "PolicyGradientLoss", "RewardRegressionLoss", "WGANDiscriminatorLoss", "WGANGeneratorLoss"]
+__all__ = [
+    "BehaviourCloningLoss",
+    "DeterministicPolicyGradientLoss",
+    "PathwiseLoss",
+    "PolicyGradientLoss",
+    "RewardRegressionLoss",
+    "WGANDiscriminatorLoss",
+    "WGANGeneratorLoss",
+]

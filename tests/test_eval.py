@@ -306,3 +306,19 @@ def test_cached_floor_equals_floor_and_is_read_back(train_ds, stroke_extractor, 
         hook.remove()
     cached.write_text(cached.read_text().replace(str(direct["all"]["fid_stroke"]), "123.0"))
     assert ev.cached_floor(train_ds, ex, tmp_path)["all"]["fid_stroke"] == 123.0  # it is the cache that answers
+
+
+def test_precision_recall_see_mode_collapse():
+    from calligraphy.eval.metrics import precision_recall
+
+    g = torch.Generator().manual_seed(0)
+    real = torch.randn(300, 8, generator=g)
+    same = torch.randn(300, 8, generator=g)
+    p, r = precision_recall(real, same)
+    assert p > 0.8 and r > 0.8  # two samples of one distribution
+    collapsed = real[:1].repeat(300, 1) + 0.01 * torch.randn(300, 8, generator=g)  # one shape, written 300 times
+    p, r = precision_recall(real, collapsed)
+    assert p == 1.0 and r < 0.1
+    far = torch.randn(300, 8, generator=g) + 10.0
+    assert precision_recall(real, far) == (0.0, 0.0)
+    assert precision_recall(real[:3], same) == (None, None)

@@ -20,10 +20,11 @@ from torch import nn
 from torchmetrics.image.fid import FrechetInceptionDistance
 from torchmetrics.image.kid import KernelInceptionDistance
 
-__all__ = ["Precomputed", "compare", "compute_features", "fid_from_features", "kid_from_features"]
+__all__ = ["Precomputed", "compare", "compute_features", "fid_from_features", "kid_from_features", "precision_recall"]
 
 KID_SUBSETS = 100
 KID_MAX_SUBSET = 100
+PR_K = 3  # Kynkaanniemi et al. 2019: each sample's manifold ball reaches its 3rd nearest neighbour
 
 
 class Precomputed(nn.Module):
@@ -70,11 +71,30 @@ def kid_from_features(
     return float(mean), float(std)
 
 
+def precision_recall(real: torch.Tensor, fake: torch.Tensor, k: int = PR_K) -> tuple[float | None, float | None]:
+    """Improved precision and recall (Kynkaanniemi et al. 2019): precision is the share of fakes inside
+    the real manifold (the union of balls around each real sample reaching its k-th nearest real
+    neighbour), recall the share of reals inside the fake manifold.  A policy that writes one shape per
+    class keeps its precision and loses its recall.  None where a set has k samples or fewer."""
+    if len(real) <= k or len(fake) <= k:
+        return None, None
+
+    def radii(x):  # distance of each sample to its k-th nearest neighbour in its own set (itself excluded)
+        return torch.cdist(x, x).kthvalue(k + 1, dim=1).values
+
+    def inside(points, manifold, r):
+        return (torch.cdist(points, manifold) <= r[None, :]).any(dim=1).double().mean()
+
+    real, fake = real.double(), fake.double()
+    return float(inside(fake, real, radii(real))), float(inside(real, fake, radii(fake)))
+
+
 def _row(real_f: dict, fake_f: dict, real_idx, fake_idx, kid: bool, kid_subsets: int, seed: int) -> dict:
     row = {"n_real": int(len(real_idx)), "n_fake": int(len(fake_idx))}
     for name in real_f:
         r, f = real_f[name][real_idx], fake_f[name][fake_idx]
         row[f"fid_{name}"] = fid_from_features(r, f)
+        row[f"precision_{name}"], row[f"recall_{name}"] = precision_recall(r, f)
         if kid:
             row[f"kid_{name}_mean"], row[f"kid_{name}_std"] = kid_from_features(r, f, kid_subsets, seed)
     return row
@@ -94,8 +114,9 @@ def compare(
     kid_subsets: int = KID_SUBSETS,
     seed: int = 0,
 ) -> dict:
-    """Per class (keyed by ``class_names[label]``) and "all": ``fid_<name>`` per extractor,
-    ``kid_<name>_mean`` / ``kid_<name>_std`` (when ``kid``), ``n_real``, ``n_fake``.
+    """Per class (keyed by ``class_names[label]``) and "all": ``fid_<name>``, ``precision_<name>`` and
+    ``recall_<name>`` per extractor, ``kid_<name>_mean`` / ``kid_<name>_std`` (when ``kid``), ``n_real``,
+    ``n_fake``.
 
     ``real_features`` / ``fake_features`` (name -> (N, d), from ``compute_features``) skip the
     extraction for that side, e.g. to reuse the real set's Inception features across evaluations;

@@ -82,7 +82,7 @@ def fit_many(args) -> dict:
     if args.save is not None:
         from ..checkpoint import save_atomic
 
-        save_atomic({"actions": result.actions, "iou": result.iou, "labels": labels, "classes": list(classes)}, Path(args.save))
+        save_atomic({"actions": result.actions, "iou": result.iou, "start_iou": result.start_iou, "labels": labels, "classes": list(classes)}, Path(args.save))
         out["saved"] = str(args.save)
     return out
 

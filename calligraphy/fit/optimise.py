@@ -26,6 +26,7 @@ import torch
 from envs import RobotWriter, WriterConfig
 from envs.brush import render
 
+from .objective import fidelity_loss, skeleton_points
 from .skeleton import distance_to_ink, initial_waypoints
 
 __all__ = ["FitConfig", "FitResult", "fit_strokes", "hard_iou"]
@@ -75,19 +76,6 @@ def _starts(images: torch.Tensor, writer: WriterConfig, scales) -> tuple[torch.T
     return torch.stack(starts, dim=1), skeletons
 
 
-def _skeleton_points(skeletons: torch.Tensor, size: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """(B, H, W) bool -> padded (B, P, 2) pixel centres in image units and their (B, P) mask."""
-    counts = skeletons.flatten(1).sum(1)
-    p = max(int(counts.max()), 1)
-    pts = torch.zeros(len(skeletons), p, 2)
-    mask = torch.zeros(len(skeletons), p, dtype=torch.bool)
-    for i, s in enumerate(skeletons):
-        ys, xs = s.nonzero(as_tuple=True)
-        pts[i, : len(xs)] = torch.stack([xs, ys], -1).float().add(0.5) / size
-        mask[i, : len(xs)] = True
-    return pts, mask
-
-
 class _Objective:
     """The fitting loss for one batch of (start, target) pairs."""
 
@@ -99,16 +87,7 @@ class _Objective:
         c = self.writer
         tip, _ = self.robot.tip_path(actions, check=False)
         ink = render(tip, replace(c.brush, edge_px=edge_px), c.resolution)[:, None]
-        t = self.targets
-        inter = (ink * t).flatten(1).sum(1)
-        union = (ink + t - ink * t).flatten(1).sum(1)
-        loss = 1.0 - inter / union.clamp_min(1e-6)
-        if chamfer_w > 0:
-            grid = tip[:, None, :, :2] * 2.0 - 1.0  # pixel centres (x + 0.5) / W sit at grid (2u - 1)
-            along = torch.nn.functional.grid_sample(self.dist, grid, align_corners=False, padding_mode="border")[:, 0, 0]
-            d = torch.cdist(self.skel_pts, tip[..., :2]).amin(-1)  # (B, P): skeleton pixel -> path
-            cover = (d * self.skel_mask).sum(1) / self.skel_mask.sum(1).clamp_min(1)
-            loss = loss + chamfer_w * (along.mean(1) + cover) * c.resolution / 4.0  # in units of 4 pixels
+        loss = fidelity_loss(ink, tip, self.targets, self.dist, self.skel_pts, self.skel_mask, chamfer_w)
         return loss, ink.detach() >= 0.5
 
 
@@ -197,7 +176,7 @@ def fit_strokes(images: torch.Tensor, writer: WriterConfig | None = None, config
         hi = min(n, lo + per_chunk)
         m = hi - lo
         targets = images[lo:hi].to(device).repeat_interleave(k, 0)
-        pts, mask = _skeleton_points(skeletons[lo:hi], res)
+        pts, mask = skeleton_points(skeletons[lo:hi], res)
         objective = _Objective(
             writer, targets, distance_to_ink(images[lo:hi]).to(device).repeat_interleave(k, 0),
             pts.to(device).repeat_interleave(k, 0), mask.to(device).repeat_interleave(k, 0),

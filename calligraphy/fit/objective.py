@@ -1,0 +1,49 @@
+"""How close a written stroke is to a target image, as a loss with a gradient everywhere.
+
+``fidelity_loss = (1 - soft IoU(ink, target)) + w * (chamfer terms)``: the soft IoU has a gradient
+only where the ink's soft edge meets the target; the chamfer terms (the target's distance transform
+sampled along the brush tip's path, and the distance of each skeleton pixel of the target to that
+path) pull a stroke that is far off towards the ink and along its whole length.  The fitter
+(``calligraphy.fit``) and the pathwise learner's fidelity reward (``calligraphy.pathwise``) share it.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+__all__ = ["fidelity_loss", "skeleton_points", "soft_iou"]
+
+
+def soft_iou(ink: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """(B, 1, H, W) soft ink in [0, 1] and targets -> (B,) intersection over union of the soft masks."""
+    inter = (ink * target).flatten(1).sum(1)
+    union = (ink + target - ink * target).flatten(1).sum(1)
+    return inter / union.clamp_min(1e-6)
+
+
+def fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, chamfer_w: float) -> torch.Tensor:
+    """(B,) loss of soft ink (B, 1, H, W) written along ``tip`` (B, S, >= 2: u, v in image units) for
+    ``target`` (B, 1, H, W), with the target's ``distance`` to ink (B, 1, H, W, image units) and its
+    skeleton pixel centres ``skel_pts`` (B, P, 2) with their mask (B, P) (``skeleton_points``)."""
+    loss = 1.0 - soft_iou(ink, target)
+    if chamfer_w > 0:
+        grid = tip[:, None, :, :2] * 2.0 - 1.0  # pixel centres (x + 0.5) / W sit at grid (2u - 1)
+        along = F.grid_sample(distance, grid, align_corners=False, padding_mode="border")[:, 0, 0]
+        d = torch.cdist(skel_pts, tip[..., :2]).amin(-1)  # (B, P): skeleton pixel -> path
+        cover = (d * skel_mask).sum(1) / skel_mask.sum(1).clamp_min(1)
+        loss = loss + chamfer_w * (along.mean(1) + cover) * ink.shape[-1] / 4.0  # in units of 4 pixels
+    return loss
+
+
+def skeleton_points(skeletons: torch.Tensor, size: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, H, W) bool -> padded (B, P, 2) pixel centres in image units and their (B, P) mask."""
+    counts = skeletons.flatten(1).sum(1)
+    p = max(int(counts.max()) if len(counts) else 1, 1)
+    pts = torch.zeros(len(skeletons), p, 2)
+    mask = torch.zeros(len(skeletons), p, dtype=torch.bool)
+    for i, s in enumerate(skeletons):
+        ys, xs = s.nonzero(as_tuple=True)
+        pts[i, : len(xs)] = torch.stack([xs, ys], -1).float().add(0.5) / size
+        mask[i, : len(xs)] = True
+    return pts, mask

@@ -1,0 +1,181 @@
+"""Learners that use the writer's gradient (``algorithm=pathwise``, ``algorithm=supervised``).
+
+``pathwise``: the paper's actor, trained by back-propagating a reward through the differentiable
+writer (``envs``: spline, IK, Warp FK, Warp brush) instead of through a critic that regresses the
+reward (Eq. 5-6).  Rewards (``algorithm.pathwise.reward``):
+
+* ``discriminator``: the paper's D(written | label).  Actor + robot are the generator of a GAN: every
+  iteration D takes ``d_steps`` of Eq. 7 (real strokes against G(z) and the robot's writing), then
+  the actor a step up D's score of what it writes, as a WGAN generator steps;
+* ``pair``: the paired discriminator D(state, written) of ``conditional_reward``, trained the same way;
+* ``fidelity``: how close the written stroke is to the state (soft IoU and chamfer terms, the
+  fitter's own loss, ``calligraphy.fit.objective``); no discriminator.
+
+``supervised``: behaviour cloning, the actor regressed on the fitted waypoints of the training split
+(``StrokeDataset.fitted_waypoints``): a reference that uses labels the paper's method never has.
+
+Everything else (the run folder, GAN pre-training where a discriminator is used, checkpoints and
+resume, evaluation, write.py) is the Trainer's, so these runs are measured exactly as the paper's.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch import nn
+
+from losses import BehaviourCloningLoss, PathwiseLoss
+
+from .fit.objective import fidelity_loss, skeleton_points
+from .fit.skeleton import distance_to_ink, thin
+from .models import pair
+from .trainer import Trainer
+
+REWARDS = ("discriminator", "pair", "fidelity")
+
+
+class WriterModule(nn.Module):
+    """action -> the robot's writing, differentiable: the binarised image with the soft ink's gradient
+    (straight-through, what a discriminator trained on binary strokes should see), or the soft ink."""
+
+    def __init__(self, writer, straight_through: bool):
+        super().__init__()
+        self.writer, self.straight_through = writer, straight_through
+
+    def forward(self, action: torch.Tensor):
+        w = self.writer.write(action, check=False)
+        written = w.ink + ((w.ink >= 0.5).to(w.ink.dtype) - w.ink).detach() if self.straight_through else w.ink
+        return written, w.ink, w.tip
+
+
+class FidelityReward(nn.Module):
+    """-fidelity_loss(written ink, state): the fitter's objective as a reward (no parameters)."""
+
+    def __init__(self):
+        super().__init__()
+        self.chamfer_weight = 0.0  # set by the trainer each iteration (its schedule)
+
+    def forward(self, ink, tip, target, distance, skel_pts, skel_mask):
+        return -fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, self.chamfer_weight)
+
+
+class PairedScore(nn.Module):
+    """D(state, written | label) for the paired discriminator."""
+
+    def __init__(self, discriminator: nn.Module):
+        super().__init__()
+        self.discriminator = discriminator
+
+    def forward(self, written, state, label):
+        return self.discriminator(pair(state, written), label)
+
+
+class PathwiseTrainer(Trainer):
+    """The actor trained through the writer; a discriminator (if any) trained on the robot's writing."""
+
+    @property
+    def reward_kind(self) -> str:
+        kind = self.cfg.algorithm.pathwise.reward
+        if kind not in REWARDS:
+            raise ValueError(f"unknown algorithm.pathwise.reward {kind!r}; expected one of {REWARDS}")
+        return kind
+
+    @property
+    def paired(self) -> bool:
+        return self.reward_kind == "pair"
+
+    @property
+    def uses_discriminator(self) -> bool:
+        return self.reward_kind in ("discriminator", "pair")
+
+    def build_networks(self) -> None:
+        super().build_networks()
+        for table in (self.nets, self.modules, self.opt):
+            table.pop("critic")  # no critic: the writer's gradient replaces it
+        self.losses = {k: v for k, v in self.losses.items() if k in ("discriminator", "discriminator_mixed", "generator")}
+        p = self.cfg.algorithm.pathwise
+        writer = TensorDictModule(WriterModule(self.env.writer, bool(p.straight_through)), in_keys=["action"], out_keys=["written", "ink", "tip"])
+        if self.reward_kind == "fidelity":
+            self.fidelity_reward = FidelityReward()
+            reward = TensorDictModule(self.fidelity_reward, in_keys=["ink", "tip", "observation", "target_distance", "skeleton_points", "skeleton_mask"], out_keys=["reward"])
+            self._targets()
+        elif self.paired:
+            reward = TensorDictModule(PairedScore(self.nets["discriminator"]), in_keys=["written", "observation", "label"], out_keys=["reward"])
+        else:
+            reward = TensorDictModule(self.nets["discriminator"], in_keys=["written", "label"], out_keys=["reward"])
+        self.losses["actor"] = PathwiseLoss(self.modules["actor"], writer, reward, logits_penalty=float(self.cfg.algorithm.actor_critic.logits_penalty))
+
+    def _targets(self) -> None:
+        """The training strokes' distance transforms and skeletons, once (the fidelity reward's targets)."""
+        if self.cfg.algorithm.actor_critic.state != "dataset":
+            raise ValueError("algorithm.pathwise.reward=fidelity needs data set states (algorithm.actor_critic.state=dataset)")
+        images = self.train_ds.images
+        pts, mask = skeleton_points(thin(images[:, 0]), images.shape[-1])
+        self.target_parts = {"target_distance": distance_to_ink(images).to(self.device), "skeleton_points": pts.to(self.device), "skeleton_mask": mask.to(self.device)}
+
+    def sample_states(self) -> TensorDict:
+        if self.reward_kind != "fidelity":
+            state, labels = self.states(self.batch)
+            return TensorDict({"observation": state, "label": labels}, batch_size=[self.batch])
+        idx = self._sample_index(self.batch)
+        td = {"observation": self.real[idx], "label": self.real_labels[idx], **{k: v[idx] for k, v in self.target_parts.items()}}
+        return TensorDict(td, batch_size=[self.batch])
+
+    def train_discriminator(self, written: torch.Tensor, states: torch.Tensor, labels: torch.Tensor) -> None:
+        """Eq. 7 on the robot's latest writing: real strokes against G(z) and what the actor wrote."""
+        for _ in range(int(self.cfg.algorithm.pathwise.d_steps)):
+            real, real_labels = self.sample_real(self.batch)
+            fake = pair(states, written) if self.paired else written
+            td = TensorDict(
+                {"real": self.real_pairs(real), "generated": self.fakes(labels), "written": fake.detach(), "label": labels}, batch_size=[self.batch]
+            )
+            self.step("discriminator", self.losses["discriminator_mixed"](td))
+
+    def ac_iteration_step(self) -> bool:
+        """One actor step through the writer (and D's steps on its writing); the run stops at max_iterations."""
+        p = self.cfg.algorithm.pathwise
+        t = self.ac_iteration + 1
+        td = self.sample_states()
+        if self.reward_kind == "fidelity":
+            frac = t / max(int(self.cfg.algorithm.actor_critic.max_iterations), 1)
+            self.fidelity_reward.chamfer_weight = float(p.chamfer_weight) * max(0.0, 1.0 - frac / float(p.chamfer_until))
+        out = self.losses["actor"](td)
+        written = out.pop("written")  # what the actor wrote before its step: D's fakes (Eq. 7)
+        self.step("actor", out)
+        if self.uses_discriminator:
+            self.train_discriminator(written, td["observation"], td["label"])
+        self.ac_iteration = t
+        self.metrics["train/reward"] = float(out["reward"])
+        return False
+
+
+class SupervisedTrainer(PathwiseTrainer):
+    """Behaviour cloning on the training split's fitted waypoints (privileged labels)."""
+
+    needs_gan = False
+    uses_discriminator = False
+    paired = False
+
+    def build_networks(self) -> None:
+        Trainer.build_networks(self)
+        for table in (self.nets, self.modules, self.opt):
+            table.pop("critic")
+        self.losses = {"actor": BehaviourCloningLoss(self.modules["actor"])}
+        if self.cfg.algorithm.actor_critic.state != "dataset":
+            raise ValueError("algorithm=supervised clones the fitted waypoints of data set strokes: algorithm.actor_critic.state must be 'dataset'")
+        from .factory import make_writer_config, plain
+        from .fit import FitConfig
+
+        fit_cfg = FitConfig(**plain(self.cfg.algorithm.fit))
+        fitted = self.train_ds.fitted_waypoints(make_writer_config(self.cfg.robot), fit_cfg, device=self.device)
+        self.fitted = fitted.reshape(len(self.train_ds), -1).to(self.device)
+
+    def ac_iteration_step(self) -> bool:
+        idx = self._sample_index(self.batch)
+        td = TensorDict({"observation": self.real[idx], "label": self.real_labels[idx], "target_action": self.fitted[idx]}, batch_size=[self.batch])
+        out = self.losses["actor"](td)
+        self.step("actor", out)
+        self.ac_iteration += 1
+        self.metrics["train/reward"] = -float(out["loss_actor"])
+        return False

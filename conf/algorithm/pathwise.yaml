@@ -1,0 +1,23 @@
+# Not in the paper: the actor trained through the differentiable writer instead of a critic
+# (calligraphy/pathwise.py).  Table 1's shared values come from paper.yaml, so the comparison with the
+# paper's method differs in what carries the reward's gradient to the actor: the exact writer here,
+# a critic that regresses the reward (Eq. 5-6) there.
+defaults:
+  - paper
+  - _self_
+
+name: pathwise
+pathwise:
+  reward: discriminator    # discriminator: the paper's D(written | label), actor + robot as a GAN's generator;
+                           # pair: the paired D(state, written) of conditional_reward; fidelity: soft IoU and
+                           # chamfer terms to the state (calligraphy/fit/objective.py), no discriminator
+  d_steps: 1               # D's steps of Eq. 7 on the robot's writing per actor step (discriminator, pair): D keeps
+                           # judging what the robot writes now, as a WGAN critic judges its generator
+  straight_through: true   # D sees the binarised stroke (as it saw the binary data set), the actor gets the soft
+                           # ink's gradient; false: D sees the soft ink
+  chamfer_weight: 1.0      # fidelity: weight of the chamfer terms at the start ...
+  chamfer_until: 0.5       # ... decaying to 0 by this fraction of max_iterations (then the soft IoU alone)
+actor_critic:
+  max_iterations: 2000     # the only stop: Eq. 8-10 watch a critic loss this learner does not have
+exploration:
+  type: none               # the gradient is exact: no exploration noise is needed to estimate it

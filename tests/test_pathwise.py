@@ -1,0 +1,121 @@
+"""The learners that use the writer's gradient: their losses (gradients only where they belong, in
+the manner of the other loss tests) and tiny runs of each on the CPU."""
+
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch import nn
+
+from calligraphy.eval.fidelity import fidelity
+from calligraphy.factory import make_dataset, make_writer_config
+from calligraphy.methods import make_trainer
+from calligraphy.models import Actor, Discriminator
+from losses import BehaviourCloningLoss, PathwiseLoss, WGANDiscriminatorLoss
+from hydra import compose, initialize_config_dir
+from test_training import FAST, ROOT
+
+B, K = 6, 3
+
+
+def config(experiment, *overrides):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        return compose("config", overrides=[f"+experiment={experiment}", "budget=smoke", "device=cpu", *FAST, *overrides])
+
+
+class ToyWriter(nn.Module):
+    """A fixed differentiable map action -> image, standing in for the robot (no parameters)."""
+
+    def __init__(self):
+        super().__init__()
+        self.register_buffer("w", torch.randn(18, 1024, generator=torch.Generator().manual_seed(0)))
+
+    def forward(self, action):
+        return torch.sigmoid(action @ self.w).reshape(-1, 1, 32, 32)
+
+
+def nets():
+    torch.manual_seed(0)
+    d = Discriminator((4, 8), 16, n_classes=K, embed_dim=4)
+    a = Actor(d.trunk, 18, 16, n_classes=K, embed_dim=4)
+    return d, a, TensorDictModule(a, ["observation", "label"], ["action"])
+
+
+def batch():
+    g = torch.Generator().manual_seed(1)
+    return TensorDict({"observation": torch.rand(B, 1, 32, 32, generator=g), "label": torch.randint(0, K, (B,), generator=g),
+                       "real": (torch.rand(B, 1, 32, 32, generator=g) > 0.7).float(), "generated": torch.rand(B, 1, 32, 32, generator=g),
+                       "target_action": torch.rand(B, 18, generator=g)}, batch_size=[B])
+
+
+def test_pathwise_loss_trains_the_actor_alone_and_d_trains_only_d():
+    d, a, actor = nets()
+    writer = TensorDictModule(ToyWriter(), ["action"], ["written"])
+    reward = TensorDictModule(d, ["written", "label"], ["reward"])
+    loss = PathwiseLoss(actor, writer, reward)
+    assert set(loss.in_keys) == {"observation", "label"}  # the writer's and reward's inputs are made inside
+    td = batch()
+    out = loss(td)
+    out["loss_actor"].backward()
+    assert all(p.grad is not None for p in list(a.fc1.parameters()) + list(a.fc2.parameters()))
+    assert all(p.grad is None for n, p in d.named_parameters() if not n.startswith("trunk."))
+    assert all(p.grad is None for p in d.trunk.parameters())  # the actor reads the shared trunk, gradient stopped
+    assert out["written"].shape == (B, 1, 32, 32) and not out["written"].requires_grad
+    # D's own loss on that writing (Eq. 7) reaches D and not the actor
+    a.zero_grad(set_to_none=True)
+    td["written"] = out["written"]
+    WGANDiscriminatorLoss(TensorDictModule(d, ["image", "label"], ["score"]), mix_lambda=0.05)(td)["loss_discriminator"].backward()
+    assert all(p.grad is not None for p in d.fc1.parameters()) and all(p.grad is None for p in list(a.fc1.parameters()) + list(a.fc2.parameters()))
+
+
+def test_pathwise_loss_follows_the_rewards_gradient():
+    """One step of the actor on -reward raises the reward (the writer's gradient is the true one)."""
+    d, a, actor = nets()
+    loss = PathwiseLoss(actor, TensorDictModule(ToyWriter(), ["action"], ["written"]), TensorDictModule(d, ["written", "label"], ["reward"]))
+    td = batch()
+    before = loss(td)["reward"]
+    opt = torch.optim.SGD([p for n, p in a.named_parameters() if not n.startswith("trunk.")], lr=1e-2)
+    loss(td)["loss_actor"].backward()
+    opt.step()
+    assert loss(td)["reward"] > before
+
+
+def test_behaviour_cloning_loss_reaches_the_actor_only():
+    d, a, actor = nets()
+    td = batch()
+    out = BehaviourCloningLoss(actor)(td)
+    out["loss_actor"].backward()
+    assert all(p.grad is not None for p in a.fc2.parameters()) and all(p.grad is None for p in d.fc1.parameters())
+    td["target_action"] = a(td["observation"], td["label"]).detach()
+    assert BehaviourCloningLoss(actor)(td)["loss_actor"] < 1e-12
+
+
+def _fidelity(trainer, actor, test):
+    policy = lambda x, y: actor(x.to(trainer.device), y.to(trainer.device))  # noqa: E731
+    return fidelity(policy, test, make_writer_config(trainer.cfg.robot))["all"]["iou"]
+
+
+def test_tiny_pathwise_fidelity_run_improves_on_its_start(tmp_path):
+    trainer = make_trainer(config("pathwise_fidelity", "algorithm.actor_critic.max_iterations=40"), tmp_path)
+    test = make_dataset(trainer.cfg.data, "test")
+    start = _fidelity(trainer, trainer.nets["actor"], test)
+    trainer.run(progress=False)
+    assert trainer.counts["actor"] == 40 and "critic" not in trainer.nets
+    assert _fidelity(trainer, trainer.nets["actor"], test) > start + 0.1
+
+
+def test_tiny_pathwise_discriminator_run_trains_d_on_the_writing(tmp_path):
+    trainer = make_trainer(config("pathwise", "algorithm.actor_critic.max_iterations=6"), tmp_path)
+    summary = trainer.run(progress=False)
+    pre = trainer.cfg.algorithm.gan.pretrain_iterations
+    assert summary["counts"]["actor"] == 6 and summary["counts"]["discriminator"] == pre + 6
+    assert trainer.metrics["train/loss_discriminator"] == trainer.metrics["train/loss_discriminator"]  # finite
+
+
+def test_tiny_supervised_run_clones_the_fitted_waypoints(tmp_path, monkeypatch):
+    monkeypatch.setenv("CALLIGRAPHY_CACHE", str(tmp_path / "cache"))
+    trainer = make_trainer(config("supervised", "algorithm.actor_critic.max_iterations=60", "algorithm.fit.steps=15"), tmp_path)
+    assert list((tmp_path / "cache").glob("fitted_*.pt"))  # the fitted training split is cached
+    first = trainer.losses["actor"](TensorDict({"observation": trainer.real, "label": trainer.real_labels, "target_action": trainer.fitted}, batch_size=[len(trainer.real)]))
+    trainer.run(progress=False)
+    last = trainer.losses["actor"](TensorDict({"observation": trainer.real, "label": trainer.real_labels, "target_action": trainer.fitted}, batch_size=[len(trainer.real)]))
+    assert float(last["loss_actor"]) < 0.7 * float(first["loss_actor"])
