@@ -13,7 +13,7 @@ from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from .utils import detached_metadata
+from .utils import convert_without_target, detached_metadata, require_in_keys
 
 
 class RewardRegressionLoss(LossModule):
@@ -26,18 +26,18 @@ class RewardRegressionLoss(LossModule):
     tensor_keys: _AcceptedKeys
     critic_network: TensorDictModule
     critic_network_params: TensorDictParams
-    target_critic_network_params: TensorDictParams
     out_keys = ["loss_critic", "pred_value", "target_value"]
 
     def __init__(self, critic_network: TensorDictModule):
         super().__init__()
-        self.convert_to_functional(critic_network, "critic_network", create_target_params=False)
+        convert_without_target(self, critic_network, "critic_network")
 
     @property
     def in_keys(self):
         return [*self.critic_network.in_keys, self.tensor_keys.reward]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        require_in_keys(self, tensordict)
         td = tensordict.select(*self.critic_network.in_keys, strict=False).detach()  # the actor is not trained here
         with self.critic_network_params.to_module(self.critic_network):
             pred = self.critic_network(td).get(self.tensor_keys.state_action_value)

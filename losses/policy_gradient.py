@@ -22,7 +22,7 @@ from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from .utils import detached_metadata
+from .utils import convert_without_target, detached_metadata, require_in_keys
 
 BASELINES = ("batch_mean", "none")
 
@@ -45,7 +45,6 @@ class PolicyGradientLoss(LossModule):
     tensor_keys: _AcceptedKeys
     policy_network: TensorDictModule
     policy_network_params: TensorDictParams
-    target_policy_network_params: TensorDictParams
     out_keys = ["loss_policy", "loss_entropy", "advantage_abs", "log_prob", "entropy", "baseline"]
 
     def __init__(self, policy_network: TensorDictModule, coordinate_bins: list[int], *, baseline: str = "batch_mean", entropy_coef: float = 0.0):
@@ -54,13 +53,14 @@ class PolicyGradientLoss(LossModule):
             raise ValueError(f"unknown baseline {baseline!r}; expected one of {BASELINES}")
         self.coordinate_bins = [int(b) for b in coordinate_bins]
         self.baseline, self.entropy_coef = baseline, float(entropy_coef)
-        self.convert_to_functional(policy_network, "policy_network", create_target_params=False)
+        convert_without_target(self, policy_network, "policy_network")
 
     @property
     def in_keys(self):
         return [*self.policy_network.in_keys, self.tensor_keys.action_index, self.tensor_keys.reward]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        require_in_keys(self, tensordict)
         td = tensordict.select(*self.policy_network.in_keys, strict=False).detach()
         with self.policy_network_params.to_module(self.policy_network):
             logits = self.policy_network(td).get(self.tensor_keys.logits)

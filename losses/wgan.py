@@ -1,10 +1,11 @@
 """WGAN losses: the discriminator (Eq. 4, and the mixed Eq. 7) and the generator (Eq. 3).
 
-The networks are TensorDictModules: the discriminator reads ``("image", "label")`` and writes
-``"score"``; the generator reads ``("noise", "label")`` and writes ``"generated"``.  The keys of the
-*data* (real images, generated images, robot-written images, labels) are renameable with
-``set_keys``.  The Lipschitz constraint WGAN needs is a gradient penalty by default (Gulrajani et
-al.; the paper names none) or the original weight clipping (``clip_weights`` after each step).
+The networks are TensorDictModules: the discriminator reads ``(image, label)`` and writes
+``score``; the generator reads ``(noise, label)`` and writes ``generated``.  Every key, of the data
+(real, generated and robot-written images, labels, noise) and of the networks' inputs and outputs
+(``image``, ``score``), is a ``tensor_keys`` entry, renameable with ``set_keys``.  The Lipschitz
+constraint WGAN needs is a gradient penalty by default (Gulrajani et al.; the paper names none) or
+the original weight clipping (``clip_weights`` after each step).
 """
 
 from __future__ import annotations
@@ -17,17 +18,20 @@ from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from .utils import detached_metadata
+from .utils import convert_without_target, detached_metadata, require_in_keys
 
 LIPSCHITZ = ("gradient_penalty", "weight_clipping")
 
 
-def _score(module: TensorDictModule, params: TensorDictParams, image: torch.Tensor, label) -> torch.Tensor:
-    td = TensorDict({"image": image}, batch_size=image.shape[:1])
+def _score(loss: LossModule, params: TensorDictParams, image: torch.Tensor, label) -> torch.Tensor:
+    """D(image | label) under ``params``, through the discriminator's keys ``image``, ``label``, ``score``."""
+    k = loss.tensor_keys
+    td = TensorDict({}, batch_size=image.shape[:1])
+    td.set(k.image, image)
     if label is not None:
-        td["label"] = label
-    with params.to_module(module):
-        return module(td)["score"]
+        td.set(k.label, label)
+    with params.to_module(loss.discriminator_network):
+        return loss.discriminator_network(td).get(k.score)
 
 
 class WGANDiscriminatorLoss(LossModule):
@@ -36,16 +40,20 @@ class WGANDiscriminatorLoss(LossModule):
 
     @dataclass
     class _AcceptedKeys:
+        """The data: ``real``, ``generated``, ``written`` (Eq. 7) images and their ``label``; the
+        discriminator network's input ``image`` (and ``label``) and its output ``score``."""
+
         real: NestedKey = "real"
         generated: NestedKey = "generated"
         written: NestedKey = "written"
         label: NestedKey = "label"
+        image: NestedKey = "image"
+        score: NestedKey = "score"
 
     default_keys = _AcceptedKeys
     tensor_keys: _AcceptedKeys
     discriminator_network: TensorDictModule
     discriminator_network_params: TensorDictParams
-    target_discriminator_network_params: TensorDictParams
     out_keys = ["loss_discriminator", "loss_gradient_penalty", "wasserstein", "score_real", "score_fake"]
 
     def __init__(
@@ -63,7 +71,7 @@ class WGANDiscriminatorLoss(LossModule):
         if mix_lambda is not None and not 0.0 <= mix_lambda <= 1.0:
             raise ValueError(f"mix_lambda must be in [0, 1], got {mix_lambda}")
         super().__init__()
-        self.convert_to_functional(discriminator_network, "discriminator_network", create_target_params=False)
+        convert_without_target(self, discriminator_network, "discriminator_network")
         self.mix_lambda, self.lipschitz = mix_lambda, lipschitz
         self.penalty_weight, self.clip_value, self.conditional = penalty_weight, clip_value, conditional
 
@@ -77,16 +85,17 @@ class WGANDiscriminatorLoss(LossModule):
     def _penalty(self, real, fake, label) -> torch.Tensor:
         eps = torch.rand(real.shape[0], *([1] * (real.dim() - 1)), device=real.device, dtype=real.dtype)
         mixed = (eps * real + (1 - eps) * fake).requires_grad_(True)
-        score = _score(self.discriminator_network, self.discriminator_network_params, mixed, label)
+        score = _score(self, self.discriminator_network_params, mixed, label)
         (grad,) = torch.autograd.grad(score.sum(), mixed, create_graph=True)
         return ((grad.flatten(1).norm(dim=1) - 1.0) ** 2).mean()
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        require_in_keys(self, tensordict)
         k = self.tensor_keys
         label = tensordict.get(k.label) if self.conditional else None
         real = tensordict.get(k.real)
         generated = tensordict.get(k.generated).detach()  # the generator is not trained by this loss
-        d = lambda x: _score(self.discriminator_network, self.discriminator_network_params, x, label)  # noqa: E731
+        d = lambda x: _score(self, self.discriminator_network_params, x, label)  # noqa: E731
         s_real, s_gen = d(real).mean(), d(generated).mean()
         if self.mix_lambda is None:
             s_fake = s_gen
@@ -115,24 +124,28 @@ class WGANGeneratorLoss(LossModule):
 
     @dataclass
     class _AcceptedKeys:
+        """The generator network's inputs ``noise`` and ``label`` and its output ``generated`` (also
+        written back, detached, into the input TensorDict); the discriminator network's input
+        ``image`` and output ``score``."""
+
         noise: NestedKey = "noise"
         label: NestedKey = "label"
         generated: NestedKey = "generated"
+        image: NestedKey = "image"
+        score: NestedKey = "score"
 
     default_keys = _AcceptedKeys
     tensor_keys: _AcceptedKeys
     generator_network: TensorDictModule
     generator_network_params: TensorDictParams
-    target_generator_network_params: TensorDictParams
     discriminator_network: TensorDictModule
     discriminator_network_params: TensorDictParams
-    target_discriminator_network_params: TensorDictParams
     out_keys = ["loss_generator", "score_generated"]
 
     def __init__(self, generator_network: TensorDictModule, discriminator_network: TensorDictModule, *, conditional: bool = True):
         super().__init__()
-        self.convert_to_functional(generator_network, "generator_network", create_target_params=False)
-        self.convert_to_functional(discriminator_network, "discriminator_network", create_target_params=False)
+        convert_without_target(self, generator_network, "generator_network")
+        convert_without_target(self, discriminator_network, "discriminator_network")
         self.conditional = conditional
 
     @property
@@ -140,13 +153,15 @@ class WGANGeneratorLoss(LossModule):
         return [self.tensor_keys.noise] + ([self.tensor_keys.label] if self.conditional else [])
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        require_in_keys(self, tensordict)
         k = self.tensor_keys
         label = tensordict.get(k.label) if self.conditional else None
-        td = TensorDict({"noise": tensordict.get(k.noise)}, batch_size=tensordict.batch_size)
+        td = TensorDict({}, batch_size=tensordict.batch_size)
+        td.set(k.noise, tensordict.get(k.noise))
         if label is not None:
-            td["label"] = label
+            td.set(k.label, label)
         with self.generator_network_params.to_module(self.generator_network):
-            generated = self.generator_network(td)["generated"]
-        score = _score(self.discriminator_network, self.discriminator_network_params.detach(), generated, label).mean()
+            generated = self.generator_network(td).get(k.generated)
+        score = _score(self, self.discriminator_network_params.detach(), generated, label).mean()
         tensordict.set(k.generated, generated.detach())
         return TensorDict({"loss_generator": -score, **detached_metadata(score_generated=score)}, batch_size=[])

@@ -6,7 +6,7 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 from torchrl.objectives import DDPGLoss, ValueEstimators
 
-from calligraphy.models import Actor, Critic, Discriminator, Generator
+from calligraphy.models import Actor, ActorWithLogits, Critic, Discriminator, Generator
 from losses import DeterministicPolicyGradientLoss, RewardRegressionLoss, WGANDiscriminatorLoss, WGANGeneratorLoss
 
 B, K = 6, 3
@@ -142,21 +142,155 @@ def test_critic_loss_matches_ddpg_value_loss_with_gamma_zero():
     assert torch.allclose(ours["loss_critic"], theirs["loss_value"], rtol=1e-5, atol=1e-6)
 
 
-def test_keys_can_be_renamed():
+def rename(td, names: dict) -> TensorDict:
+    """``td`` with each key ``old`` moved to ``names[old]``; no old key is left to be read by mistake."""
+    out = td.clone()
+    for old, new in names.items():
+        out.set(new, out.pop(old))
+    assert not set(names) & set(out.keys(True, True))
+    return out
+
+
+def all_losses(out):
+    return {k: v for k, v in out.items() if k.startswith("loss_")}
+
+
+def run_both(make_default, make_renamed, names, *, seed=2):
+    """The same loss, once with the default keys and once with renamed keys on renamed data; the
+    networks are the same objects, so losses and gradients must agree exactly."""
+    results = []
+    for make, td in ((make_default, data()), (make_renamed, rename(data(), names))):
+        loss, params = make()
+        for p in params:
+            p.grad = None
+        torch.manual_seed(seed)  # the gradient penalty's interpolation draws
+        out = loss(td)
+        backward(out)
+        results.append((all_losses(out), [p.grad.clone() if p.grad is not None else None for p in params], td))
+    (out_a, grads_a, _), (out_b, grads_b, td_b) = results
+    assert out_a.keys() == out_b.keys() and out_a
+    for k in out_a:
+        assert torch.equal(out_a[k], out_b[k]), k
+    for ga, gb in zip(grads_a, grads_b):
+        assert (ga is None and gb is None) or torch.equal(ga, gb)
+    return td_b
+
+
+@pytest.mark.parametrize("mix", [None, 0.05])
+def test_discriminator_loss_honours_renamed_keys_end_to_end(mix):
     n, m = nets()
+    d_renamed = TensorDictModule(n["d"], [("d", "x"), "cls"], ["critique"])  # the network's own keys renamed too
+
+    def renamed():
+        loss = WGANDiscriminatorLoss(d_renamed, mix_lambda=mix)
+        loss.set_keys(real="pixels", generated=("fake", "images"), written="robot", label="cls", image=("d", "x"), score="critique")
+        return loss, list(n["d"].parameters())
+
+    run_both(lambda: (WGANDiscriminatorLoss(m["d"], mix_lambda=mix), list(n["d"].parameters())), renamed,
+             {"real": "pixels", "generated": ("fake", "images"), "written": "robot", "label": "cls"})
+
+
+def test_generator_loss_honours_renamed_keys_end_to_end():
+    n, m = nets()
+    g_renamed = TensorDictModule(n["g"], ["z", "cls"], [("g", "out")])
+    d_renamed = TensorDictModule(n["d"], ["x", "cls"], ["critique"])
+
+    def renamed():
+        loss = WGANGeneratorLoss(g_renamed, d_renamed)
+        loss.set_keys(noise="z", label="cls", generated=("g", "out"), image="x", score="critique")
+        return loss, list(n["g"].parameters())
+
+    td = run_both(lambda: (WGANGeneratorLoss(m["g"], m["d"]), list(n["g"].parameters())), renamed,
+                  {"noise": "z", "label": "cls", "generated": "old_generated"})
+    assert td["g", "out"].shape == (B, 1, 32, 32) and not td["g", "out"].requires_grad
+
+
+def test_critic_loss_honours_renamed_keys_end_to_end():
+    n, m = nets()
+    c_renamed = TensorDictModule(n["c"], ["obs", "act", "cls"], ["q"])
+
+    def renamed():
+        loss = RewardRegressionLoss(c_renamed)
+        loss.set_keys(reward=("next", "r"), state_action_value="q")
+        return loss, list(n["c"].parameters())
+
+    run_both(lambda: (RewardRegressionLoss(m["c"]), list(n["c"].parameters())), renamed,
+             {"observation": "obs", "action": "act", "label": "cls", ("next", "reward"): ("next", "r")})
+
+
+def test_actor_loss_honours_renamed_keys_end_to_end():
+    """With inverted gradients the action the critic reads carries a gradient hook: a loss that wrote
+    it under the default key would leave the renamed critic reading the plain action, and the
+    actor's gradients would differ."""
+    n, m = nets()
+    with_logits = ActorWithLogits(n["a"])
+    options = {"logits_penalty": 0.1, "invert_gradients": True}
+    a_default = TensorDictModule(with_logits, ["observation", "label"], ["action", "action_logits"])
+    a_renamed = TensorDictModule(with_logits, ["obs", "cls"], ["act", ("a", "logits")])
+    c_renamed = TensorDictModule(n["c"], ["obs", "act", "cls"], ["q"])
+    actor_params = [*n["a"].fc1.parameters(), *n["a"].fc2.parameters()]
+
+    def renamed():
+        loss = DeterministicPolicyGradientLoss(a_renamed, c_renamed, **options)
+        loss.set_keys(action="act", action_logits=("a", "logits"), state_action_value="q")
+        return loss, actor_params
+
+    out = DeterministicPolicyGradientLoss(a_default, m["c"], **options)(data())
+    assert "loss_logits_penalty" in out.keys()
+    run_both(lambda: (DeterministicPolicyGradientLoss(a_default, m["c"], **options), actor_params), renamed,
+             {"observation": "obs", "label": "cls"})
+
+
+class CriticWithBias(torch.nn.Module):
+    """A critic that reads a key the actor neither reads nor writes."""
+
+    def __init__(self, critic):
+        super().__init__()
+        self.critic = critic
+
+    def forward(self, observation, action, label, bias):
+        return self.critic(observation, action, label) + bias
+
+
+def in_keys_cases():
+    n, m = nets()
+    biased = TensorDictModule(CriticWithBias(n["c"]), ["observation", "action", "label", "bias"], ["state_action_value"])
+    return {
+        "discriminator": WGANDiscriminatorLoss(m["d"]),
+        "discriminator_mixed": WGANDiscriminatorLoss(m["d"], mix_lambda=0.05),
+        "generator": WGANGeneratorLoss(m["g"], m["d"]),
+        "critic": RewardRegressionLoss(m["c"]),
+        "actor": DeterministicPolicyGradientLoss(m["a"], m["c"]),
+        "actor_biased_critic": DeterministicPolicyGradientLoss(m["a"], biased),
+    }
+
+
+@pytest.mark.parametrize("name", list(in_keys_cases()))
+def test_in_keys_are_complete(name):
+    """A loss given only its ``in_keys`` gives the same loss as on the full TensorDict, and each of
+    them is needed (the actor's include what its critic reads beyond the actor's own keys)."""
+    loss = in_keys_cases()[name]
     td = data()
-    td["score"] = td["next", "reward"]
-    critic = RewardRegressionLoss(m["c"])
-    critic.set_keys(reward="score")
-    assert "score" in critic.in_keys
-    ref = RewardRegressionLoss(m["c"])(td)["loss_critic"]
-    td["next", "reward"] = torch.zeros(B, 1)  # the renamed loss must not read the old key
-    assert torch.allclose(critic(td)["loss_critic"], ref)
-    disc = WGANDiscriminatorLoss(m["d"], lipschitz="weight_clipping")
-    disc.set_keys(real="pixels", generated="fake")
-    td2 = TensorDict({"pixels": td["real"], "fake": td["generated"], "label": td["label"]}, [B])
-    assert torch.allclose(disc(td2)["loss_discriminator"], WGANDiscriminatorLoss(m["d"], lipschitz="weight_clipping")(td)["loss_discriminator"])
-    gen = WGANGeneratorLoss(m["g"], m["d"])
-    gen.set_keys(noise="z")
-    out = gen(TensorDict({"z": td["noise"], "label": td["label"]}, [B]))
-    assert torch.isfinite(out["loss_generator"])
+    td["bias"] = torch.randn(B, 1)
+    if name == "actor_biased_critic":
+        assert loss.in_keys == ["observation", "label", "bias"]
+    torch.manual_seed(2)
+    full = all_losses(loss(td.clone()))
+    torch.manual_seed(2)
+    only = all_losses(loss(td.select(*loss.in_keys)))
+    assert all(torch.equal(full[k], only[k]) for k in full)
+    for key in loss.in_keys:
+        with pytest.raises(KeyError):
+            loss(td.select(*loss.in_keys).exclude(key))
+
+
+def test_no_target_parameters_declared_or_created():
+    """The task is single-step: no loss bootstraps, so none keeps (or announces) target networks."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # TorchRL's warning on an undeclared name would fail here
+        cases = in_keys_cases()
+    for loss in cases.values():
+        assert not [a for a in type(loss).__annotations__ if a.startswith("target_")]
+        assert not [name for name, _ in loss.named_parameters() if "target" in name]

@@ -46,12 +46,27 @@ def test_loss_grads_only_the_policy():
     assert all(p.grad is None for p in other.parameters())
 
 
-def test_keys_can_be_renamed():
-    policy, loss = _loss()
-    td = _data(policy).rename_key_("action_index", "bins")
-    td["r"] = td.pop(("next", "reward"))
-    loss.set_keys(action_index="bins", reward="r")
-    assert torch.isfinite(loss(td)["loss_policy"])
+def test_renamed_keys_give_the_same_loss():
+    """Data and network keys renamed (the policy reads ``obs``/``cls`` and writes nested logits):
+    the same loss and gradients as with the default keys, and every in_key is needed."""
+    policy, loss = _loss(entropy_coef=0.01)
+    renamed = PolicyGradientLoss(TensorDictModule(PolicyLogits(policy), ["obs", "cls"], [("pi", "logits")]), policy.coordinate_bins, entropy_coef=0.01)
+    renamed.set_keys(action_index="bins", reward="r", logits=("pi", "logits"))
+    td = _data(policy)
+    td_renamed = TensorDict({"obs": td["observation"], "cls": td["label"], "bins": td["action_index"], "r": td["next", "reward"]}, [B])
+    assert set(renamed.in_keys) == {"obs", "cls", "bins", "r"}
+    outs, grads = [], []
+    for lo, t in ((loss, td), (renamed, td_renamed)):
+        policy.zero_grad(set_to_none=True)
+        out = lo(t)
+        (out["loss_policy"] + out["loss_entropy"]).backward()
+        outs.append(out)
+        grads.append([p.grad.clone() for p in policy.parameters()])
+    assert torch.equal(outs[0]["loss_policy"], outs[1]["loss_policy"]) and torch.equal(outs[0]["loss_entropy"], outs[1]["loss_entropy"])
+    assert all(torch.equal(a, b) for a, b in zip(*grads))
+    for key in renamed.in_keys:
+        with pytest.raises(KeyError, match="PolicyGradientLoss needs"):
+            renamed(td_renamed.exclude(key))
 
 
 def test_bad_index_shape_is_named():
