@@ -19,11 +19,6 @@ import torch
 from torch import nn
 
 
-def _cosine(p: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-    p, q = p.flatten(1), q.flatten(1)
-    return ((p * q).sum(1) / (p.norm(dim=1) * q.norm(dim=1)).clamp_min(1e-6))[:, None]
-
-
 def ActionEmbeddingCritic(image_dim=1024, action_dim=18, hidden=256, slope=0.2) -> nn.Module:
     """The image (flat, one layer) and the action (two layers) encoded apart, then three layers to the
     value: ``models.StructuredCritic`` with the flat image encoder (``model.critic_arch=action_embedding``),
@@ -35,6 +30,7 @@ def ActionEmbeddingCritic(image_dim=1024, action_dim=18, hidden=256, slope=0.2) 
 
 def critic_fit(samples: int, held_out: int, steps: int, batch: int, seed: int) -> list[dict]:
     from envs import RobotWriter, WriterConfig
+    from envs.env import cosine_similarity
 
     from .data import StrokeDataset
     from .models import Critic
@@ -47,7 +43,7 @@ def critic_fit(samples: int, held_out: int, steps: int, batch: int, seed: int) -
     action = torch.rand(n, writer.config.action_size)
     with torch.no_grad():
         written = torch.cat([writer.write(c).image for c in action.split(2048)])
-    reward = _cosine(state, written)
+    reward = cosine_similarity(state, written)  # Eq. 11, the env's own reward
     test = slice(samples, n)
     critics = {
         "paper (5 FC on image + action)": lambda: Critic(1024, action.shape[1], 256, n_classes=0),
