@@ -214,7 +214,7 @@ class Critic(nn.Module):
 class StructuredCritic(nn.Module):
     """Not in the paper (``model.critic_arch``): the critic reads the image and the action through
     separate encoders before joining them, so 18 action numbers are not swamped by 1,024 pixels
-    (``calligraphy.diagnose critic-fit``: the paper's 5-FC critic explains 37% of the cosine reward's
+    (``calligraphy.diagnose critic-fit``: the paper's 5-FC critic explains about a third of the cosine reward's
     variance).  ``conv``: the image through a small convolution trunk of the critic's own;
     ``action_embedding``: one FC layer on the flat image.  The action always passes two FC layers."""
 

@@ -1,6 +1,6 @@
 # @package _global_
 # Not the paper's settings: what makes the single-step actor-critic learn on this robot
-# (BENCHMARKS.md "What makes it learn"; measured on the cosine bandit first).  Use it on top of any
+# (BENCHMARKS.md "Single-seed probes: what makes it learn", found on the cosine bandit).  Use it on top of any
 # experiment (an experiment's own values win where both set one): `python train.py +experiment=ablation_cosine_ddpg learner=stable`.
 # Each value is an option whose default is the paper's; the comments say what each replaces.
 recipe: stable
