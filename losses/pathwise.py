@@ -17,7 +17,7 @@ from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from .utils import detached_metadata
+from .utils import convert_without_target, detached_metadata, require_in_keys
 
 
 class PathwiseLoss(LossModule):
@@ -33,16 +33,14 @@ class PathwiseLoss(LossModule):
     actor_network_params: TensorDictParams
     reward_network: TensorDictModule
     reward_network_params: TensorDictParams
-    target_actor_network_params: TensorDictParams  # declared for LossModule's bookkeeping; no target networks are made
-    target_reward_network_params: TensorDictParams
     out_keys = ["loss_actor", "reward", "written"]
 
     def __init__(self, actor_network: TensorDictModule, writer_network: TensorDictModule, reward_network: TensorDictModule, *, logits_penalty: float = 0.0):
         super().__init__()
         self.logits_penalty = float(logits_penalty)
         self.writer_network = writer_network
-        self.convert_to_functional(actor_network, "actor_network", create_target_params=False)
-        self.convert_to_functional(reward_network, "reward_network", create_target_params=False)
+        convert_without_target(self, actor_network, "actor_network")
+        convert_without_target(self, reward_network, "reward_network")
 
     @property
     def in_keys(self):
@@ -54,6 +52,7 @@ class PathwiseLoss(LossModule):
         return keys
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        require_in_keys(self, tensordict)
         td = tensordict.select(*self.in_keys, strict=False).detach()
         with self.actor_network_params.to_module(self.actor_network):
             td = self.actor_network(td)

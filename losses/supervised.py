@@ -10,7 +10,7 @@ from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from .utils import detached_metadata
+from .utils import convert_without_target, detached_metadata, require_in_keys
 
 
 class BehaviourCloningLoss(LossModule):
@@ -23,18 +23,18 @@ class BehaviourCloningLoss(LossModule):
     tensor_keys: _AcceptedKeys
     actor_network: TensorDictModule
     actor_network_params: TensorDictParams
-    target_actor_network_params: TensorDictParams  # declared for LossModule's bookkeeping; no target network is made
     out_keys = ["loss_actor", "action_error"]
 
     def __init__(self, actor_network: TensorDictModule):
         super().__init__()
-        self.convert_to_functional(actor_network, "actor_network", create_target_params=False)
+        convert_without_target(self, actor_network, "actor_network")
 
     @property
     def in_keys(self):
         return [*self.actor_network.in_keys, self.tensor_keys.target_action]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        require_in_keys(self, tensordict)
         td = tensordict.select(*self.actor_network.in_keys, strict=False).detach()
         with self.actor_network_params.to_module(self.actor_network):
             action = self.actor_network(td).get(self.tensor_keys.action)
