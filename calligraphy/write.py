@@ -31,9 +31,9 @@ import numpy as np
 import torch
 
 from envs import RobotWriter, UnreachableWaypointError, WriterConfig
-from envs.arm import clamp_joints, forward_kinematics_warp, inverse_kinematics
-from envs.path import dense_path
+from envs.arm import Arm
 from envs.preprocess import binarize, preprocess_image
+from envs.trajectory import PROFILES, JointSpeedError, TimeLaw, Trajectory, stroke_trajectory
 from envs.writer import check_action
 
 from .checkpoint import CHECKPOINT, CheckpointError
@@ -43,16 +43,13 @@ from .data import STROKE_TYPES, resolve_classes
 from .data.folder import IMAGE_SUFFIXES, PREPROCESS_NORMALISATION
 from .show import grid_image
 
-__all__ = ["OUTPUTS", "PROFILES", "Trajectory", "WriteError", "joint_trajectory", "preview_size", "read_stroke_image", "write_stroke"]
+__all__ = ["OUTPUTS", "PROFILES", "Trajectory", "WriteError", "joint_trajectory", "preview_size", "read_stroke_image", "write_character", "write_stroke", "write_text"]
 
 WAYPOINTS, JOINTS, PREVIEW = "waypoints.json", "joints.csv", "preview.png"
 OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW)
-PROFILES = ("minimum_jerk", "constant")
 PREVIEW_SCALE = 8  # 32 px panels become 256 px: big enough to judge a stroke by eye
 PREVIEW_GAP = 16  # grey pixels between the panels
-FINE_SAMPLES = 64  # spline samples per waypoint segment for the arc length (chord error << 0.1 mm)
-LIMIT_TOL = 1e-9  # radians: clamped joints sit exactly on a limit, allow float rounding only
-CSV_HEADER = ("t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m")
+CSV_HEADER = ("t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m", "pen")
 
 
 class WriteError(RuntimeError):
@@ -166,77 +163,20 @@ def class_label(trainer, stroke) -> tuple[int, str | None]:
     return letters.index(letter), letter
 
 
-# ---- the arm's trajectory ------------------------------------------------------------------------
-@dataclass
-class Trajectory:
-    t: np.ndarray  # (S,) seconds
-    joints: np.ndarray  # (S, 4) commanded radians j1..j4
-    tip: np.ndarray  # (S, 3) metres, base frame: where forward kinematics puts the brush tip
-    path_length_m: float
-    duration_s: float
-    clamped_samples: int  # samples clamped to a joint limit (robot.on_unreachable=clamp)
-
-
-def _progress(tau: np.ndarray, profile: str) -> np.ndarray:
-    """Fraction of the path done at fraction ``tau`` of the time."""
-    if profile == "constant":
-        return tau
-    # minimum jerk: the brush starts and stops with zero speed and acceleration, as a servo can follow
-    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-
-
-def check_joint_limits(joints: np.ndarray, writer_cfg: WriterConfig) -> None:
-    lim = writer_cfg.geometry.limits().double().numpy()
-    low, high = joints[:, :3] < lim[:, 0] - LIMIT_TOL, joints[:, :3] > lim[:, 1] + LIMIT_TOL
-    if low.any() or high.any():
-        s, j = (int(i) for i in np.argwhere(low | high)[0])
-        raise WriteError(f"joint j{j + 1} = {math.degrees(joints[s, j]):.2f} deg at sample {s} is outside its limits "
-                         f"{tuple(round(math.degrees(v), 2) for v in lim[j])} deg")
-
-
-def _joints_for(xyz: torch.Tensor, writer_cfg: WriterConfig, t: np.ndarray | None = None) -> tuple[torch.Tensor, int]:
-    """(S, 3) base-frame targets -> (S, 3) joints, with the writer's unreachable policy."""
-    joints, ok = inverse_kinematics(xyz, writer_cfg.geometry)
-    bad = ~ok
-    if bool(bad.any()):
-        s = int(bad.nonzero()[0, 0])
-        if writer_cfg.on_unreachable == "error":
-            when = f"at t = {t[s]:.3f} s" if t is not None else f"at waypoint {s}"
-            raise WriteError(
-                f"the stroke leaves the arm's reach or joint limits {when}: brush tip (x, y, z) = "
-                f"{tuple(round(float(c), 4) for c in xyz[s])} m in the base frame; the run's robot config "
-                "says on_unreachable=error (clamp would clamp and flag)"
-            )
-        joints = clamp_joints(joints, writer_cfg.geometry)
-    return joints, int(bad.sum())
-
-
+# ---- the arm's trajectory (envs/trajectory.py) -----------------------------------------------------
 def joint_trajectory(waypoints: np.ndarray, writer_cfg: WriterConfig, control_rate_hz: float = 100.0,
                      speed_m_s: float = 0.04, duration_s: float | None = None, profile: str = "minimum_jerk") -> Trajectory:
-    """(N, 3) waypoints in action space -> joint angles sampled at the control rate.
+    """(N, 3) waypoints in action space -> joint angles sampled at the control rate (pen down
+    throughout); ``envs.trajectory.stroke_trajectory`` with its errors as ``WriteError``."""
+    return as_write_error(stroke_trajectory, waypoints, writer_cfg, TimeLaw(control_rate_hz, speed_m_s, duration_s, profile))
 
-    The brush follows the writer's own path (the same spline through the waypoints, sampled finely),
-    re-timed by arc length: it covers the path in ``duration_s`` or, if that is None, at a mean speed
-    of ``speed_m_s`` along it (3-D, pressing counts as motion).  Samples lie at k / rate; the last
-    one is the first at or after the end, holding the final waypoint.
-    """
-    wp = torch.as_tensor(waypoints, dtype=torch.float64)[None]
-    fine = writer_cfg.board.to_base(dense_path(wp, FINE_SAMPLES, writer_cfg.interpolation))[0].numpy()
-    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fine, axis=0), axis=1))])
-    length = float(cum[-1])
-    period = 1.0 / control_rate_hz
-    # a stroke that does not move still gets one control period, so the CSV has a start and an end
-    duration = max(float(duration_s) if duration_s is not None else length / speed_m_s, period)
-    n = int(math.ceil(duration * control_rate_hz - 1e-9))
-    t = np.arange(n + 1) * period
-    s = _progress(np.clip(t / duration, 0.0, 1.0), profile) * length
-    xyz = np.stack([np.interp(s, cum, fine[:, k]) for k in range(3)], axis=1) if length > 0 else np.repeat(fine[:1], len(t), 0)
-    joints, clamped = _joints_for(torch.from_numpy(xyz), writer_cfg, t)
-    tip = forward_kinematics_warp(joints[None].float(), writer_cfg.geometry)[0].double().numpy()
-    j4 = np.full((len(t), 1), math.radians(writer_cfg.geometry.j4))
-    joints = np.concatenate([joints.numpy(), j4], axis=1)
-    check_joint_limits(joints, writer_cfg)  # every sample the arm is sent, whatever IK said
-    return Trajectory(t, joints, tip, length, duration, clamped)
+
+def as_write_error(make, *args):
+    """Run a trajectory builder; a stroke the arm cannot follow becomes a ``WriteError`` for the user."""
+    try:
+        return make(*args)
+    except (UnreachableWaypointError, JointSpeedError) as e:
+        raise WriteError(str(e)) from None
 
 
 # ---- the outputs ---------------------------------------------------------------------------------
@@ -269,9 +209,10 @@ def preview_size(resolution: int) -> tuple[int, int]:
 
 
 def joints_csv(traj: Trajectory) -> bytes:
+    """One row per control period; ``pen`` is 1 while the brush touches the paper, 0 in the air."""
     lines = [",".join(CSV_HEADER)]
-    for t, q, p in zip(traj.t, traj.joints, traj.tip):
-        lines.append(",".join([f"{t:.6f}", *(f"{v:.9f}" for v in q), *(f"{v:.9f}" for v in p)]))
+    for t, q, p, pen in zip(traj.t, traj.joints, traj.tip, traj.pen):
+        lines.append(",".join([f"{t:.6f}", *(f"{v:.9f}" for v in q), *(f"{v:.9f}" for v in p), str(int(pen))]))
     return ("\n".join(lines) + "\n").encode()
 
 
@@ -279,7 +220,12 @@ def _waypoint_records(waypoints: np.ndarray, writer_cfg: WriterConfig) -> list[d
     b = writer_cfg.board
     uvz = torch.from_numpy(waypoints).double()
     base = b.to_base(uvz)
-    joints, _ = _joints_for(base, writer_cfg)
+    arm = Arm(writer_cfg.geometry, b, on_unreachable=writer_cfg.on_unreachable)
+    try:
+        joints, _ = arm.joints_for(uvz[None])
+    except UnreachableWaypointError as e:
+        raise WriteError(f"the robot cannot write this stroke: {e}") from None
+    joints = joints[0]
     j4 = math.radians(writer_cfg.geometry.j4)
     return [
         {
@@ -397,7 +343,7 @@ def write_stroke(
     traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile)
 
     inter, union = float((target * written_img).sum()), float(np.maximum(target, written_img).sum())
-    speeds = np.abs(np.diff(traj.joints, axis=0)) * control_rate_hz if len(traj.t) > 1 else np.zeros((1, 4))
+    speeds = traj.joint_speeds if len(traj.t) > 1 else np.zeros((1, 4))
     info = STROKE_TYPES[letter] if letter is not None else None
     record = {
         "class": None if info is None else {"letter": letter, "name": info.name, "english": info.english, "label": label},
@@ -418,6 +364,7 @@ def write_stroke(
             "profile": profile,
             "mean_speed_m_s": round(traj.path_length_m / traj.duration_s, 6),
             "max_joint_speed_rad_s": [round(float(v), 4) for v in speeds.max(axis=0)],
+            "pen": "joints.csv's pen column: 1 while the brush touches the paper (all of a single stroke)",
             "clamped_samples": traj.clamped_samples,
             "interpolation": writer_cfg.interpolation,
         },
@@ -452,3 +399,12 @@ def write_stroke(
         "samples": len(traj.t),
         "duration_s": record["trajectory"]["duration_s"],
     }
+
+
+def __getattr__(name):
+    # whole characters live in calligraphy/character_writer.py, which builds on this module's pieces
+    if name in ("write_character", "write_text"):
+        from . import character_writer
+
+        return getattr(character_writer, name)
+    raise AttributeError(name)

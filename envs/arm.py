@@ -36,6 +36,7 @@ class ArmGeometry:
     j2_limits: tuple[float, float] = (-10.0, 90.0)  # shoulder elevation from the horizontal
     j3_limits: tuple[float, float] = (-155.0, -5.0)  # elbow, relative to the upper arm (elbow up < 0)
     j4: float = 0.0  # wrist, fixed while writing (section 3.4)
+    max_joint_speed_deg_s: float = 320.0  # j1..j3, the Dobot Magician's rated joint speed; trajectories keep under it
 
     def limits(self, device=None) -> torch.Tensor:
         return _limits_tensor(tuple(self.j1_limits), tuple(self.j2_limits), tuple(self.j3_limits), torch.device(device or "cpu"))

@@ -102,8 +102,9 @@ def test_write_stroke_writes_waypoints_joints_and_preview(run, stroke_png, tmp_p
 
     with open(out / JOINTS) as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ["t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m"]
+    assert list(rows[0]) == ["t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m", "pen"]
     table = np.array([[float(v) for v in r.values()] for r in rows])
+    assert (table[:, 8] == 1).all()  # one stroke: the brush is on the paper throughout
     assert len(table) == round(duration * rate) + 1 == record["trajectory"]["samples"]
     assert np.allclose(np.diff(table[:, 0]), 1 / rate)
     joints, tips = table[:, 1:5], table[:, 5:8]

@@ -19,6 +19,7 @@ geometry:                 # a desktop 4-DOF arm (Dobot Magician class); metres a
   j2_limits: [-10.0, 90.0]
   j3_limits: [-155.0, -5.0]
   j4: 0.0                 # the wrist is fixed while writing (section 3.4)
+  max_joint_speed_deg_s: 320.0  # j1..j3 (the Dobot Magician's rating): write.py's trajectories never step faster
 board:
   centre: [0.22, 0.0]     # writing area centre in the arm's base frame (m)
   side: 0.06              # the square area the camera crops (m)
