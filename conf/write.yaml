@@ -1,24 +1,42 @@
 # python write.py checkpoint=<run folder> image=<png> [stroke=j] : write one given stroke with a trained run.
-# Outputs (calligraphy/write.py): waypoints.json, joints.csv, preview.png in one out folder.
+# python write.py character=永 [checkpoint=<run folder>] [method=oracle] : a whole character (text=... several).
+# Outputs: waypoints.json, joints.csv, preview.png in one out folder (calligraphy/write.py); a
+# character adds writing.gif (calligraphy/character_writer.py).
 checkpoint: ???          # a run folder of train.py (config.yaml + checkpoint.pt), or its checkpoint.pt
 image: ???               # the stroke image (png, jpg, ...): preprocessed as a user data folder's images are
 stroke: null             # the class, letter (j) or Chinese name (横); needed when the model writes several classes
-                         # (Hydra's grammar wants a Chinese name quoted: 'stroke="横"')
-out: null                # the out folder; null: <image folder>/<image stem>_write/ (earlier files there are replaced)
+out: null                # the out folder; null: <image folder>/<image stem>_write/ for a stroke, ./<character>_write/
+                         # for a character, ./<text>_write/<nn>_<character>/ for a text (earlier files there are replaced)
 control_rate_hz: 100     # joints.csv: one row every 1 / rate seconds
+# -- whole characters (give one of character, text, strokes; then image is not used) --
+character: null          # one character of the built-in data, e.g. 永
+text: null               # several characters, one out folder each, e.g. 永字八法
+strokes: null            # a folder of one character's stroke images the data lacks: 01_k.png, 02_j.png, ...
+                         # (order number, underscore, cnchar type letter; every image the same character box)
+method: policy           # the stroke method: policy (the run's actor, needs checkpoint) | oracle (the data's
+                         # medians and widths, no run); calligraphy/stroke_methods.py registers them
+fallback: oracle         # method=policy, a stroke type the run was not trained on: oracle writes it (and says so
+                         # in waypoints.json), error stops
+resolution: 128          # the character box in pixels for the written image, its IoU and preview.png
+gif_fps: 20              # writing.gif: frames per second of arm time
+travel:                  # the moves between strokes, in the air (envs/trajectory.py)
+  lift_m: 0.02           # safe height of the brush tip above the paper
+  speed_m_s: 0.1         # mean speed of each air move (lift, across, lower); slowed where a joint would pass
+                         # robot.geometry.max_joint_speed_deg_s
+  profile: minimum_jerk  # minimum_jerk | constant
 # The time law (a reading: the paper gives no writing speed).  The brush follows the writer's spline
 # through the waypoints, timed by arc length (3-D: pressing counts as motion): it takes duration_s,
 # or, when that is null, path length / speed_m_s.  minimum_jerk starts and stops at rest (peak speed
 # 1.875 x the mean); constant moves at one speed from start to end.
 speed_m_s: 0.04          # mean brush speed along the path (m/s)
-duration_s: null         # seconds for the whole stroke; overrides speed_m_s when set
+duration_s: null         # seconds for the whole stroke (each stroke of a character); overrides speed_m_s when set
 profile: minimum_jerk    # minimum_jerk | constant
 device: auto             # auto: cuda when torch sees a GPU, else cpu; or cpu, cuda, cuda:1
 invert: auto             # auto: tell dark ink on light paper from light on dark by the border pixels;
                          # false: dark ink (as a user data folder is read); true: light ink on dark
 seed: 0                  # the simulated writer's seed (servo noise, camera noise, if the run's robot has any)
 
-# write.py makes no Hydra output folder or log file: its only outputs are the three above
+# write.py makes no Hydra output folder or log file: its only outputs are the files above
 defaults:
   - _self_
   - override hydra/job_logging: none

@@ -84,7 +84,10 @@ class StrokeDataset(torch.utils.data.Dataset):
         resolution: int = 32,
         normalisation: str = "crop",
         margin: float = 0.125,
+        record_indices: Sequence[int] | None = None,
     ):
+        """``record_indices``: exactly these records, in this order (a character's strokes), instead
+        of a selection by class and split; labels then index each record's type in ``classes``."""
         if normalisation not in NORMALISATIONS:
             raise ValueError(f"unknown normalisation {normalisation!r}; expected one of {NORMALISATIONS}")
         if not 0.0 <= margin < 0.5:
@@ -96,9 +99,15 @@ class StrokeDataset(torch.utils.data.Dataset):
         self.class_names = tuple(STROKE_TYPES[c].name for c in self.classes)
         self.split, self.max_per_class, self.test_fraction, self.seed = split, max_per_class, test_fraction, seed
         self.resolution, self.normalisation, self.margin = int(resolution), normalisation, float(margin)
-        self.record_indices, labels = select_strokes(
-            self.records, self.classes, split, max_per_class, test_fraction, seed
-        )
+        if record_indices is None:
+            self.record_indices, labels = select_strokes(self.records, self.classes, split, max_per_class, test_fraction, seed)
+        else:
+            self.record_indices = np.asarray(record_indices, np.int64).reshape(-1)
+            types = self.records.types[self.record_indices]
+            unknown = sorted(set(types) - set(self.classes))
+            if unknown:
+                raise ValueError(f"records of types {unknown} are not among the classes {self.classes}")
+            labels = np.array([self.classes.index(t) for t in types], np.int64)
         self.labels = torch.from_numpy(labels)
         self.chars = [self.records.chars[i] for i in self.record_indices.tolist()]
         self.stroke_index = self.records.stroke_index[self.record_indices].astype(int).tolist()
@@ -129,6 +138,12 @@ class StrokeDataset(torch.utils.data.Dataset):
         raw = flatten(self.records, self.record_indices)
         self._transforms = [normalising_transform(p, self.normalisation, self.margin) for p in raw]
         self._polys = [[p * s + (du, dv) for p in polys] for polys, (s, du, dv) in zip(raw, self._transforms)]
+
+    @property
+    def transforms(self) -> list[tuple[float, float, float]]:
+        """Per stroke (scale, du, dv): image frame = scale * character box + (du, dv)."""
+        self._geometry()
+        return self._transforms
 
     @property
     def polygons(self) -> list[list[np.ndarray]]:

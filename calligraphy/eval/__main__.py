@@ -1,14 +1,21 @@
-"""``python -m calligraphy.eval <run folder> [--inception] --json``: per-class metrics of a trained run."""
+"""``python -m calligraphy.eval <run folder> [--inception] --json``: per-class metrics of a trained run;
+``python -m calligraphy.eval characters [RUN] [--method oracle] --json``: whole characters (eval/characters.py)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from .run import add_inception, evaluate_run
 
 
 def main(argv=None) -> None:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["characters"]:
+        from .characters import main as characters
+
+        return characters(argv[1:])
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval", description=__doc__)
     p.add_argument("run_dir")
     p.add_argument("--inception", action="store_true", help="add the TF-FID Inception-v3 FID (slow on a CPU)")

@@ -1,0 +1,129 @@
+"""Stroke methods: how each stroke of a character gets its waypoints in the character box.
+
+One small interface: a method is built from a ``MethodContext`` (the writer config, and the run's
+trainer where it needs one) and its ``plan(strokes)`` returns a ``Plan``: (K, N, 3) waypoints in
+action space of the character box, and per stroke which method wrote it and any notes (a width the
+brush cannot give, a fallback).  A new method is a class with that ``plan`` and one line in
+``STROKE_METHODS`` below.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+
+from envs import WriterConfig
+
+from .character import CharacterError, to_char_box
+
+__all__ = ["FALLBACKS", "STROKE_METHODS", "MethodContext", "OracleMethod", "Plan", "PolicyMethod", "make_stroke_method", "resolve_press"]
+
+FALLBACKS = ("oracle", "error")
+
+
+@dataclass
+class MethodContext:
+    writer: WriterConfig  # the robot that writes the character (its brush, its number of waypoints)
+    trainer: object = None  # a loaded run (calligraphy.write.load_run), for methods that need one
+    fallback: str = "oracle"  # a stroke type the run was not trained on: written by the oracle, or an error
+
+
+@dataclass
+class Plan:
+    waypoints: torch.Tensor  # (K, N, 3) float32 in [0, 1]: u, v in the character box, z the press
+    by: list[str]  # per stroke the method that wrote it
+    notes: list[list[str]] = field(default_factory=list)  # per stroke, anything the user should know
+
+
+class OracleMethod:
+    """The data set's oracle: the median resampled to N waypoints, the press from the outline's width."""
+
+    name = "oracle"
+
+    def __init__(self, ctx: MethodContext):
+        self.ctx = ctx
+
+    def plan(self, strokes) -> Plan:
+        b = self.ctx.writer.brush
+        wps = strokes.oracle(self.ctx.writer.n_waypoints, b.r_min, b.r_max)
+        return Plan(wps.float(), [self.name] * len(wps), [[] for _ in range(len(wps))])
+
+
+def resolve_press(crop_waypoints: torch.Tensor, transforms: torch.Tensor, writer: WriterConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """Crop-frame waypoints -> the character box, the press re-solved through the width law.
+
+    The brush radius the actor asked for in the crop frame, r' = r_min + (r_max - r_min) z', is
+    r' / scale on the character's paper; the press there is the inverse width law at that radius.
+    Returns the waypoints (K, N, 3) and per waypoint whether the width was outside the brush's range
+    (the press clamped to [0, 1])."""
+    b = writer.brush
+    wps = to_char_box(crop_waypoints.double(), transforms)
+    radius = b.radius(crop_waypoints[..., 2].double()) / transforms[:, None, 0]
+    z = (radius - b.r_min) / (b.r_max - b.r_min)
+    outside = (z < 0) | (z > 1)
+    wps = torch.cat([wps[..., :2].clamp(0.0, 1.0), z.clamp(0.0, 1.0)[..., None]], dim=-1)
+    return wps.float(), outside
+
+
+class PolicyMethod:
+    """The run's actor: shown each stroke in the crop frame it was trained on, its waypoints mapped
+    back to the character box and its press re-solved so the width on paper is the one it drew."""
+
+    name = "policy"
+
+    def __init__(self, ctx: MethodContext):
+        if ctx.trainer is None:
+            raise CharacterError("method=policy needs a run: checkpoint=<run folder> (method=oracle needs none)")
+        if ctx.fallback not in FALLBACKS:
+            raise CharacterError(f"fallback must be one of {FALLBACKS}, got {ctx.fallback!r}")
+        self.ctx = ctx
+
+    def labels(self, types: list[str]) -> list[int | None]:
+        """Per stroke its class index in the run, None where the run does not write that type."""
+        t = self.ctx.trainer
+        classes = tuple(t.train_ds.classes)
+        if not bool(t.cfg.model.get("conditional", True)):
+            return [0] * len(types)  # the networks ignore the label
+        return [classes.index(k) if k in classes else None for k in types]
+
+    def plan(self, strokes) -> Plan:
+        t, writer = self.ctx.trainer, self.ctx.writer
+        types = strokes.types
+        labels = self.labels(types)
+        missing = [k for k, lab in enumerate(labels) if lab is None]
+        if missing and (self.ctx.fallback == "error" or not strokes.has_oracle):
+            k = missing[0]
+            raise CharacterError(
+                f"stroke {k + 1} of {strokes.chars[k]} is of type {types[k]}, which the run does not write (it writes "
+                f"{', '.join(t.train_ds.classes)}): train with data=all_types, or write it with method=oracle"
+                + ("" if strokes.has_oracle else " (not available for a stroke folder)")
+            )
+        images, transforms = strokes.crop(writer.resolution)
+        lab = torch.tensor([0 if v is None else v for v in labels])
+        actions = t.policy(images.to(t.device), lab.to(t.device)).detach().float().cpu()
+        crop = actions.reshape(len(types), writer.n_waypoints, 3)
+        wps, outside = resolve_press(crop, transforms, writer)
+        notes = [["width outside the brush's range at waypoints " + ", ".join(str(i) for i in o.nonzero()[:, 0].tolist())
+                  + " (press clamped)"] if bool(o.any()) else [] for o in outside]
+        by = [self.name] * len(types)
+        if missing:
+            oracle = OracleMethod(self.ctx).plan(strokes).waypoints
+            for k in missing:
+                wps[k] = oracle[k]
+                by[k] = "oracle"
+                notes[k] = [f"the run does not write type {types[k]}: written by the oracle (fallback=oracle)"]
+        return Plan(wps, by, notes)
+
+
+# The registry of stroke methods: name -> class taking a MethodContext, with a plan(strokes) -> Plan.
+STROKE_METHODS = {
+    "oracle": OracleMethod,
+    "policy": PolicyMethod,
+}
+
+
+def make_stroke_method(name: str, ctx: MethodContext):
+    if name not in STROKE_METHODS:
+        raise CharacterError(f"unknown stroke method {name!r}; expected one of {', '.join(STROKE_METHODS)}")
+    return STROKE_METHODS[name](ctx)
