@@ -7,8 +7,9 @@ that maps the character box to it.  The built-in data also gives the oracle wayp
 median, with the press from the outline's width).
 
 A user's folder holds one image per stroke, all of the same character box, named by order with the
-type letter after an underscore: ``01_k.png``, ``02_j.png``, ... (a letter of cnchar's table,
-``python -m calligraphy.data stats --classes all``); the number fixes the order.
+stroke type after an underscore: ``01_k.png``, ``02_j.png``, ... (a letter of cnchar's table,
+``python -m calligraphy.data stats --classes all``, or its Chinese name: ``02_横.png``); the number
+fixes the order.
 """
 
 from __future__ import annotations
@@ -21,13 +22,13 @@ import cv2
 import numpy as np
 import torch
 
-from .data import STROKE_TYPES, StrokeDataset, load_records
+from .data import StrokeDataset, load_records, resolve_classes
 from .data.folder import IMAGE_SUFFIXES
 
 __all__ = ["CharacterError", "DataStrokes", "FolderStrokes", "character_strokes", "folder_strokes", "to_char_box"]
 
-FOLDER_NAME = re.compile(r"^(\d+)_([a-z])$")
-FOLDER_HINT = "one image per stroke, named by order and type letter: 01_k.png, 02_j.png, ..."
+FOLDER_NAME = re.compile(r"^(\d+)_(.+)$")
+FOLDER_HINT = "one image per stroke, named by order and type: 01_k.png, 02_j.png, ... (or 01_点.png, 02_横.png)"
 
 
 class CharacterError(ValueError):
@@ -166,11 +167,15 @@ def folder_strokes(folder: str | Path, invert="auto") -> FolderStrokes:
     for p in files:
         m = FOLDER_NAME.match(p.stem)
         if p.suffix.lower() not in IMAGE_SUFFIXES or not m:
-            raise CharacterError(f"strokes: {p.name} in {folder} is not named <order>_<type letter>.<image suffix> ({FOLDER_HINT})")
-        if m.group(2) not in STROKE_TYPES:
-            raise CharacterError(f"strokes: {p.name}: unknown stroke type {m.group(2)!r}; cnchar's letters are "
-                                 + ", ".join(f"{k} ({v.name})" for k, v in STROKE_TYPES.items()))
-        numbered.append((int(m.group(1)), m.group(2), p))
+            raise CharacterError(f"strokes: {p.name} in {folder} is not named <order>_<type>.<image suffix> ({FOLDER_HINT})")
+        try:
+            letters = resolve_classes([m.group(2)])
+        except ValueError as e:
+            raise CharacterError(f"strokes: {p.name}: {e}") from None
+        if len(letters) != 1:
+            raise CharacterError(f"strokes: {p.name}: one stroke type per file, not {m.group(2)!r}")
+        (letter,) = letters
+        numbered.append((int(m.group(1)), letter, p))
     orders = [n for n, _, _ in numbered]
     if len(set(orders)) != len(orders):
         raise CharacterError(f"strokes: two files of {folder} have the same order number {sorted(n for n in orders if orders.count(n) > 1)[0]}")

@@ -1,5 +1,15 @@
+from pathlib import Path
+
 import pytest
 import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+# the smallest run that is still a real run folder of train.py: tests that need a checkpoint, not skill
+TINY = [
+    "+experiment=smoke", "device=cpu", "run.progress=false", "eval.at_end=false", "logger=none",
+    "run.images_every=0", "data.max_per_class=10", "algorithm.gan.pretrain_iterations=2",
+    "algorithm.actor_critic.max_iterations=2", "algorithm.stop.min_iterations=1000",
+]
 
 DEVICES = ["cpu", pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device"))]
 
@@ -7,3 +17,17 @@ DEVICES = ["cpu", pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.i
 @pytest.fixture(params=DEVICES)
 def device(request):
     return request.param
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory):
+    """One tiny trained run folder, shared by the tests that write with a run."""
+    from hydra import compose, initialize_config_dir
+
+    from calligraphy.run import train
+
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=TINY)
+    folder = tmp_path_factory.mktemp("run")
+    train(cfg, folder)
+    return folder

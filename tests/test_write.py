@@ -14,10 +14,8 @@ import cv2
 import numpy as np
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 
 from calligraphy.checkpoint import CHECKPOINT
-from calligraphy.run import train
 from calligraphy.write import (
     JOINTS,
     OUTPUTS,
@@ -34,21 +32,9 @@ from calligraphy.write import (
 from envs import BoardFrame, WriterConfig
 
 ROOT = Path(__file__).resolve().parents[1]
-# the smallest run that is still a real run folder of train.py: the test needs a checkpoint, not skill
-TINY = [
-    "+experiment=smoke", "device=cpu", "run.progress=false", "eval.at_end=false", "logger=none",
-    "run.images_every=0", "data.max_per_class=10", "algorithm.gan.pretrain_iterations=2",
-    "algorithm.actor_critic.max_iterations=2", "algorithm.stop.min_iterations=1000",
-]
-
-
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose("config", overrides=TINY)
-    folder = tmp_path_factory.mktemp("run")
-    train(cfg, folder)
-    return folder
+def run(tiny_run):
+    return tiny_run
 
 
 def draw_stroke(path: Path, dark_ink: bool = True) -> Path:

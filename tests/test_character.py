@@ -1,0 +1,196 @@
+"""Whole characters: strokes in order by a stroke method, the crop frame mapped back to the
+character box, a user's stroke folder, the outputs, the errors (nothing written), the evaluation."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from PIL import Image
+
+from calligraphy.character import character_strokes, folder_strokes, to_char_box
+from calligraphy.character_writer import CHARACTER_OUTPUTS
+from calligraphy.data import STROKE_TYPES, StrokeDataset, load_records
+from calligraphy.eval.characters import evaluate_characters, split_characters
+from calligraphy.stroke_methods import STROKE_METHODS, resolve_press
+from calligraphy.write import JOINTS, WAYPOINTS, WriteError, write_character, write_text
+from envs import RobotWriter, WriterConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+WRITER = WriterConfig()
+B = WRITER.brush
+
+
+def iou(a, b):
+    a, b = a >= 0.5, b >= 0.5
+    return float((a & b).sum()) / float((a | b).sum())
+
+
+def stroke_folder(tmp_path: Path, char: str, side: int = 256) -> Path:
+    """The data set's strokes of ``char`` as a user's folder: one PNG per stroke, dark ink on paper."""
+    strokes = character_strokes(char)
+    folder = tmp_path / f"{char}_strokes"
+    folder.mkdir()
+    for k, (mask, letter) in enumerate(zip(strokes.reference(side).numpy(), strokes.types)):
+        assert cv2.imwrite(str(folder / f"{k + 1:02d}_{letter}.png"), (255 * (1 - mask)).astype(np.uint8))
+    return folder
+
+
+def nothing_written(out: Path) -> bool:
+    return not out.exists() and not list(out.parent.glob(f".{out.name}.*"))
+
+
+# ---- the crop frame back to the character box ------------------------------------------------------
+def test_a_crop_frame_stroke_mapped_back_lands_on_its_reference_place():
+    strokes = character_strokes("永")
+    crop = StrokeDataset(classes="all", normalisation="crop", record_indices=strokes.record_indices)
+    crop_wps = crop.oracle_waypoints(6, B.r_min, B.r_max)  # what an actor trained on the crop frame would aim for
+    _, transforms = strokes.crop(32)
+    mapped, outside = resolve_press(crop_wps, transforms, WRITER)
+    truth = strokes.oracle(6, B.r_min, B.r_max)  # the same medians and widths measured in the character box
+    assert transforms[:, 0].min() > 1.1 and transforms[:, 0].max() > 5  # the crop frame blows strokes up: the mapping matters
+    assert torch.allclose(mapped[..., :2], truth[..., :2], atol=1e-4)
+    inside = (truth[..., 2] > 0) & (truth[..., 2] < 1)
+    # the press re-solved through the width law: the width on paper is the character's, not the crop's
+    # (the half-width is read from rasters of either frame: equal to within a pixel or so of 128)
+    error = (B.radius(mapped[..., 2]) - B.radius(truth[..., 2]))[inside].abs()
+    kept = (B.radius(crop_wps[..., 2]) - B.radius(truth[..., 2]))[inside].abs()  # the crop's press kept as it was
+    assert error.mean() < 0.004 and error.max() < 0.015 and kept.mean() > 5 * error.mean()
+    assert (truth[..., 2][outside] < 0.05).all()  # flagged only where the character itself is thinner than the brush
+    written = RobotWriter(WriterConfig(resolution=64)).write(mapped.reshape(len(mapped), -1)).image[:, 0]
+    reference = strokes.reference(64)
+    assert min(iou(w, r) for w, r in zip(written, reference)) > 0.6
+    # a press the character cannot take: the thinnest crop-frame width is thinner than the brush on paper
+    thin = crop_wps.clone()
+    thin[..., 2] = 0.0
+    clamped, outside = resolve_press(thin, transforms, WRITER)
+    assert outside.all() and (clamped[..., 2] == 0).all()
+
+
+def test_a_stroke_folder_crop_maps_back_as_the_data_does(tmp_path):
+    data = character_strokes("永")
+    user = folder_strokes(stroke_folder(tmp_path, "永"))
+    assert user.types == data.types == ["k", "r", "e", "s", "l"]
+    crop = StrokeDataset(classes="all", normalisation="crop", record_indices=data.record_indices)
+    medians = crop.oracle_waypoints(6, B.r_min, B.r_max)
+    _, t_user = user.crop(32)
+    back = to_char_box(medians.double(), t_user)[..., :2]
+    truth = data.oracle(6, B.r_min, B.r_max)[..., :2].double()
+    assert (back - truth).abs().max() < 3 / 256  # the raster's bounding box, within a few pixels
+
+
+# ---- the outputs -----------------------------------------------------------------------------------
+def test_write_character_writes_one_trajectory_and_four_files(tmp_path):
+    out = tmp_path / "yong"
+    result = write_character("永", method="oracle", out_dir=out, resolution=64, gif_fps=10)
+    assert sorted(p.name for p in out.iterdir()) == sorted(CHARACTER_OUTPUTS)
+    record = json.loads((out / WAYPOINTS).read_text())
+    assert [s["type"]["letter"] for s in record["strokes"]] == character_strokes("永").types
+    assert [s["order"] for s in record["strokes"]] == [1, 2, 3, 4, 5] and result["iou"] == record["written"]["iou"] > 0.7
+    starts = [s["written_s"][0] for s in record["strokes"]]
+    assert starts == sorted(starts)
+    with open(out / JOINTS) as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == ["t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m", "pen"]
+    pen = np.array([int(r["pen"]) for r in rows])
+    z = np.array([float(r["tip_z_m"]) for r in rows])
+    assert (np.diff(np.concatenate([[0], pen])) == 1).sum() == 5  # five times on the paper, in one trajectory
+    assert (z[pen == 0] > 0).all()
+    gif = Image.open(out / "writing.gif")
+    assert gif.n_frames > 20 and gif.size == (192, 192)
+    preview = cv2.imread(str(out / "preview.png"))
+    assert preview.shape[0] == 384 and preview.shape[1] > 2 * 384
+
+
+def test_a_user_folder_is_written_by_the_policy(tiny_run, tmp_path):
+    folder = stroke_folder(tmp_path, "八")  # 撇 and 捺: both among the tiny run's six classes
+    out = tmp_path / "ba"
+    result = write_character(strokes=folder, method="policy", checkpoint=tiny_run, out_dir=out, resolution=64, gif_fps=5)
+    assert sorted(p.name for p in out.iterdir()) == sorted(CHARACTER_OUTPUTS)
+    record = json.loads((out / WAYPOINTS).read_text())
+    assert [s["by"] for s in record["strokes"]] == ["policy", "policy"] and result["written_by"] == {"policy": 2}
+    assert record["source"] == str(folder.resolve()) and record["run"]["run_dir"] == str(tiny_run.resolve())
+    # a type the run does not write (永's 横折钩): the oracle writes it and says so, or it is an error
+    result = write_character("永", method="policy", checkpoint=tiny_run, out_dir=tmp_path / "yong", resolution=64, gif_fps=5)
+    assert result["written_by"] == {"oracle": 1, "policy": 4}
+    with pytest.raises(WriteError, match="stroke 2 of 永 is of type r, which the run does not write"):
+        write_character("永", method="policy", checkpoint=tiny_run, fallback="error", out_dir=tmp_path / "no")
+    assert nothing_written(tmp_path / "no")
+
+
+# ---- the errors ------------------------------------------------------------------------------------
+def test_a_character_the_data_lacks_is_an_error_naming_it(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    res = subprocess.run([sys.executable, str(ROOT / "write.py"), "character=𠀀", "method=oracle", f"out={tmp_path / 'x'}"],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 1
+    assert "error: the character 𠀀 (U+20000) is not in the built-in data" in res.stderr and "strokes=<folder>" in res.stderr
+    assert nothing_written(tmp_path / "x")
+    with pytest.raises(WriteError, match="永字𠀀|𠀀"):  # one bad character in a text: none of it is written
+        write_text("永𠀀", method="oracle", out_dir=tmp_path / "text")
+    assert nothing_written(tmp_path / "text")
+
+
+@pytest.mark.parametrize("kind, message", [
+    ("empty", "is empty"),
+    ("unknown_type", "unknown stroke class 'zz'"),
+    ("unreadable", "not a readable image"),
+    ("misnamed", "is not named <order>_<type>"),
+    ("sizes", "must show the same character box"),
+])
+def test_bad_stroke_folders_are_errors_and_write_nothing(tmp_path, kind, message):
+    folder = tmp_path / "strokes"
+    folder.mkdir()
+    ink = np.full((64, 64), 255, np.uint8)
+    cv2.line(ink, (10, 30), (50, 30), 0, 5)
+    if kind != "empty":
+        cv2.imwrite(str(folder / "01_j.png"), ink)
+    if kind == "unknown_type":
+        cv2.imwrite(str(folder / "02_zz.png"), ink)
+    if kind == "unreadable":
+        (folder / "02_s.png").write_bytes(b"not a png at all")
+    if kind == "misnamed":
+        cv2.imwrite(str(folder / "second.png"), ink)
+    if kind == "sizes":
+        cv2.imwrite(str(folder / "02_s.png"), cv2.resize(ink, (80, 80)))
+    out = tmp_path / "out"
+    with pytest.raises(WriteError, match=message):
+        write_character(strokes=folder, method="oracle", out_dir=out)
+    assert nothing_written(out)
+
+
+def test_a_stroke_folder_has_no_oracle_and_methods_are_registered(tmp_path):
+    with pytest.raises(WriteError, match="no medians.*method=policy"):
+        write_character(strokes=stroke_folder(tmp_path, "八"), method="oracle", out_dir=tmp_path / "o")
+    assert nothing_written(tmp_path / "o")
+    assert {"oracle", "policy"} <= set(STROKE_METHODS)
+    with pytest.raises(WriteError, match="unknown method 'nope'"):
+        write_character("永", method="nope", out_dir=tmp_path / "n")
+
+
+# ---- the evaluation and the all-types data --------------------------------------------------------
+def test_character_evaluation_agrees_with_the_writer(tmp_path):
+    chars = split_characters("test", 3)
+    assert chars == sorted(chars) and len(chars) == 3
+    out = evaluate_characters("oracle", n=3)
+    assert [r["char"] for r in out["characters"]] == chars and out["written_by"] == {"oracle": out["strokes"]}
+    for row in out["characters"]:
+        written = write_character(row["char"], method="oracle", out_dir=tmp_path / row["code"], resolution=64, gif_fps=2)
+        assert written["iou"] == pytest.approx(row["iou_64"], abs=1e-4)
+        assert written["stroke_iou_in_order"] == pytest.approx(row["stroke_iou_64"], abs=1e-4)
+    assert 0.5 < out["overall"]["iou_64"] <= 1 and set(out["overall"]) == {"iou_64", "stroke_iou_64", "iou_128", "stroke_iou_128"}
+
+
+def test_all_types_data_covers_every_type_with_enough_strokes():
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=["data=all_types"])
+    counts = load_records().counts()
+    assert set(cfg.data.classes) == {k for k, n in counts.items() if n >= 100}
+    assert set(STROKE_TYPES) - set(cfg.data.classes) == {"q", "v", "x"}
