@@ -10,8 +10,8 @@ A stroke: ``waypoints.json``, ``joints.csv`` (joint angles at ``control_rate_hz`
 ``preview.png`` into ``out`` (default ``<image folder>/<image stem>_write/``).  A character: the
 same three plus ``writing.gif``, for the whole character as one arm trajectory, into ``out``
 (default ``./<character>_write/``).  Settings and the time law: conf/write.yaml.  A Hydra entry
-point like train.py, so the same ``key=value`` overrides work; a Chinese value of ``character``,
-``text`` or ``stroke`` is quoted for Hydra here, so it can be typed as it is.  Any input it cannot
+point like train.py, so the same ``key=value`` overrides work; a value with Chinese characters
+(``character=永``, ``stroke=横``, a path) is quoted for Hydra here, so it can be typed as it is.  Any input it cannot
 use: ``error: ...`` on stderr, exit code 1, nothing written.  From Python:
 ``calligraphy.write.write_stroke``, ``write_character`` and ``write_text``.
 """
@@ -28,11 +28,12 @@ from omegaconf import DictConfig, OmegaConf
 from calligraphy.write import WriteError, write_stroke, write_text
 
 CHARACTER_MODE = ("character", "text", "strokes")
-UNQUOTED_TEXT = re.compile(r"^(character|text|stroke)=([^'\"].*)$")
+UNQUOTED_TEXT = re.compile(r"^([\w.]+)=([^'\"].*)$")
 
 
 def quote_text_values(argv: list[str]) -> list[str]:
-    """Hydra's override grammar takes no CJK characters unquoted: quote the values that hold text."""
+    """Hydra's override grammar takes no CJK characters unquoted: quote such values (a character, a
+    text, a class name, a path)."""
     out = []
     for arg in argv:
         m = UNQUOTED_TEXT.match(arg)
