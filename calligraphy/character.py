@@ -18,7 +18,6 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
 
@@ -50,7 +49,6 @@ class DataStrokes:
     """Strokes of the built-in data set, given by record index (in writing order)."""
 
     record_indices: np.ndarray
-    margin: float = 0.125
 
     @property
     def types(self) -> list[str]:
@@ -67,17 +65,17 @@ class DataStrokes:
 
     has_oracle = True
 
-    def _ds(self, resolution: int, normalisation: str) -> StrokeDataset:
-        return StrokeDataset(classes="all", resolution=resolution, normalisation=normalisation, margin=self.margin,
+    def _ds(self, resolution: int, normalisation: str, margin: float = 0.125) -> StrokeDataset:
+        return StrokeDataset(classes="all", resolution=resolution, normalisation=normalisation, margin=margin,
                              record_indices=self.record_indices)
 
     def reference(self, resolution: int) -> torch.Tensor:
         """(K, R, R) each stroke's outline in the character box, {0, 1}."""
         return self._ds(resolution, "char_box").images[:, 0]
 
-    def crop(self, resolution: int) -> tuple[torch.Tensor, torch.Tensor]:
+    def crop(self, resolution: int, margin: float = 0.125) -> tuple[torch.Tensor, torch.Tensor]:
         """((K, 1, r, r) crop-frame images, (K, 3) transforms (scale, du, dv))."""
-        ds = self._ds(resolution, "crop")
+        ds = self._ds(resolution, "crop", margin)
         return ds.images, torch.tensor(ds.transforms, dtype=torch.float64)
 
     def oracle(self, n: int, r_min: float, r_max: float) -> torch.Tensor:
@@ -101,7 +99,6 @@ class FolderStrokes:
     files: list[Path]
     types: list[str]
     ink: np.ndarray
-    margin: float = 0.125
     has_oracle = False
 
     @property
@@ -117,7 +114,7 @@ class FolderStrokes:
 
         return torch.from_numpy(np.stack([resize_binary(m, resolution) for m in self.ink]))
 
-    def crop(self, resolution: int) -> tuple[torch.Tensor, torch.Tensor]:
+    def crop(self, resolution: int, margin: float = 0.125) -> tuple[torch.Tensor, torch.Tensor]:
         """As ``envs.preprocess.fit_to_square`` crops (the data set's crop, in pixels), with the transform."""
         from envs.preprocess import fit_to_square, resize_binary
 
@@ -126,10 +123,10 @@ class FolderStrokes:
         for m in self.ink:
             ys, xs = np.nonzero(m)
             h, w = ys.max() - ys.min() + 1, xs.max() - xs.min() + 1
-            side = int(np.ceil(max(h, w) / (1.0 - 2.0 * self.margin)))
+            side = int(np.ceil(max(h, w) / (1.0 - 2.0 * margin)))
             # crop pixel = box pixel - (x0, y0) + ((side - w) // 2, (side - h) // 2), over a side-pixel canvas
             transforms.append((size / side, ((side - w) // 2 - xs.min()) / side, ((side - h) // 2 - ys.min()) / side))
-            images.append(resize_binary(fit_to_square(m, self.margin), resolution))
+            images.append(resize_binary(fit_to_square(m, margin), resolution))
         return torch.from_numpy(np.stack(images))[:, None], torch.tensor(transforms, dtype=torch.float64)
 
     def oracle(self, n: int, r_min: float, r_max: float) -> torch.Tensor:

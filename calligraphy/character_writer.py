@@ -28,14 +28,14 @@ import numpy as np
 import torch
 
 from envs import RobotWriter, UnreachableWaypointError, WriterConfig
-from envs.trajectory import Travel, character_trajectory
+from envs.trajectory import TimeLaw, Travel, character_trajectory
 
 from .animation import writing_gif
 from .character import CharacterError, character_strokes, folder_strokes
 from .data import STROKE_TYPES
 from .stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
 from .write import (
-    FRAMES, JOINTS, PREVIEW, WAYPOINTS, TimeLaw, WriteError, _check_settings, _number, _stage_and_publish, _waypoint_records,
+    FRAMES, JOINTS, PREVIEW, WAYPOINTS, WriteError, _check_settings, _number, _stage_and_publish, _waypoint_records,
     as_write_error, joints_csv, load_run,
 )
 
@@ -183,8 +183,8 @@ def _context(method, checkpoint, device, fallback):
     return MethodContext(make_writer_config(cfg.robot), trainer, fallback), run_info
 
 
-def _settings(control_rate_hz, speed_m_s, duration_s, profile, lift_m, travel_speed_m_s, travel_profile, resolution, gif_fps):
-    rate, speed, duration = _check_settings(control_rate_hz, speed_m_s, duration_s, profile, "auto")
+def _settings(control_rate_hz, speed_m_s, duration_s, profile, lift_m, travel_speed_m_s, travel_profile, resolution, gif_fps, invert):
+    rate, speed, duration = _check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
     if travel_profile not in ("minimum_jerk", "constant"):
         raise WriteError(f"unknown travel_profile {travel_profile!r}; expected minimum_jerk or constant")
     travel = Travel(_number("lift_m", lift_m), _number("travel_speed_m_s", travel_speed_m_s), travel_profile)
@@ -205,7 +205,7 @@ def write_text(text: str | None = None, *, strokes: str | Path | None = None, me
     in any of them writes nothing.  Returns one summary per character.
     """
     law, travel, gif_fps = _settings(control_rate_hz, speed_m_s, duration_s, profile, lift_m, travel_speed_m_s, travel_profile,
-                                     resolution, gif_fps)
+                                     resolution, gif_fps, invert)
     if strokes is not None:
         if text is not None:
             raise WriteError("give one of character=/text= or strokes=<folder>, not both")

@@ -67,8 +67,9 @@ def resolve_press(crop_waypoints: torch.Tensor, transforms: torch.Tensor, writer
 
 
 class PolicyMethod:
-    """The run's actor: shown each stroke in the crop frame it was trained on, its waypoints mapped
-    back to the character box and its press re-solved so the width on paper is the one it drew."""
+    """The run's actor: shown each stroke in the frame it was trained on (the crop frame by default),
+    its waypoints mapped back to the character box and its press re-solved so the width on paper is
+    the one it drew."""
 
     name = "policy"
 
@@ -87,6 +88,13 @@ class PolicyMethod:
             return [0] * len(types)  # the networks ignore the label
         return [classes.index(k) if k in classes else None for k in types]
 
+    def images(self, strokes) -> tuple[torch.Tensor, torch.Tensor]:
+        """The strokes as the actor was trained to see them, and the map of that frame to the character box."""
+        data = self.ctx.trainer.cfg.data
+        if data.normalisation == "char_box":  # trained in the character box: nothing to map
+            return strokes.reference(self.ctx.writer.resolution)[:, None], torch.tensor([[1.0, 0.0, 0.0]]).double().repeat(len(strokes.types), 1)
+        return strokes.crop(self.ctx.writer.resolution, float(data.margin))
+
     def plan(self, strokes) -> Plan:
         t, writer = self.ctx.trainer, self.ctx.writer
         types = strokes.types
@@ -99,7 +107,7 @@ class PolicyMethod:
                 f"{', '.join(t.train_ds.classes)}): train with data=all_types, or write it with method=oracle"
                 + ("" if strokes.has_oracle else " (not available for a stroke folder)")
             )
-        images, transforms = strokes.crop(writer.resolution)
+        images, transforms = self.images(strokes)
         lab = torch.tensor([0 if v is None else v for v in labels])
         actions = t.policy(images.to(t.device), lab.to(t.device)).detach().float().cpu()
         crop = actions.reshape(len(types), writer.n_waypoints, 3)

@@ -8,12 +8,14 @@ simulated robot write the result, and saves three files in one out folder:
   the arm's base frame (m) with their joint angles, the run's provenance, the IoU of target and
   written stroke, and the time law of the trajectory;
 * ``joints.csv``: the commanded joint angles (radians) at the control rate, with the brush tip that
-  forward kinematics puts there (metres, base frame), every sample checked against the joint limits;
+  forward kinematics puts there (metres, base frame) and the pen state (1 on the paper), every sample
+  checked against the joint limits and the arm's maximum joint speed (``envs/trajectory.py``);
 * ``preview.png``: original | preprocessed target | what the simulated robot wrote, upscaled.
 
 Every input is checked before anything touches the disk, the outputs are staged in a hidden
 temporary folder beside the out folder and moved into place only once all of them are written, so
 an error (``WriteError``) leaves no partial output.  ``write.py`` is the command-line front end.
+Whole characters (``write_character``, ``write_text``) are in ``calligraphy/character_writer.py``.
 """
 
 from __future__ import annotations
@@ -23,7 +25,6 @@ import math
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
