@@ -25,6 +25,7 @@ import sys
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from calligraphy.stroke_methods import STROKE_METHODS
 from calligraphy.write import WriteError, write_stroke, write_text
 
 CHARACTER_MODE = ("character", "text", "strokes")
@@ -49,8 +50,9 @@ def write_characters(cfg: DictConfig) -> list[dict] | dict:
     given = [k for k in CHARACTER_MODE if cfg[k] is not None]
     if len(given) > 1:
         raise WriteError(f"give one of {', '.join(f'{k}=...' for k in CHARACTER_MODE)}, not {' and '.join(given)}")
-    if cfg.method == "policy" and _value(cfg, "checkpoint") is None:
-        raise WriteError("method=policy writes with a trained run: give checkpoint=<run folder> (or method=oracle, which needs none)")
+    method = STROKE_METHODS.get(cfg.method)
+    if method is not None and method.needs_run and _value(cfg, "checkpoint") is None:
+        raise WriteError(f"method={cfg.method} writes with a trained run: give checkpoint=<run folder> (or method=oracle, which needs none)")
     text = cfg.character if cfg.character is not None else cfg.text
     if cfg.character is not None and len(str(cfg.character)) != 1:
         raise WriteError(f"character must be one character, got {cfg.character!r} (several: text=...)")

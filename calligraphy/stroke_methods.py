@@ -1,10 +1,11 @@
 """Stroke methods: how each stroke of a character gets its waypoints in the character box.
 
 One small interface: a method is built from a ``MethodContext`` (the writer config, and the run's
-trainer where it needs one) and its ``plan(strokes)`` returns a ``Plan``: (K, N, 3) waypoints in
+trainer where it needs one: ``needs_run``) and its ``plan(strokes)`` returns a ``Plan``: (K, N, 3) waypoints in
 action space of the character box, and per stroke which method wrote it and any notes (a width the
-brush cannot give, a fallback).  A new method is a class with that ``plan`` and one line in
-``STROKE_METHODS`` below.
+brush cannot give, a fallback).  A new method is a class with ``name``, ``needs_run`` and that
+``plan``, and one line in ``STROKE_METHODS`` below; write.py and the character evaluation take it
+by name from there.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ class OracleMethod:
     """The data set's oracle: the median resampled to N waypoints, the press from the outline's width."""
 
     name = "oracle"
+    needs_run = False
 
     def __init__(self, ctx: MethodContext):
         self.ctx = ctx
@@ -72,6 +74,7 @@ class PolicyMethod:
     the one it drew."""
 
     name = "policy"
+    needs_run = True
 
     def __init__(self, ctx: MethodContext):
         if ctx.trainer is None:
@@ -124,7 +127,7 @@ class PolicyMethod:
         return Plan(wps, by, notes)
 
 
-# The registry of stroke methods: name -> class taking a MethodContext, with a plan(strokes) -> Plan.
+# The registry of stroke methods: name -> class taking a MethodContext, with needs_run and plan(strokes) -> Plan.
 STROKE_METHODS = {
     "oracle": OracleMethod,
     "policy": PolicyMethod,

@@ -71,7 +71,7 @@ def evaluate_characters(method: str = "oracle", run_dir=None, split: str = "test
         writer = make_writer_config(trainer.cfg.robot)
         test_fraction, seed = float(trainer.cfg.data.test_fraction), int(trainer.cfg.data.seed)  # the run's own split
         run_info = {"run_dir": str(run_path.resolve()), "fingerprint": trainer.fingerprint, "classes": list(trainer.train_ds.classes)}
-    elif method != "oracle":
+    elif STROKE_METHODS[method].needs_run:
         raise ValueError(f"method={method} needs a run folder")
     chars = split_characters(split, n, test_fraction, seed)
     recs = load_records()
@@ -141,7 +141,9 @@ def main(argv=None) -> None:
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     method = a.method or ("policy" if a.run_dir else "oracle")
-    if method != "oracle" and a.run_dir is None:
+    if method not in STROKE_METHODS:
+        p.error(f"unknown --method {method!r}; expected one of {', '.join(STROKE_METHODS)}")
+    if STROKE_METHODS[method].needs_run and a.run_dir is None:
         p.error(f"--method {method} needs a run folder")
     if a.n < 0:
         p.error("--n must be >= 0")
