@@ -3,8 +3,7 @@ character box, a user's stroke folder, the outputs, the errors (nothing written)
 
 import csv
 import json
-import os
-import subprocess
+import runpy
 import sys
 from pathlib import Path
 
@@ -126,12 +125,14 @@ def test_a_user_folder_is_written_by_the_policy(tiny_run, tmp_path):
 
 
 # ---- the errors ------------------------------------------------------------------------------------
-def test_a_character_the_data_lacks_is_an_error_naming_it(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    res = subprocess.run([sys.executable, str(ROOT / "write.py"), "character=𠀀", "method=oracle", f"out={tmp_path / 'x'}"],
-                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
-    assert res.returncode == 1
-    assert "error: the character 𠀀 (U+20000) is not in the built-in data" in res.stderr and "strokes=<folder>" in res.stderr
+def test_a_character_the_data_lacks_is_an_error_naming_it(tmp_path, monkeypatch, capsys):
+    # the command line as typed, run as `python write.py` runs (its quoting, Hydra's parser), in this process
+    monkeypatch.setattr(sys, "argv", [str(ROOT / "write.py"), "character=𠀀", "method=oracle", f"out={tmp_path / 'x'}"])
+    with pytest.raises(SystemExit) as exit_:
+        runpy.run_path(str(ROOT / "write.py"), run_name="__main__")
+    err = capsys.readouterr().err
+    assert exit_.value.code == 1
+    assert "error: the character 𠀀 (U+20000) is not in the built-in data" in err and "strokes=<folder>" in err
     assert nothing_written(tmp_path / "x")
     with pytest.raises(WriteError, match="永字𠀀|𠀀"):  # one bad character in a text: none of it is written
         write_text("永𠀀", method="oracle", out_dir=tmp_path / "text")
