@@ -17,7 +17,7 @@ from PIL import Image
 from calligraphy.character import character_strokes, folder_strokes, to_char_box
 from calligraphy.character_writer import CHARACTER_OUTPUTS
 from calligraphy.data import STROKE_TYPES, StrokeDataset, load_records
-from calligraphy.eval.characters import evaluate_characters, split_characters
+from calligraphy.eval.characters import _evaluate, evaluate_characters, gallery_png, split_characters
 from calligraphy.stroke_methods import STROKE_METHODS, resolve_press
 from calligraphy.write import JOINTS, WAYPOINTS, WriteError, write_character, write_text
 from envs import RobotWriter, WriterConfig
@@ -195,3 +195,13 @@ def test_all_types_data_covers_every_type_with_enough_strokes():
     counts = load_records().counts()
     assert set(cfg.data.classes) == {k for k, n in counts.items() if n >= 100}
     assert set(STROKE_TYPES) - set(cfg.data.classes) == {"q", "v", "x"}
+
+
+def test_a_runs_character_scores_come_with_the_oracle_ceiling_and_a_gallery(tiny_run):
+    out, scores = _evaluate("policy", tiny_run, "test", 2, (64,), "cpu", "oracle", 1024)
+    assert list(out["ceilings"]) == ["oracle"] and set(scores) == {"policy", "oracle"}
+    assert out["ceilings"]["oracle"]["iou_64"] == pytest.approx(evaluate_characters("oracle", n=2, resolutions=(64,))["overall"]["iou_64"])
+    gallery = cv2.imdecode(np.frombuffer(gallery_png(scores, 64), np.uint8), cv2.IMREAD_GRAYSCALE)
+    assert gallery.shape == (2 * (2 * (64 + 2) + 2), 2 * (3 * (64 + 2) + 2))  # 2 characters x (reference | oracle | policy), x2
+    oracle_panel = gallery[4:132:2, 136:264:2]
+    assert np.array_equal(oracle_panel < 128, scores["oracle"][64]["written"][0].numpy() >= 0.5)

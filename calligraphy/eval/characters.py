@@ -11,7 +11,9 @@ overlaid; per character and overall, at each resolution:
   written stroke against the k-th reference stroke (a right stroke in the wrong place or order
   scores nothing, though it may add to ``iou``).
 
-Per stroke type the mean stroke IoU says where a method falls short.
+Per stroke type the mean stroke IoU says where a method falls short; with a run, the oracle's
+scores on the same characters stand beside the policy's as the ceiling (``ceilings``), and
+``--gallery PNG`` shows the first characters as reference | each method's writing.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -30,7 +33,7 @@ from ..data import STROKE_TYPES, load_records
 from ..data.dataset import SPLITS, character_split
 from ..stroke_methods import FALLBACKS, STROKE_METHODS, MethodContext, make_stroke_method
 
-__all__ = ["evaluate_characters", "split_characters"]
+__all__ = ["evaluate_characters", "gallery_png", "split_characters"]
 
 RESOLUTIONS = (64, 128)
 
@@ -57,8 +60,28 @@ def _count(by: np.ndarray) -> dict[str, int]:
     return {str(m): int((by == m).sum()) for m in sorted(set(by.tolist()))}
 
 
-def evaluate_characters(method: str = "oracle", run_dir=None, split: str = "test", n: int | None = 200,
-                        resolutions=RESOLUTIONS, device: str = "cpu", fallback: str = "oracle", batch: int = 1024) -> dict:
+def _score(plan, writer: WriterConfig, strokes: DataStrokes, counts: list[int], resolutions, batch: int) -> dict:
+    """Per resolution: character IoU (C,), mean stroke IoU in order (C,), stroke IoU (K,), written characters (C, R, R)."""
+    actions = plan.waypoints.reshape(len(plan.waypoints), -1)
+    owner = torch.from_numpy(np.repeat(np.arange(len(counts)), counts))
+    out = {}
+    for r in resolutions:
+        robot = RobotWriter(replace(writer, resolution=int(r)))
+        written = torch.cat([robot.write(actions[i : i + batch]).image[:, 0].cpu() for i in range(0, len(actions), batch)])
+        reference = strokes.reference(int(r))
+        stroke_iou = _iou(written, reference)
+        char_w = torch.stack([w.amax(0) for w in written.split(counts)])  # a character's strokes are contiguous
+        char_r = torch.stack([w.amax(0) for w in reference.split(counts)])
+        per_char = torch.zeros(len(counts)).index_add_(0, owner, stroke_iou) / torch.tensor(counts).float()
+        out[r] = {"iou": _iou(char_w, char_r), "stroke_iou": per_char, "strokes": stroke_iou, "written": char_w, "reference": char_r}
+    return out
+
+
+def _overall(scores: dict) -> dict:
+    return {f"{k}_{r}": round(float(v[k].mean()), 4) for r, v in scores.items() for k in ("iou", "stroke_iou")}
+
+
+def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch):
     if method not in STROKE_METHODS:
         raise ValueError(f"unknown method {method!r}; expected one of {', '.join(STROKE_METHODS)}")
     test_fraction, seed, run_info, trainer = 0.2, 0, None, None
@@ -80,53 +103,68 @@ def evaluate_characters(method: str = "oracle", run_dir=None, split: str = "test
         idx = np.nonzero(recs.char_codes == ord(c))[0]
         groups.append(idx[np.argsort(recs.stroke_index[idx], kind="stable")])
     strokes = DataStrokes(np.concatenate(groups))
-    plan = make_stroke_method(method, MethodContext(writer, trainer, fallback)).plan(strokes)
-    actions = plan.waypoints.reshape(len(plan.waypoints), -1)
-    owner = torch.from_numpy(np.repeat(np.arange(len(chars)), [len(g) for g in groups]))
-    per_res = {}
-    for r in resolutions:
-        robot = RobotWriter(replace(writer, resolution=int(r)))
-        written = torch.cat([robot.write(actions[i : i + batch]).image[:, 0].cpu() for i in range(0, len(actions), batch)])
-        reference = strokes.reference(int(r))
-        stroke_iou = _iou(written, reference)
-        counts = [len(g) for g in groups]  # a character's strokes are contiguous
-        char_w = torch.stack([w.amax(0) for w in written.split(counts)])
-        char_r = torch.stack([w.amax(0) for w in reference.split(counts)])
-        per_res[r] = (_iou(char_w, char_r), torch.zeros(len(chars)).index_add_(0, owner, stroke_iou) / torch.bincount(owner).float(), stroke_iou)
+    counts = [len(g) for g in groups]
+    ctx = MethodContext(writer, trainer, fallback)
+    plan = make_stroke_method(method, ctx).plan(strokes)
+    scores = {method: _score(plan, writer, strokes, counts, resolutions, batch)}
+    if method != "oracle":  # the ceiling of the same robot on the same characters
+        scores["oracle"] = _score(make_stroke_method("oracle", ctx).plan(strokes), writer, strokes, counts, resolutions, batch)
+    main = scores[method]
     types = np.array(strokes.types)
     by = np.array([str(m) for m in plan.by])
+    owner = np.repeat(np.arange(len(chars)), counts)
     rows = []
     for k, c in enumerate(chars):
-        sel = (owner == k).numpy()
+        sel = owner == k
         row = {"char": c, "code": f"U+{ord(c):04X}", "strokes": int(sel.sum()), "types": "".join(types[sel])}
         for r in resolutions:
-            row[f"iou_{r}"] = round(float(per_res[r][0][k]), 4)
-            row[f"stroke_iou_{r}"] = round(float(per_res[r][1][k]), 4)
+            row[f"iou_{r}"] = round(float(main[r]["iou"][k]), 4)
+            row[f"stroke_iou_{r}"] = round(float(main[r]["stroke_iou"][k]), 4)
         row["written_by"] = _count(by[sel])
         rows.append(row)
-    overall = {}
-    for r in resolutions:
-        overall[f"iou_{r}"] = round(float(per_res[r][0].mean()), 4)
-        overall[f"stroke_iou_{r}"] = round(float(per_res[r][1].mean()), 4)
     per_type = {}
     for t in sorted(set(types)):
-        sel = types == t
+        sel = torch.from_numpy(types == t)
         per_type[t] = {"name": STROKE_TYPES[t].name, "n": int(sel.sum()),
-                       **{f"stroke_iou_{r}": round(float(per_res[r][2][torch.from_numpy(sel)].mean()), 4) for r in resolutions},
-                       "written_by": _count(by[sel])}
-    return {
+                       **{f"stroke_iou_{r}": round(float(main[r]["strokes"][sel].mean()), 4) for r in resolutions},
+                       "written_by": _count(by[sel.numpy()])}
+    out = {
         "method": method,
         "run": run_info,
         "split": split,
         "n": len(chars),
         "strokes": len(types),
         "written_by": _count(by),
-        "overall": overall,
+        "overall": _overall(main),
+        "ceilings": {m: _overall(v) for m, v in scores.items() if m != method},
         "per_type": per_type,
         "characters": rows,
         "frame": "char_box: the writing area is the character's box",
         "brush": {"r_min": writer.brush.r_min, "r_max": writer.brush.r_max},
     }
+    return out, scores
+
+
+def evaluate_characters(method: str = "oracle", run_dir=None, split: str = "test", n: int | None = 200,
+                        resolutions=RESOLUTIONS, device: str = "cpu", fallback: str = "oracle", batch: int = 1024) -> dict:
+    """The character scores of ``method`` (with a run's policy, the oracle's as a ceiling beside them)."""
+    return _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch)[0]
+
+
+def gallery_png(scores: dict, resolution: int, rows: int = 12) -> bytes:
+    """Per character a row: reference | the oracle | each other method's writing, black on white."""
+    import cv2
+
+    from ..show import grid_image
+
+    scores = dict(sorted(scores.items(), key=lambda kv: kv[0] != "oracle"))
+    first = next(iter(scores.values()))[resolution]
+    k = min(rows, len(first["reference"]))
+    grid = [torch.stack([first["reference"][i]] + [s[resolution]["written"][i] for s in scores.values()])[:, None] for i in range(k)]
+    ok, png = cv2.imencode(".png", grid_image(grid, scale=max(1, 128 // resolution), gap=2))
+    if not ok:
+        raise OSError("could not encode the gallery PNG")
+    return png.tobytes()
 
 
 def main(argv=None) -> None:
@@ -138,6 +176,8 @@ def main(argv=None) -> None:
     p.add_argument("--n", type=int, default=200, help="the first n characters by code point (0: all)")
     p.add_argument("--fallback", default="oracle", choices=FALLBACKS, help="a stroke type the run was not trained on")
     p.add_argument("--device", default="cpu")
+    p.add_argument("--gallery", default=None, help="write a PNG: per character reference | each method's writing (64x64)")
+    p.add_argument("--gallery-rows", type=int, default=12, help="characters in the gallery")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     method = a.method or ("policy" if a.run_dir else "oracle")
@@ -150,8 +190,12 @@ def main(argv=None) -> None:
     from ..write import WriteError
 
     try:
-        out = evaluate_characters(method, a.run_dir, a.split, a.n or None, device=a.device, fallback=a.fallback)
-    except (ValueError, WriteError) as e:
+        out, scores = _evaluate(method, a.run_dir, a.split, a.n or None, RESOLUTIONS, a.device, a.fallback, 1024)
+        if a.gallery:
+            columns = " | ".join(["reference", *sorted(scores, key=lambda m: m != "oracle")])
+            Path(a.gallery).write_bytes(gallery_png(scores, RESOLUTIONS[0], a.gallery_rows))
+            out["gallery"] = {"file": str(a.gallery), "columns": columns, "rows": min(a.gallery_rows, out["n"])}
+    except (ValueError, OSError, WriteError) as e:
         raise SystemExit(f"error: {e}") from None
     if a.json:
         print(json.dumps(out, ensure_ascii=False))
@@ -159,6 +203,7 @@ def main(argv=None) -> None:
     o = out["overall"]
     print(f"{out['method']}: {out['n']} {out['split']} characters, {out['strokes']} strokes (written by {out['written_by']})")
     for r in RESOLUTIONS:
-        print(f"  {r}x{r}: character IoU {o[f'iou_{r}']:.3f}, stroke IoU in order {o[f'stroke_iou_{r}']:.3f}")
+        print(f"  {r}x{r}: character IoU {o[f'iou_{r}']:.3f}, stroke IoU in order {o[f'stroke_iou_{r}']:.3f}"
+              + "".join(f" ({m}: {c[f'iou_{r}']:.3f}, {c[f'stroke_iou_{r}']:.3f})" for m, c in out["ceilings"].items()))
     for t, row in out["per_type"].items():
         print(f"  {t} {row['name']:<8} n={row['n']:<5} stroke IoU {row['stroke_iou_64']:.3f} (64)")
