@@ -86,9 +86,9 @@ class Trajectory:
     path_length_m: float  # along the strokes (on the paper)
     duration_s: float
     clamped_samples: int  # samples clamped to a joint limit (robot.on_unreachable=clamp)
-    pen: np.ndarray = None  # (S,) PEN_DOWN on the paper, PEN_UP in the air
-    stroke: np.ndarray = None  # (S,) the stroke a sample writes or travels to, in order
-    segments: list = field(default_factory=list)  # per move: kind, stroke, start_s, end_s, length_m
+    pen: np.ndarray  # (S,) PEN_DOWN on the paper, PEN_UP in the air
+    stroke: np.ndarray  # (S,) the stroke a sample writes or travels to, in order
+    segments: list = field(default_factory=list)  # per move: kind, stroke, pen, start_s, end_s, length_m
 
     @property
     def joint_speeds(self) -> np.ndarray:
