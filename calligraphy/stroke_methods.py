@@ -107,8 +107,8 @@ class PolicyMethod:
             k = missing[0]
             raise CharacterError(
                 f"stroke {k + 1} of {strokes.chars[k]} is of type {types[k]}, which the run does not write (it writes "
-                f"{', '.join(t.train_ds.classes)}): train with data=all_types, or write it with method=oracle"
-                + ("" if strokes.has_oracle else " (not available for a stroke folder)")
+                f"{', '.join(t.train_ds.classes)}): train with data=all_types"
+                + (", or let the oracle write it (fallback=oracle)" if strokes.has_oracle else " (a stroke folder has no oracle to fall back on)")
             )
         images, transforms = self.images(strokes)
         lab = torch.tensor([0 if v is None else v for v in labels])
