@@ -122,6 +122,9 @@ def test_a_user_folder_is_written_by_the_policy(tiny_run, tmp_path):
     with pytest.raises(WriteError, match="stroke 2 of 永 is of type r, which the run does not write"):
         write_character("永", method="policy", checkpoint=tiny_run, fallback="error", out_dir=tmp_path / "no")
     assert nothing_written(tmp_path / "no")
+    with pytest.raises(WriteError, match="stroke 2 of 永_strokes is of type r.*a stroke folder has no oracle to fall back on"):
+        write_character(strokes=stroke_folder(tmp_path, "永"), method="policy", checkpoint=tiny_run, out_dir=tmp_path / "folder")
+    assert nothing_written(tmp_path / "folder")
 
 
 # ---- the errors ------------------------------------------------------------------------------------
