@@ -87,9 +87,33 @@ class Trainer:
         a = self.cfg.algorithm
         nets = factory.make_networks(self.cfg.model, self.n_classes, self.action_dim, self.cfg.robot.resolution, paired=self.paired)
         self.nets = {k: v.to(self.device) for k, v in nets.items()}
+        if self.cfg.get("actor_init"):  # before the losses take the actor's parameters; .get: older run folders lack the key
+            self.warm_start_actor(self.cfg.actor_init)
         self.modules = factory.as_modules(self.nets, paired=self.paired)
         self.losses = factory.make_losses(a, self.modules)
         self.opt = factory.make_optimizers(a, self.nets)
+
+    def warm_start_actor(self, run_dir) -> None:
+        """``actor_init=<run>``: the actor starts as that run's trained actor (e.g. a pathwise or
+        supervised run), with its own copy of the convolutions it was trained with, so that the GAN
+        pre-training of this run (which trains the discriminator's trunk) leaves it as it was."""
+        import copy
+
+        from .checkpoint import CheckpointError, load_checkpoint
+
+        path = Path(run_dir) / CHECKPOINT if Path(run_dir).is_dir() else Path(run_dir)
+        try:
+            models = load_checkpoint(path)["models"]
+        except CheckpointError as e:
+            raise ValueError(f"actor_init: {e}") from None
+        actor = self.nets["actor"]
+        mine = actor.state_dict()
+        theirs = models.get("actor", {})
+        shapes = {k: tuple(v.shape) for k, v in theirs.items()}
+        if shapes != {k: tuple(v.shape) for k, v in mine.items()}:
+            raise ValueError(f"actor_init: the actor of {path} has another architecture than this run's (model settings, classes or action size differ)")
+        actor.trunk = copy.deepcopy(actor.trunk)  # no longer the discriminator's: D's training cannot move it
+        actor.load_state_dict({k: v.to(self.device) for k, v in theirs.items()})
 
     @property
     def paired(self) -> bool:

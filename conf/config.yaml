@@ -13,6 +13,8 @@ experiment: paper        # the name of the experiment; experiment/*.yaml set it
 seed: 0                  # training seed (networks, noise, sampling); data.seed fixes the data split
 device: auto             # auto: cuda when torch sees a GPU, else cpu; or cpu, cuda, cuda:1
 resume: null             # a run folder: continue that run from its checkpoint (its own config is used)
+actor_init: null         # not in the paper: a run folder whose trained actor this run's actor starts from (a warm
+                         # start, e.g. the paper's actor-critic from a pathwise or supervised run); null: random
 
 run:
   log_every: 10          # iterations between metric rows (train/, time/)
@@ -42,4 +44,4 @@ hydra:
         # resume=<folder> or write.py checkpoint=<folder>, and the override grammar reads = and , itself
         kv_sep: "-"
         item_sep: "+"
-        exclude_keys: [experiment, sweep, resume, device, run.progress]
+        exclude_keys: [experiment, sweep, resume, device, run.progress, actor_init]

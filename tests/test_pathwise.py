@@ -1,6 +1,7 @@
 """The learners that use the writer's gradient: their losses (gradients only where they belong, in
 the manner of the other loss tests) and tiny runs of each on the CPU."""
 
+import pytest
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
@@ -119,3 +120,17 @@ def test_tiny_supervised_run_clones_the_fitted_waypoints(tmp_path, monkeypatch):
     trainer.run(progress=False)
     last = trainer.losses["actor"](TensorDict({"observation": trainer.real, "label": trainer.real_labels, "target_action": trainer.fitted}, batch_size=[len(trainer.real)]))
     assert float(last["loss_actor"]) < 0.7 * float(first["loss_actor"])
+
+
+def test_actor_init_warm_starts_the_papers_actor_critic(tmp_path):
+    donor = make_trainer(config("pathwise_fidelity", "algorithm.actor_critic.max_iterations=5"), tmp_path / "donor")
+    donor.run(progress=False)
+    trainer = make_trainer(config("smoke", f"actor_init={tmp_path / 'donor'}", "algorithm.actor_critic.max_iterations=3"), tmp_path / "warm")
+    assert trainer.nets["actor"].trunk is not trainer.nets["discriminator"].trunk
+    for k, v in donor.nets["actor"].state_dict().items():
+        assert torch.equal(trainer.nets["actor"].state_dict()[k], v), k
+    trainer.run(progress=False)  # GAN pre-training moves D's trunk, not the warm-started actor's
+    start = trainer.actor_at_start
+    assert all(torch.equal(start[k], v) for k, v in donor.nets["actor"].state_dict().items())
+    with pytest.raises(ValueError, match="actor_init"):
+        make_trainer(config("smoke", f"actor_init={tmp_path / 'nowhere'}"), tmp_path / "bad")
