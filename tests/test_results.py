@@ -172,10 +172,12 @@ def test_fidelity_table(results):
     for m in ("paper (Our method)", "ablation_nonoise (No-noise method)", "ablation_cosine_ddpg (DDPG method)",
               "baseline_chao_gan (GAN method)", "conditional_reward"):
         assert f"{m}, 3 seeds" in header
-    assert header.rstrip(" |").endswith("oracle waypoints")
-    iou = json.loads(next(results["out"].parent.glob("sweep/0_*/eval.json")).read_text())["fidelity_oracle"]["all"]["iou"]
+    assert header.rstrip(" |").endswith("oracle waypoints | fit (per-image gradient descent)")
+    ev = json.loads(next(results["out"].parent.glob("sweep/0_*/eval.json")).read_text())
+    iou, fit = ev["fidelity_oracle"]["all"]["iou"], ev["fidelity_fit"]["all"]["iou"]
     row = _row(f, "all")
-    assert f"**{format_cell(mean_ci([0.79, 0.8, 0.81]), 3)}**" in row and row.endswith(f"| {format_cell(mean_ci([iou] * 15))} |")
+    assert f"**{format_cell(mean_ci([0.79, 0.8, 0.81]), 3)}**" in row
+    assert row.endswith(f"| {format_cell(mean_ci([iou] * 15))} | {format_cell(mean_ci([fit] * 15))} |")
     assert "Waypoint distance to the oracle" in f
 
 

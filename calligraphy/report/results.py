@@ -225,13 +225,14 @@ def _method_table(agg: dict, mid: str, by_method: dict, classes: list[str], name
     n_runs = {m: len(rs) for m, rs in by_method.items()}
     header = ["class"] + [f"{_label(m)}, {n_runs[m]} seed{'s' * (n_runs[m] != 1)}" for m in methods]
     if reference:
-        header.append(e["reference_label"])
+        header += [e["reference_label"], *e.get("extra_references", {})]
     rows = []
     for c in classes:
         row = ["all" if c == "all" else f"{c} {names.get(c, '')}".strip()]
         row += [Cell(format_cell(e["end"][m][c], n_runs[m]), bold=m in e["best"][c]) for m in methods]
         if reference:
             row.append(format_cell(e["reference"][c]))
+            row += [format_cell(cells[c]) for cells in e.get("extra_references", {}).values()]
         rows.append(row)
     return Table(header, rows)
 

@@ -21,6 +21,7 @@ class Metric:
     start: str = "start"
     reference: str = "floor"
     reference_label: str = "floor (real vs real)"
+    extra_references: tuple[tuple[str, str], ...] = ()  # more (eval.json section, column label) beside the reference
 
 
 # Inception FID first: it is the paper's metric (Tables 2 and 3).  Key names: calligraphy/eval/metrics.py
@@ -29,8 +30,13 @@ METRICS = (
     Metric("fid_stroke", "Stroke-feature FID", "fid_stroke", "lower"),
     Metric("kid_inception", "Inception KID", "kid_inception_mean", "lower"),
     Metric("kid_stroke", "Stroke-feature KID", "kid_stroke_mean", "lower"),
+    Metric("precision_stroke", "Stroke-feature precision (share of written strokes on the real strokes' manifold)",
+           "precision_stroke", "higher"),
+    Metric("recall_stroke", "Stroke-feature recall (share of real strokes on the written strokes' manifold; low: mode collapse)",
+           "recall_stroke", "higher"),
     Metric("iou", "Fidelity IoU (held-out strokes written from their images)", "iou", "higher",
-           end="fidelity_end", start="fidelity_start", reference="fidelity_oracle", reference_label="oracle waypoints"),
+           end="fidelity_end", start="fidelity_start", reference="fidelity_oracle", reference_label="oracle waypoints",
+           extra_references=(("fidelity_fit", "fit (per-image gradient descent)"),)),
 )
 
 
@@ -76,6 +82,11 @@ def aggregate(runs_by_method: dict[str, list], classes: list[str], metrics=METRI
             }
         # the floor depends on the data, not the method: one average over all runs
         entry["reference"] = {c: mean_ci(_value(r, m.reference, c, m.field) for r in all_runs) for c in classes}
+        entry["extra_references"] = {
+            label: {c: mean_ci(_value(r, section, c, m.field) for r in all_runs) for c in classes}
+            for section, label in m.extra_references
+            if any(_value(r, section, "all", m.field) is not None for r in all_runs)
+        }
         if not any(s["n"] for per in entry["end"].values() for s in per.values()):
             continue
         pick = min if m.better == "lower" else max
@@ -127,14 +138,15 @@ def table_blocks(agg: dict, runs_by_method: dict, classes: list[str], names: dic
             row = [_row_label(c, names)]
             row += [Cell(format_cell(e["end"][m][c], n_runs[m]), bold=m in e["best"][c]) for m in methods]
             row.append(format_cell(e["reference"][c]))
+            row += [format_cell(cells[c]) for cells in e["extra_references"].values()]
             rows.append(row)
-        blocks.append(Table(header_end + [ref], rows, caption=(
+        blocks.append(Table(header_end + [ref, *e["extra_references"]], rows, caption=(
             f"Trained actor (end). Mean ± 95% interval half-width over seeds (Student t); bold: the best "
             f"method per row. {ref}: averaged over all runs.")))
         if any(s["n"] for per in e["start"].values() for s in per.values()):
             rows = [[_row_label(c, names)] + [format_cell(e["start"][m][c], n_runs[m]) for m in methods]
-                    + [format_cell(e["reference"][c])] for c in classes]
-            blocks.append(Table(header_end + [ref], rows, caption=(
+                    + [format_cell(e["reference"][c])] + [format_cell(cells[c]) for cells in e["extra_references"].values()] for c in classes]
+            blocks.append(Table(header_end + [ref, *e["extra_references"]], rows, caption=(
                 "Untrained actor (start: after GAN pre-training, before the first actor-critic update), "
                 "same runs; – where a method has no start actor.")))
     missing = [m.label for m in METRICS if m.id not in agg]
