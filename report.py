@@ -41,7 +41,9 @@ def main(argv=None) -> int:
         paths = build_report(a.folders, a.out)
     except ReportError as e:
         print(f"error: {e}", file=sys.stderr)
-        return 2
+        return 1
+    for path, state in paths["unfinished"]:
+        print(f"warning: left out {path}: not finished ({state})", file=sys.stderr)
     print(f"{len(paths['runs'])} runs -> {paths['markdown']}, {paths['html']}, {paths['json']}")
     if a.results:
         from calligraphy.report.results import build_results

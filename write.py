@@ -42,6 +42,8 @@ def main(cfg: DictConfig) -> dict:
     except WriteError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)
+    if result["warning"]:
+        print(f"warning: {result['warning']}: written with the actor as it was then", file=sys.stderr)
     print(json.dumps(result, indent=1, ensure_ascii=False))
     return result
 

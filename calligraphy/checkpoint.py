@@ -26,12 +26,22 @@ def fingerprint(structure: dict) -> str:
     return hashlib.sha256(json.dumps(structure, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def _write_atomic(path: str | Path, write) -> Path:
-    """Write through ``write(binary_file)`` to a temporary file beside ``path``, fsync, rename over it."""
+def new_file_mode() -> int:
+    """The permission bits open() gives a new file under the process's umask (mkstemp gives 0600)."""
+    umask = os.umask(0)  # the only way to read it; set straight back
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def write_atomic(path: str | Path, write) -> Path:
+    """Write through ``write(binary_file)`` to a temporary file beside ``path``, fsync, rename over it;
+    the file keeps its mode, or a new one gets the umask's as any other file here (not mkstemp's 0600)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    mode = path.stat().st_mode & 0o777 if path.exists() else new_file_mode()
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, mode)
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
@@ -46,12 +56,12 @@ def _write_atomic(path: str | Path, write) -> Path:
 
 def save_atomic(obj, path: str | Path) -> Path:
     """``torch.save`` that leaves either the old file or the new one, never half of one."""
-    return _write_atomic(path, lambda f: torch.save(obj, f))
+    return write_atomic(path, lambda f: torch.save(obj, f))
 
 
 def write_json_atomic(path: str | Path, obj) -> Path:
     text = json.dumps(obj, indent=1, ensure_ascii=False).encode()
-    return _write_atomic(path, lambda f: f.write(text))
+    return write_atomic(path, lambda f: f.write(text))
 
 
 def load_checkpoint(path: str | Path, expect_fingerprint: str | None = None, map_location="cpu") -> dict:

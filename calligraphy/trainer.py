@@ -24,7 +24,30 @@ from .stopping import TerminalThreshold
 
 
 class NonFiniteLossError(RuntimeError):
-    """A loss became NaN or infinite; the run stopped before the bad step and saved its last good state."""
+    """A loss or the actions became NaN or infinite; the run stopped before any parameter moved on them,
+    and its checkpoint (written before the bad step) is its last good state."""
+
+
+class TrainingInterrupted(Exception):
+    """SIGINT/SIGTERM asked the run to stop: it stopped at an iteration boundary, its checkpoint saved."""
+
+
+# the settings a NaN is usually cured by: every one a key of conf/algorithm/*.yaml
+NAN_HINT = (
+    "resume with a lower learning rate, e.g. resume=RUN algorithm.lr=0.0001 (or the network's own: "
+    "algorithm.actor_lr, algorithm.critic_lr, algorithm.generator_lr, algorithm.discriminator_lr)"
+)
+
+
+def data_fingerprint(dataset) -> str:
+    """Hash of the training data a run learns from (images, labels, classes): a resume or an
+    evaluation on other data than the checkpoint's is refused."""
+    import hashlib
+
+    h = hashlib.sha256(",".join(map(str, dataset.classes)).encode())
+    h.update(dataset.images.detach().cpu().contiguous().numpy().tobytes())
+    h.update(dataset.labels.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()[:16]
 
 
 def structure_of(cfg) -> dict:
@@ -48,6 +71,7 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.fingerprint = fingerprint(structure_of(cfg))
         self.train_ds = factory.make_dataset(cfg.data, "train")
+        self.data_fingerprint = data_fingerprint(self.train_ds)
         self.n_classes = len(self.train_ds.classes)
         self.batch = int(a.batch_size)
         self.env = factory.make_env(cfg, self.train_ds, self.device, self.batch, cfg.seed)
@@ -79,6 +103,8 @@ class Trainer:
         self.actor_at_start: dict | None = None  # the untrained actor, kept for the evaluation's "start"
         self._graphed = None  # the CUDA-graph iteration (built on first use), False where not used
         self.graph_note: str | None = None
+        self.saved_at: str | None = None  # where the last checkpoint was written
+        self.stop_requested = lambda: False  # set by the run: SIGINT/SIGTERM stop at the next iteration boundary
 
     def build_networks(self) -> None:
         a = self.cfg.algorithm
@@ -167,14 +193,21 @@ class Trainer:
         self._apply(name, {k: float(v.detach()) for k, v in out.items()})
 
     def _guard(self, name: str, loss: float) -> None:
-        """The NaN guard: a non-finite loss stops the run before its step, with the last good state saved."""
+        """The NaN guard: a non-finite loss stops the run before its step moves any parameter.  Nothing
+        is saved: the checkpoint on disk, written before this iteration began, is the last good state."""
         if not math.isfinite(loss):
-            self.save()  # nothing has been applied yet: this is the last good state
-            where = f"{self.phase} iteration {self.gan_iteration if self.phase == 'gan' else self.ac_iteration + 1}"
-            raise NonFiniteLossError(
-                f"the {name} loss became {loss} at {where}; the run stopped and saved its last good state to "
-                f"{self.run_dir / CHECKPOINT} (try a lower algorithm.lr or gan.lipschitz=gradient_penalty)"
-            )
+            self._nonfinite(f"the {name} loss became {loss}")
+
+    def _check_actions(self, actions: torch.Tensor) -> None:
+        if not bool(torch.isfinite(actions).all()):
+            self._nonfinite("the actor's actions became non-finite (NaN or inf)")
+
+    def _nonfinite(self, what: str) -> None:
+        where = f"{self.phase} iteration {self.gan_iteration + 1 if self.phase == 'gan' else self.ac_iteration + 1}"
+        raise NonFiniteLossError(
+            f"{what} at {where}; the run stopped before that step, its last good state is the checkpoint "
+            f"{self.run_dir / CHECKPOINT} ({self.saved_at or 'not saved yet'}): {NAN_HINT}"
+        )
 
     def _apply(self, name: str, values: dict[str, float]) -> None:
         """The optimiser step of ``name`` on the gradients in place, and its metrics."""
@@ -238,6 +271,7 @@ class Trainer:
                 td["action"] = torch.rand(self.batch, self.action_dim, generator=self.rng).to(self.device)
             else:
                 self.modules["actor"](td)
+                self._check_actions(td["action"])
                 if explore and self.noise is not None:
                     self.noise(td)
         td = self.env.step(td)
@@ -318,6 +352,7 @@ class Trainer:
         s = graphed.run()
         flagged = s["unreachable"] > 0 and self.env.writer.config.on_unreachable == "error"
         if s["action_ok"] < 1 or flagged:
+            self._check_actions(graphed.action())
             self.env.writer.write(graphed.action())  # the checked write raises the error that names it
         if t % ac.actor_every == 0:
             values = {"loss_actor": s["loss_actor"], "pred_value": s["actor_pred_value"]}
@@ -360,6 +395,7 @@ class Trainer:
         start, last = time.perf_counter(), time.perf_counter()
         try:
             while self.phase == "gan":
+                self._maybe_interrupt()
                 if self.gan_iteration >= p:
                     self.phase = "actor_critic"
                     self.actor_at_start = {k: v.detach().clone() for k, v in self.nets["actor"].state_dict().items()}
@@ -368,6 +404,7 @@ class Trainer:
                 self.gan_iteration_step()
                 last = self._after_iteration(self.gan_iteration, bar, last)
             while self.phase == "actor_critic":
+                self._maybe_interrupt()
                 if self.ac_iteration >= cap:
                     self.phase, self.stopped_by = "done", "max_iterations"
                     break
@@ -386,6 +423,17 @@ class Trainer:
             "wall_s": round(time.perf_counter() - start, 2),
             "cuda_graph": self.graph_note,  # "captured", or why the actor-critic iterations ran eagerly
         }
+
+    def where(self) -> str:
+        if self.phase == "gan":
+            return f"gan iteration {self.gan_iteration}"
+        return f"actor-critic iteration {self.ac_iteration}" + (" (done)" if self.phase == "done" else "")
+
+    def _maybe_interrupt(self) -> None:
+        """At an iteration boundary: a stop asked by SIGINT/SIGTERM saves the checkpoint and ends the run."""
+        if self.stop_requested():
+            self.save()
+            raise TrainingInterrupted(self.where())
 
     def _after_iteration(self, it: int, bar, last: float) -> float:
         run = self.cfg.run
@@ -433,6 +481,7 @@ class Trainer:
             rng["cuda"] = torch.cuda.get_rng_state(self.device)
         return {
             "fingerprint": self.fingerprint,
+            "data_fingerprint": self.data_fingerprint,
             "config": OmegaConf.to_container(self.cfg, resolve=True),
             "phase": self.phase,
             "gan_iteration": self.gan_iteration,
@@ -470,9 +519,12 @@ class Trainer:
         self.env._rng.set_state(state["rng"]["env"])
         if "cuda" in state["rng"] and self.device.type == "cuda":
             torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
+        self.saved_at = self.where()
 
     def save(self) -> Path:
-        return save_atomic(self.state_dict(), self.run_dir / CHECKPOINT)
+        path = save_atomic(self.state_dict(), self.run_dir / CHECKPOINT)
+        self.saved_at = self.where()
+        return path
 
 
 _SHOWN = {"train/loss_discriminator", "train/loss_generator", "train/loss_actor", "train/loss_critic", "train/reward"}

@@ -36,7 +36,6 @@ from envs.path import dense_path
 from envs.preprocess import binarize, preprocess_image
 from envs.writer import check_action
 
-from .checkpoint import CHECKPOINT, CheckpointError
 from .data import STROKE_TYPES, resolve_classes
 # the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
 # given here is treated exactly as the same PNG in a user data folder
@@ -52,6 +51,12 @@ PREVIEW_SCALE = 8  # 32 px panels become 256 px: big enough to judge a stroke by
 PREVIEW_GAP = 16  # grey pixels between the panels
 FINE_SAMPLES = 64  # spline samples per waypoint segment for the arc length (chord error << 0.1 mm)
 LIMIT_TOL = 1e-9  # radians: clamped joints sit exactly on a limit, allow float rounding only
+# what a stroke image must hold: smaller images, or less ink (a speck of dust, which crop
+# normalisation would blow up into a block), make no stroke
+MIN_SIDE_PX = 16
+MIN_INK_PX = 16
+MIN_INK_FRACTION = 5e-4  # of the image's pixels: 8,000 of a 4000x4000 scan
+MAX_SAMPLES = 1_000_000  # joints.csv rows: 10,000 s at 100 Hz; more is a typo in speed_m_s or the rate
 CSV_HEADER = ("t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m")
 
 
@@ -91,6 +96,8 @@ def detect_ink_is_dark(gray: np.ndarray) -> bool:
 
 def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert="auto", where="image") -> tuple[np.ndarray, bool]:
     """Grey image -> ((R, R) float32 target in {0, 1}, 1 = ink; whether the ink was dark)."""
+    if min(gray.shape[:2]) < MIN_SIDE_PX:
+        raise WriteError(f"{where} is {gray.shape[1]}x{gray.shape[0]} px: too small for a stroke (each side must be >= {MIN_SIDE_PX} px)")
     if int(gray.max()) == int(gray.min()):
         raise WriteError(f"{where} is one flat grey level ({int(gray.min())}): no stroke in it (empty image)")
     if invert == "auto":
@@ -104,6 +111,10 @@ def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert=
         raise WriteError(f"{where} holds no ink after binarisation (empty image)")
     if ink.all():
         raise WriteError(f"{where} is ink everywhere after binarisation (no paper: empty image; wrong invert?)")
+    need = max(MIN_INK_PX, int(math.ceil(MIN_INK_FRACTION * ink.size)))
+    if int(ink.sum()) < need:
+        raise WriteError(f"{where} holds {int(ink.sum())} ink pixels after binarisation, less than a stroke's minimum of {need} "
+                         f"(>= {MIN_INK_PX} px and >= {MIN_INK_FRACTION:.2%} of the image): dust or noise, no stroke")
     norm = data_cfg["normalisation"]
     target = preprocess_image(gray, size=resolution, normalisation=PREPROCESS_NORMALISATION[norm], margin=data_cfg["margin"], ink_is_dark=ink_dark)
     if not target.any():
@@ -116,31 +127,13 @@ def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert=
 # ---- the run -------------------------------------------------------------------------------------
 def load_run(run_dir: str | Path, device: str = "cpu"):
     """A run folder (or its checkpoint.pt) -> the Trainer, every failure as a WriteError naming it."""
-    import yaml
-    from omegaconf.errors import OmegaConfBaseException
+    from .runfolder import CHECKPOINT, CONFIG, RunFolderError, check_run_folder, load_trainer
 
-    from .eval.run import load_trainer
-    from .factory import make_device
-    from .run import CONFIG
-
-    run_dir = Path(run_dir)
-    if run_dir.is_file() and run_dir.name == CHECKPOINT:
-        run_dir = run_dir.parent  # checkpoint=<run>/checkpoint.pt names the same run
-    if not run_dir.is_dir():
-        raise WriteError(f"checkpoint: {run_dir} is not a run folder (no such folder)")
-    for need in (CONFIG, CHECKPOINT):
-        if not (run_dir / need).is_file():
-            raise WriteError(f"checkpoint: {run_dir} holds no {need}; is it a run folder of train.py?")
     try:
-        make_device(device)
-    except (ValueError, RuntimeError) as e:
-        raise WriteError(f"device: {e}") from None
-    try:
+        run_dir = check_run_folder(run_dir, need=(CONFIG, CHECKPOINT))
         trainer = load_trainer(run_dir, device)
-    except CheckpointError as e:
-        raise WriteError(f"checkpoint: cannot use the run folder {run_dir}: {e}") from None
-    except (OSError, ValueError, KeyError, RuntimeError, yaml.YAMLError, OmegaConfBaseException) as e:
-        raise WriteError(f"checkpoint: cannot load the run folder {run_dir} ({type(e).__name__}: {e})") from None
+    except RunFolderError as e:
+        raise WriteError(f"checkpoint: {e}") from None
     for net in trainer.nets.values():
         net.eval()
     return trainer, run_dir
@@ -227,7 +220,11 @@ def joint_trajectory(waypoints: np.ndarray, writer_cfg: WriterConfig, control_ra
     period = 1.0 / control_rate_hz
     # a stroke that does not move still gets one control period, so the CSV has a start and an end
     duration = max(float(duration_s) if duration_s is not None else length / speed_m_s, period)
-    n = int(math.ceil(duration * control_rate_hz - 1e-9))
+    samples = duration * control_rate_hz
+    if not samples <= MAX_SAMPLES:  # refused before anything of that size is allocated
+        raise WriteError(f"the trajectory would have {samples:.3g} samples ({duration:.3g} s at {control_rate_hz:g} Hz), over the "
+                         f"limit of {MAX_SAMPLES:,}: raise speed_m_s (the path is {length:.4f} m), or set duration_s, or lower control_rate_hz")
+    n = int(math.ceil(samples - 1e-9))
     t = np.arange(n + 1) * period
     s = _progress(np.clip(t / duration, 0.0, 1.0), profile) * length
     xyz = np.stack([np.interp(s, cum, fine[:, k]) for k in range(3)], axis=1) if length > 0 else np.repeat(fine[:1], len(t), 0)
@@ -376,6 +373,7 @@ def write_stroke(
     gray = read_stroke_image(image_path)  # before the (slower) run: a typo in the path fails at once
     trainer, run_dir = load_run(run_dir, device)
     from .factory import make_writer_config, plain
+    from .runfolder import state_of, status_note
 
     cfg = trainer.cfg
     writer_cfg = make_writer_config(cfg.robot)
@@ -431,6 +429,7 @@ def write_stroke(
             "seed": cfg.get("seed"),
             "gan_iterations": trainer.gan_iteration,
             "ac_iterations": trainer.ac_iteration,
+            "state": state_of(run_dir),  # finished, or how far from it (calligraphy/runfolder.py)
         },
         "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",
     }
@@ -451,4 +450,5 @@ def write_stroke(
         "clamped": record["written"]["clamped"],
         "samples": len(traj.t),
         "duration_s": record["trajectory"]["duration_s"],
+        "warning": status_note(run_dir),  # None for a finished run
     }

@@ -8,11 +8,14 @@ defaults:
   - logger: csv
   - _self_
   - budget: paper        # paper | smoke: iteration counts and sizes; after _self_ so a budget wins over the defaults here
+  # the run folder is train.py's alone (calligraphy/runfolder.py): no .hydra/ or log file of Hydra's in it
+  - override hydra/job_logging: none
 
 experiment: paper        # the name of the experiment; experiment/*.yaml set it
 seed: 0                  # training seed (networks, noise, sampling); data.seed fixes the data split
 device: auto             # auto: cuda when torch sees a GPU, else cpu; or cpu, cuda, cuda:1
-resume: null             # a run folder: continue that run from its checkpoint (its own config is used)
+resume: null             # a run folder: continue that run from its checkpoint (its own config, with the overrides given here)
+overwrite: false         # true: train into a folder that holds a run, its files moved to previous/<time>/ first
 
 run:
   log_every: 10          # iterations between metric rows (train/, time/)
@@ -26,6 +29,7 @@ eval:
   samples_per_class: 600 # written strokes per class for FID (the paper's scale)
 
 hydra:
+  output_subdir: null    # config.yaml (resolved) and run.log record the run; a refused start leaves nothing
   run:
     dir: runs/${experiment}/${hydra.job.override_dirname}/${now:%Y-%m-%d_%H-%M-%S}  # the folder names its overrides
   sweep:
@@ -40,4 +44,4 @@ hydra:
         # resume=<folder> or write.py checkpoint=<folder>, and the override grammar reads = and , itself
         kv_sep: "-"
         item_sep: "+"
-        exclude_keys: [experiment, sweep, resume, device, run.progress]
+        exclude_keys: [experiment, sweep, resume, overwrite, device, run.progress]

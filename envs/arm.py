@@ -37,6 +37,12 @@ class ArmGeometry:
     j3_limits: tuple[float, float] = (-155.0, -5.0)  # elbow, relative to the upper arm (elbow up < 0)
     j4: float = 0.0  # wrist, fixed while writing (section 3.4)
 
+    def __post_init__(self):
+        for name in ("j1_limits", "j2_limits", "j3_limits"):
+            low, high = getattr(self, name)
+            if not low < high:
+                raise ValueError(f"{name} must be (low, high) with low < high, got {(low, high)}")
+
     def limits(self, device=None) -> torch.Tensor:
         return _limits_tensor(tuple(self.j1_limits), tuple(self.j2_limits), tuple(self.j3_limits), torch.device(device or "cpu"))
 
@@ -53,6 +59,12 @@ class BoardFrame:
     centre: tuple[float, float] = (0.22, 0.0)  # metres in the base frame
     side: float = 0.06  # metres: the square writing area the camera crops
     press_max: float = 0.02  # metres of press at z = 1
+
+    def __post_init__(self):
+        for name in ("side", "press_max"):
+            value = getattr(self, name)
+            if not value > 0:
+                raise ValueError(f"BoardFrame.{name} must be > 0 metres, got {value!r}")
 
     def to_base(self, uvz: torch.Tensor) -> torch.Tensor:
         u, v, z = uvz.unbind(-1)

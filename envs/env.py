@@ -78,7 +78,12 @@ class CalligraphyEnv(EnvBase):
         reward: str | Callable = "cosine",
         seed: int | None = 0,
     ):
-        super().__init__(device=torch.device(device), batch_size=torch.Size([batch_size]))
+        if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+            raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
+        device = torch.device(device)
+        if device.type == "cuda" and not torch.cuda.is_available():
+            raise ValueError(f"device={str(device)!r}, but torch sees no CUDA device: use device='cpu'")
+        super().__init__(device=device, batch_size=torch.Size([batch_size]))
         self.writer = writer if isinstance(writer, RobotWriter) else RobotWriter(writer or WriterConfig())
         cfg = self.writer.config
         self.source = source if source is not None else StrokeSource.builtin(resolution=cfg.resolution)
@@ -143,7 +148,15 @@ class CalligraphyEnv(EnvBase):
             device=self.device,
         )
 
+    def rand_step(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
+        """A random action from the action spec, on a fresh reset when no state is given."""
+        return super().rand_step(self.reset() if tensordict is None else tensordict)
+
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        for key in ("observation", "action"):
+            if key not in tensordict.keys():
+                raise ValueError(f"step needs {key!r} in the tensordict: td = env.reset(); td['action'] = actions "
+                                 f"({self.batch_size[0]}, {self.writer.config.action_size}) in [0, 1]; env.step(td)")
         action = tensordict.get("action")
         written = self.writer.write(action.to(self.device), generator=self._noise_rng)
         obs = tensordict.get("observation")

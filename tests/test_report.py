@@ -186,7 +186,7 @@ def test_a_folder_without_runs_is_named(tmp_path, runs):
     (tmp_path / "empty").mkdir()
     with pytest.raises(ReportError, match=re.escape(str(tmp_path / "empty"))):
         build_report([runs, tmp_path / "empty"])
-    assert report_main([str(tmp_path / "nowhere")]) == 2
+    assert report_main([str(tmp_path / "nowhere")]) == 1
 
 
 def test_chromium_renders_it(request, tmp_path):

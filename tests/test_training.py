@@ -13,7 +13,7 @@ from hydra import compose, initialize_config_dir
 
 from calligraphy.checkpoint import CHECKPOINT
 from calligraphy.exploration import SharedOUNoise
-from calligraphy.run import RunError, train
+from calligraphy.run import RunError, RunInterrupted, train
 from calligraphy.stopping import TerminalThreshold
 from calligraphy.trainer import NonFiniteLossError, Trainer
 
@@ -98,7 +98,7 @@ def test_resume_continues_exactly(tmp_path, monkeypatch):
 
     monkeypatch.setattr(Trainer, "_after_iteration", dying)
     killed = tmp_path / "killed"
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(RunInterrupted):
         train(config(*overrides), killed)
     monkeypatch.undo()
     assert torch.load(killed / CHECKPOINT, weights_only=False)["ac_iteration"] == 10
@@ -128,7 +128,7 @@ def test_resume_refuses_corrupt_or_foreign_checkpoints(tmp_path):
     (folder / CHECKPOINT).write_bytes((other / CHECKPOINT).read_bytes())
     with pytest.raises(RunError, match="belongs to another model"):
         train(config(f"resume={folder}"), tmp_path / "x")
-    with pytest.raises(RunError, match="not a run folder"):
+    with pytest.raises(RunError, match="does not exist"):
         train(config(f"resume={tmp_path / 'nowhere'}"), tmp_path / "x")
 
 
@@ -144,8 +144,9 @@ def test_nan_loss_stops_with_a_checkpoint(tmp_path, monkeypatch):
     monkeypatch.setattr(trainer.losses["critic"], "forward", poisoned)
     with pytest.raises(NonFiniteLossError, match="critic loss became nan at actor_critic iteration 2"):
         trainer.run(progress=False)
+    # nothing saved on the NaN: the checkpoint is the last one written before it (the phase change)
     state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
-    assert state["phase"] == "actor_critic" and state["ac_iteration"] == 1
+    assert state["phase"] == "actor_critic" and state["ac_iteration"] == 0 and state["counts"].get("critic", 0) == 0
     assert all(torch.isfinite(v).all() for v in state["models"]["critic"].values())
 
 

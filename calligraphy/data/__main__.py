@@ -48,7 +48,8 @@ def main(argv: list[str] | None = None) -> int:
         from .records import DEFAULT_CLASSES
         from .stats import format_table, split_stats
 
-        stats = split_stats(args.classes or DEFAULT_CLASSES, args.max_per_class, args.test_fraction, args.seed)
+        stats = split_stats(DEFAULT_CLASSES if args.classes is None else args.classes,  # '' is an error, not the default
+                             args.max_per_class, args.test_fraction, args.seed)
     except (ValueError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

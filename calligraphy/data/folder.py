@@ -30,7 +30,8 @@ def _visible(path: Path) -> bool:
 
 class ImageFolderStrokes(torch.utils.data.Dataset):
     """``images`` (N, 1, R, R) float32 in {0, 1}, ``labels`` (N,) long indexing ``classes``,
-    ``paths`` the image files, in class order then file-name order."""
+    ``paths`` the image files, in class order then file-name order; ``skipped`` the files that are
+    not images by their suffix (a readme beside the scans)."""
 
     def __init__(
         self,
@@ -73,12 +74,16 @@ class ImageFolderStrokes(torch.utils.data.Dataset):
         self.root, self.resolution, self.normalisation, self.margin = root, int(resolution), normalisation, margin
 
         images, labels, paths = [], [], []
+        self.skipped: list[Path] = []  # files of other types in the class folders
         for label, letter in enumerate(self.classes):
-            files = sorted(p for p in by_letter[letter].iterdir() if p.is_file() and _visible(p))
+            found = sorted(p for p in by_letter[letter].iterdir() if p.is_file() and _visible(p))
+            # a stray readme.txt or notes file beside the scans is not an image: skipped and listed
+            files = [p for p in found if p.suffix.lower() in IMAGE_SUFFIXES]
+            self.skipped += [p for p in found if p.suffix.lower() not in IMAGE_SUFFIXES]
             if not files:
-                raise ValueError(f"class folder {by_letter[letter]} holds no images")
+                raise ValueError(f"class folder {by_letter[letter]} holds no images ({', '.join(IMAGE_SUFFIXES)})")
             for path in files:
-                gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.suffix.lower() in IMAGE_SUFFIXES else None
+                gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
                 if gray is None or gray.size == 0:
                     raise ValueError(f"not a readable image: {path} (expected one of {', '.join(IMAGE_SUFFIXES)})")
                 try:

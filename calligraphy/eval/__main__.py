@@ -4,33 +4,53 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
+from ..runfolder import RunFolderError, check_run_folder, status_note
 from .run import add_inception, evaluate_run
 
 
-def main(argv=None) -> None:
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval", description=__doc__)
     p.add_argument("run_dir")
     p.add_argument("--inception", action="store_true", help="add the TF-FID Inception-v3 FID (slow on a CPU)")
     p.add_argument("--add-inception", action="store_true", help="only add the Inception FID/KID to eval.json, from written.pt")
     p.add_argument("--device", default="cpu")
-    p.add_argument("--samples-per-class", type=int, default=None)
+    p.add_argument("--samples-per-class", type=_positive_int, default=None)
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
-    if a.add_inception:
-        out = add_inception(a.run_dir, device=a.device)
-    else:
-        out = evaluate_run(a.run_dir, inception=a.inception, device=a.device, per_class=a.samples_per_class)
+    try:
+        if a.add_inception:
+            out = add_inception(a.run_dir, device=a.device)
+        else:
+            out = evaluate_run(a.run_dir, inception=a.inception, device=a.device, per_class=a.samples_per_class)
+    except RunFolderError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    note = status_note(check_run_folder(a.run_dir))
+    if note is not None:  # eval.json says how far it was trained ("trained"); say it here too
+        print(f"warning: {note}; its \"end\" is the actor as it was then", file=sys.stderr)
     if a.json:
         print(json.dumps(out, ensure_ascii=False))
-        return
+        return 0
     for part in ("end", "start", "floor"):
         if part in out:
             print(f"{part}: " + ", ".join(f"{k} FID {v['fid_stroke']:.2f}" for k, v in out[part].items() if v.get("fid_stroke") is not None))
     for part in ("fidelity_end", "fidelity_start", "fidelity_oracle"):
         if part in out:
             print(f"{part}: " + ", ".join(f"{k} IoU {v['iou']:.3f}" for k, v in out[part].items()))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -15,31 +15,27 @@ from pathlib import Path
 
 import torch
 
-from ..checkpoint import CHECKPOINT, load_checkpoint, save_atomic, write_json_atomic
+from ..checkpoint import save_atomic, write_json_atomic
+from ..runfolder import CHECKPOINT, EVAL, WRITTEN, FolderLock, RunFolderError, check_run_folder, load_config, load_trainer
 from .evaluate import cached_floor, evaluate_images, make_extractors
 from .fidelity import fidelity, oracle_fidelity
-
-EVAL = "eval.json"
-WRITTEN = "written.pt"
 
 
 def cache_dir() -> Path:
     return Path(os.environ.get("CALLIGRAPHY_CACHE", Path.home() / ".cache" / "calligraphy"))
 
 
-def load_trainer(run_dir: Path, device: str = "cpu"):
-    from omegaconf import OmegaConf
+def _not_in_use(run_dir: Path) -> None:
+    holder = FolderLock.held(run_dir)
+    if holder is not None:
+        raise RunFolderError(f"{run_dir} is in use: process {holder} is training in it; evaluate it when that run ends")
 
-    from ..run import CONFIG
-    from ..methods import make_trainer
-    from ..trainer import fingerprint, structure_of
 
-    cfg = OmegaConf.load(run_dir / CONFIG)
-    cfg.device = device
-    state = load_checkpoint(run_dir / CHECKPOINT, expect_fingerprint=fingerprint(structure_of(cfg)))
-    trainer = make_trainer(cfg, run_dir)
-    trainer.load_state_dict(state)
-    return trainer
+def trained(trainer) -> dict:
+    """How far the evaluated actor was trained: eval.json says it, so a half-finished run's "end" is not
+    mistaken for a trained one's (phase "done": training finished)."""
+    return {"phase": trainer.phase, "gan_iterations": trainer.gan_iteration, "ac_iterations": trainer.ac_iteration,
+            "stopped_by": trainer.stopped_by}
 
 
 @torch.no_grad()
@@ -67,17 +63,20 @@ def _actors(trainer):
 
 def _evaluated_run(run_dir: Path):
     """(eval.json, written.pt, the training set) of an evaluated run folder; no checkpoint needed."""
-    from omegaconf import OmegaConf
-
     from ..factory import make_dataset
-    from ..run import CONFIG
 
-    for need in (CONFIG, EVAL, WRITTEN):
+    run_dir = check_run_folder(run_dir)
+    for need in (EVAL, WRITTEN):
         if not (run_dir / need).is_file():
-            raise FileNotFoundError(f"{run_dir} holds no {need}: evaluate the run from its checkpoint first")
-    out = json.loads((run_dir / EVAL).read_text())
-    written = torch.load(run_dir / WRITTEN, weights_only=True)
-    return out, written, make_dataset(OmegaConf.load(run_dir / CONFIG).data, "train")
+            raise RunFolderError(f"{run_dir} holds no {need}: evaluate the run from its checkpoint first")
+    _not_in_use(run_dir)
+    cfg = load_config(run_dir)
+    try:
+        out = json.loads((run_dir / EVAL).read_text())
+        written = torch.load(run_dir / WRITTEN, weights_only=True)
+    except Exception as e:  # json, pickle and zip errors all mean a damaged file here
+        raise RunFolderError(f"{run_dir}: {EVAL} or {WRITTEN} is corrupt ({type(e).__name__}: {e})") from None
+    return out, written, make_dataset(cfg.data, "train")
 
 
 def rescore_written(run_dir: str | Path, inception: bool = True, device: str = "cpu") -> dict:
@@ -117,9 +116,12 @@ def add_inception(run_dir: str | Path, device: str = "cpu") -> dict:
 
 def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, device: str = "cpu", per_class: int | None = None) -> dict:
     run_dir = Path(run_dir)
-    if trainer is None and not (run_dir / CHECKPOINT).is_file() and (run_dir / WRITTEN).is_file():
-        return rescore_written(run_dir, inception, device)
-    trainer = trainer if trainer is not None else load_trainer(run_dir, device)
+    if trainer is None:
+        run_dir = check_run_folder(run_dir)
+        if not (run_dir / CHECKPOINT).is_file() and (run_dir / WRITTEN).is_file():
+            return rescore_written(run_dir, inception, device)
+        _not_in_use(run_dir)
+        trainer = load_trainer(run_dir, device)
     per_class = per_class or int(trainer.cfg.eval.samples_per_class)
     from ..factory import make_dataset, make_writer_config
 
@@ -127,7 +129,7 @@ def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, dev
     # the feature nets run where the run does (Inception over ~10k images is minutes on a CPU)
     extractors = {k: v.to(trainer.device) for k, v in make_extractors(train_ds, cache_dir(), inception=inception).items()}
     writer_cfg = make_writer_config(trainer.cfg.robot)
-    out = {"run_dir": str(run_dir), "samples_per_class": per_class, "extractors": sorted(extractors)}
+    out = {"run_dir": str(run_dir), "trained": trained(trainer), "samples_per_class": per_class, "extractors": sorted(extractors)}
     out["floor"] = cached_floor(train_ds, extractors, cache_dir())
     written = {}
     for name, actor in _actors(trainer).items():

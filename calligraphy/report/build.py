@@ -42,7 +42,7 @@ def _short(path: Path, base: Path) -> str:
         return str(path)
 
 
-def _header(folders, runs_by_method, unevaluated, base: Path) -> list:
+def _header(folders, runs_by_method, unevaluated, base: Path, unfinished=()) -> list:
     runs = [r for rs in runs_by_method.values() for r in rs]
     blocks = [Heading(1, "Calligraphy robot: results report"),
               Para("Folders: " + ", ".join(f"`{f}`" for f in folders)),
@@ -66,6 +66,8 @@ def _header(folders, runs_by_method, unevaluated, base: Path) -> list:
                         rows, align="lrlrrlrrl", caption=f"Runs (folders relative to `{base}`; times from summary.json: training, and training + evaluation)."))
     if unevaluated:
         blocks.append(Para(f"Left out, no eval.json: {', '.join(_short(p, base) for p in unevaluated)}."))
+    if unfinished:
+        blocks.append(Para("Left out, not finished: " + ", ".join(f"{_short(r.path, base)} ({r.state})" for r in unfinished) + "."))
     return blocks
 
 
@@ -77,6 +79,10 @@ def build_report(folders, out_dir=None) -> dict:
         raise ReportError("no folders given")
     paths, unevaluated = find_runs(folders)
     runs = [load_run(p) for p in paths]
+    unfinished = [r for r in runs if r.state != "finished"]  # killed, interrupted, failed: their numbers are not a run's
+    runs = [r for r in runs if r.state == "finished"]
+    if not runs:
+        raise ReportError("no finished runs: " + "; ".join(f"{r.path} ({r.state})" for r in unfinished))
     out = Path(out_dir) if out_dir is not None else folders[0] / "report"
     out.mkdir(parents=True, exist_ok=True)
     base = Path(os.path.commonpath([str(f.resolve()) for f in folders]))
@@ -84,7 +90,7 @@ def build_report(folders, out_dir=None) -> dict:
     classes = _classes(runs)
     names = class_names(runs, classes)
 
-    blocks = _header(folders, by_method, unevaluated, base)
+    blocks = _header(folders, by_method, unevaluated, base, unfinished)
     agg = aggregate(by_method, classes)
     blocks += [Heading(2, "Metrics per stroke class (the paper's Tables 2 and 3)")]
     blocks += table_blocks(agg, by_method, classes, names)
@@ -138,4 +144,4 @@ def build_report(folders, out_dir=None) -> dict:
     }
     json_path.write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
     return {"out_dir": out, "markdown": md, "html": html_path, "json": json_path, "grids": grids, "curves": curves,
-            "runs": [r.path for r in runs]}
+            "runs": [r.path for r in runs], "unfinished": [(r.path, r.state) for r in unfinished]}

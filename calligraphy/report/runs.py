@@ -11,8 +11,7 @@ from omegaconf import OmegaConf
 
 __all__ = ["Run", "ReportError", "find_runs", "load_run", "read_scalars"]
 
-CONFIG, EVAL, SUMMARY, WRITTEN = "config.yaml", "eval.json", "summary.json", "written.pt"
-SCALARS = Path("logs") / "scalars"
+from ..runfolder import CONFIG, EVAL, SCALARS, SUMMARY, WRITTEN, state_of
 
 
 class ReportError(RuntimeError):
@@ -41,6 +40,14 @@ class Run:
         """Class codes in the order the run's labels index them (eval.json's order, "all" left out)."""
         end = self.eval.get("end") or self.eval.get("floor") or {}
         return [c for c in end if c != "all"]
+
+    @property
+    def state(self) -> str:
+        """finished, or how far from it: the folder's recorded state, and eval.json's "trained" (an
+        evaluation of a half-trained actor is not a finished run's)."""
+        state = state_of(self.path)
+        phase = (self.eval.get("trained") or {}).get("phase", "done")
+        return state if phase == "done" or state != "finished" else f"evaluated at {phase}"
 
     @property
     def written(self) -> Path | None:
@@ -102,8 +109,8 @@ def load_run(folder: Path) -> Run:
 
 def read_scalars(run: Run, name: str) -> dict[int, float] | None:
     """step -> value of torchrl CSVLogger's ``logs/scalars/<name>.csv`` (rows "step,value", no
-    header); None when the run has no such file.  The logger appends, so a resumed run logs the
-    steps after its last checkpoint twice: the later row wins."""
+    header); None when the run has no such file.  A resume drops the rows after its checkpoint's step
+    before it logs again (runfolder.truncate_logs); were a step there twice, the later row would win."""
     d = run.scalars_dir
     if d is None or not (d / f"{name}.csv").is_file():
         return None

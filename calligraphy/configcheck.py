@@ -1,0 +1,76 @@
+"""The training config's values checked before anything is built or written: one line per problem.
+
+Hydra checks that keys exist; this checks what their values must be (types, ranges, and the bounds
+that keep a typo from asking for unbounded memory), so a bad value is ``error: ...`` from train.py,
+not a traceback from deep inside the trainer after the run folder was made.
+"""
+
+from __future__ import annotations
+
+import math
+
+# the largest settings a run may ask for: far above any real run, low enough that a typo (an extra
+# zero or three) is refused before it allocates gigabytes
+MAX_BATCH = 65536
+MAX_SAMPLES_PER_CLASS = 100_000
+MAX_RESOLUTION = 512
+
+
+class ConfigError(ValueError):
+    """A config value a run cannot use, named with what it must be."""
+
+
+def _int(cfg, key: str, low: int, high: int | None = None) -> None:
+    from omegaconf import OmegaConf
+
+    value = OmegaConf.select(cfg, key)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{key} must be an integer, got {value!r}")
+    if value < low or (high is not None and value > high):
+        bound = f"between {low} and {high}" if high is not None else f">= {low}"
+        raise ConfigError(f"{key} must be {bound}, got {value}")
+
+
+def _positive(cfg, key: str, allow_none: bool = False) -> None:
+    from omegaconf import OmegaConf
+
+    value = OmegaConf.select(cfg, key)
+    if value is None and allow_none:
+        return
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+    if not ok:
+        raise ConfigError(f"{key} must be a number > 0{' or null' if allow_none else ''}, got {value!r}")
+
+
+def check_config(cfg) -> None:
+    """Raise ConfigError for the first value a run cannot use."""
+    from .factory import make_device
+
+    _int(cfg, "seed", 0, 2**63 - 1)
+    device = cfg.get("device")
+    try:
+        make_device(str(device))
+    except (ValueError, RuntimeError) as e:
+        raise ConfigError(f"device={device!r}: {str(e).splitlines()[0]} (expected auto, cpu, cuda or cuda:N)") from None
+    _int(cfg, "algorithm.batch_size", 1, MAX_BATCH)
+    _int(cfg, "algorithm.actor_critic.max_iterations", 0)
+    if cfg.algorithm.get("gan") is not None and "pretrain_iterations" in cfg.algorithm.gan:
+        _int(cfg, "algorithm.gan.pretrain_iterations", 0)
+    _positive(cfg, "algorithm.lr")
+    for net in ("actor", "critic", "generator", "discriminator"):
+        if f"{net}_lr" in cfg.algorithm:
+            _positive(cfg, f"algorithm.{net}_lr", allow_none=True)
+    _int(cfg, "run.log_every", 1)
+    _int(cfg, "run.checkpoint_every", 0)
+    _int(cfg, "run.images_every", 0)
+    _int(cfg, "eval.samples_per_class", 1, MAX_SAMPLES_PER_CLASS)
+    _int(cfg, "robot.resolution", 8, MAX_RESOLUTION)
+    folder = cfg.data.get("folder")
+    if folder:
+        from pathlib import Path
+
+        if not Path(str(folder)).is_dir():
+            raise ConfigError(f"data.folder={folder}: no such folder (one sub-folder of images per stroke class)")
+    for key in ("overwrite",):
+        if key in cfg and not isinstance(cfg[key], bool):
+            raise ConfigError(f"{key} must be true or false, got {cfg[key]!r}")
