@@ -495,6 +495,7 @@ class Trainer:
             "counts": dict(self.counts),
             "rng": rng,
             "history": self.history,
+            "metrics": dict(self.metrics),  # the last value of each, logged again at every log point
             "actor_at_start": self.actor_at_start,
             "replay": None if self.replay is None else self.replay.state_dict(),
         }
@@ -502,8 +503,11 @@ class Trainer:
     def load_state_dict(self, state: dict) -> None:
         for k, net in self.nets.items():
             net.load_state_dict(state["models"][k])
+        a = factory.plain(self.cfg.algorithm)
         for k, opt in self.opt.items():
             opt.load_state_dict(state["optimizers"][k])
+            for group in opt.param_groups:  # the config's rates, not the checkpoint's: resume=RUN algorithm.lr=... applies
+                group["lr"], group["betas"] = a.get(f"{k}_lr") or a["lr"], tuple(a["adam_betas"])
         if self.noise is not None and state["noise"] is not None:
             self.noise.load_state_dict(state["noise"]["buffers"])
             self.noise.load_state_dict_extra(state["noise"])
@@ -511,6 +515,7 @@ class Trainer:
         self.phase, self.gan_iteration, self.ac_iteration = state["phase"], state["gan_iteration"], state["ac_iteration"]
         self.stopped_by, self.last_critic_loss = state["stopped_by"], state["last_critic_loss"]
         self.counts, self.history = Counter(state["counts"]), list(state["history"])
+        self.metrics = dict(state.get("metrics", {}))
         self.actor_at_start = state.get("actor_at_start")
         if self.replay is not None and state.get("replay") is not None:
             self.replay.load_state_dict(state["replay"])
