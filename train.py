@@ -17,23 +17,36 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from calligraphy.run import RunError, RunInterrupted, remove_unused, train
+from calligraphy.configcheck import ConfigError, check_config
+from calligraphy.runfolder import RunFolderError, refuse_if_in_use, remove_if_empty
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> dict:
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
+    made = run_dir.is_dir() and not any(run_dir.iterdir())  # Hydra made it for this job, before main()
     try:
-        summary = train(cfg, run_dir, overrides=list(hydra_cfg.overrides.task))
-    except RunInterrupted as e:
-        print(f"interrupted: {e}", file=sys.stderr)
-        sys.exit(128 + e.signum)
-    except RunError as e:
+        # a busy folder or a bad value is refused at once, before torch is imported
+        refuse_if_in_use(Path(str(cfg.resume)) if cfg.get("resume") else run_dir)
+        if cfg.get("resume") is None:
+            check_config(cfg)
+        from calligraphy.run import RunError, RunInterrupted, train
+
+        try:
+            summary = train(cfg, run_dir, overrides=list(hydra_cfg.overrides.task))
+        except RunInterrupted as e:
+            print(f"interrupted: {e}", file=sys.stderr)
+            sys.exit(128 + e.signum)
+        except RunError as e:
+            print(f"error: {e}", file=sys.stderr)
+            sys.exit(1)
+    except (RunFolderError, ConfigError) as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)
     finally:
-        remove_unused(run_dir)  # Hydra made it before main(): a refused start or a resume leaves none
+        if made:  # a refused start, or a resume (it trains in its own folder), leaves no empty folder
+            remove_if_empty(run_dir)
     print(json.dumps(summary, indent=1))
     return summary
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from dataclasses import replace
 
@@ -15,6 +16,7 @@ import torch
 
 from envs import RobotWriter, WriterConfig
 
+from .cli import one_line_errors
 from .machine import describe
 
 
@@ -125,6 +127,7 @@ def bench_iterations(args) -> None:
         print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
 
+@one_line_errors
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m calligraphy.bench", description=__doc__)
     sub = parser.add_subparsers(dest="what", required=True)
@@ -149,4 +152,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

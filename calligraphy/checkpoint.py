@@ -12,8 +12,6 @@ import os
 import tempfile
 from pathlib import Path
 
-import torch
-
 CHECKPOINT = "checkpoint.pt"
 
 
@@ -56,6 +54,7 @@ def write_atomic(path: str | Path, write) -> Path:
 
 def save_atomic(obj, path: str | Path) -> Path:
     """``torch.save`` that leaves either the old file or the new one, never half of one."""
+    import torch  # here, not at the top: run-folder checks (a busy folder) answer before torch loads
     return write_atomic(path, lambda f: torch.save(obj, f))
 
 
@@ -65,6 +64,8 @@ def write_json_atomic(path: str | Path, obj) -> Path:
 
 
 def load_checkpoint(path: str | Path, expect_fingerprint: str | None = None, map_location="cpu") -> dict:
+    import torch
+
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at {path}")

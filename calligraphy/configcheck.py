@@ -44,14 +44,7 @@ def _positive(cfg, key: str, allow_none: bool = False) -> None:
 
 def check_config(cfg) -> None:
     """Raise ConfigError for the first value a run cannot use."""
-    from .factory import make_device
-
     _int(cfg, "seed", 0, 2**63 - 1)
-    device = cfg.get("device")
-    try:
-        make_device(str(device))
-    except (ValueError, RuntimeError) as e:
-        raise ConfigError(f"device={device!r}: {str(e).splitlines()[0]} (expected auto, cpu, cuda or cuda:N)") from None
     _int(cfg, "algorithm.batch_size", 1, MAX_BATCH)
     _int(cfg, "algorithm.actor_critic.max_iterations", 0)
     if cfg.algorithm.get("gan") is not None and "pretrain_iterations" in cfg.algorithm.gan:
@@ -74,3 +67,10 @@ def check_config(cfg) -> None:
     for key in ("overwrite",):
         if key in cfg and not isinstance(cfg[key], bool):
             raise ConfigError(f"{key} must be true or false, got {cfg[key]!r}")
+    from .factory import make_device  # torch: last, so the checks above answer before it loads
+
+    device = cfg.get("device")
+    try:
+        make_device(str(device))
+    except (ValueError, RuntimeError) as e:
+        raise ConfigError(f"device={device!r}: {str(e).splitlines()[0]} (expected auto, cpu, cuda or cuda:N)") from None

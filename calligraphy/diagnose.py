@@ -13,10 +13,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 
 import torch
 from torch import nn
+
+from .cli import one_line_errors
 
 
 def _cosine(p: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
@@ -147,6 +150,7 @@ def discriminator_labels(run_dir, per_class: int = 300, device: str = "cpu") -> 
     return rows
 
 
+@one_line_errors
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(prog="python -m calligraphy.diagnose", description=__doc__)
     sub = p.add_subparsers(dest="what", required=True)
@@ -177,4 +181,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

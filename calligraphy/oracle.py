@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import sys
 from dataclasses import replace
 
 import torch
@@ -19,6 +20,7 @@ import torch
 from envs import RobotWriter, WriterConfig
 from envs.env import iou
 
+from .cli import one_line_errors
 from .data import DEFAULT_CLASSES, StrokeDataset
 
 
@@ -61,6 +63,7 @@ def calibrate(ds: StrokeDataset, base: WriterConfig, device: str) -> list[dict]:
     return sorted(results, key=lambda r: -r["mean_iou"])
 
 
+@one_line_errors
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(prog="python -m calligraphy.oracle", description=__doc__)
     p.add_argument("--split", default="test")
@@ -105,4 +108,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -22,9 +22,9 @@ from .loggers import make_logger
 from .methods import make_trainer
 from .runfolder import (
     CHECKPOINT, CONFIG, SUMMARY, FolderLock, RunFolderError, append_log, check_run_folder, holds_run, load_config,
-    move_aside, read_status, state_of, truncate_logs, write_status,
+    move_aside, read_status, refuse_if_in_use, remove_if_empty, state_of, truncate_logs, write_status,
 )
-from .trainer import NonFiniteLossError, TrainingInterrupted, data_fingerprint, fingerprint, structure_of
+from .trainer import NonFiniteLossError, TrainingInterrupted, fingerprint, structure_of
 
 # keys a resume may differ in from the checkpoint's config without being another run
 OPERATIONAL = ("device", "resume", "overwrite", "run.progress")
@@ -110,9 +110,7 @@ def resolve_resume(cfg: DictConfig, overrides: list[str] | None = None):
         raise RunError("resume= and overwrite=true contradict each other: resume continues a run, overwrite starts afresh")
     try:
         folder = check_run_folder(Path(str(value)), need=(CONFIG,))
-        holder = FolderLock.held(folder)
-        if holder is not None:
-            raise RunFolderError(f"{folder} is in use: process {holder} is training in it; wait for it to end or stop it")
+        refuse_if_in_use(folder)
         saved = load_config(folder)
     except RunFolderError as e:
         raise RunError(f"resume: {e}") from None
@@ -185,9 +183,10 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
             check_config(cfg)
         except ConfigError as e:
             raise RunError(str(e)) from None
-        holder = FolderLock.held(run_dir) if run_dir.is_dir() else None
-        if holder is not None:
-            raise RunError(f"{run_dir} is in use: process {holder} is training in it; wait for it to end or stop it, or train into another folder")
+        try:
+            refuse_if_in_use(run_dir)
+        except RunFolderError as e:
+            raise RunError(str(e)) from None
         if holds_run(run_dir) and not cfg.get("overwrite"):
             raise RunError(
                 f"{run_dir} already holds a run ({state_of(run_dir)}): continue it with resume={run_dir}, start "
@@ -211,7 +210,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
         lock.acquire()
     except RunFolderError as e:
         if created:
-            _remove_if_empty(run_dir)
+            remove_if_empty(run_dir, stop=run_dir.parent)
         raise RunError(str(e)) from None
     logger = None
     try:
@@ -284,20 +283,3 @@ def _run(cfg, trainer, run_dir: Path, resumed: bool, resumes: list) -> dict:
     write_status(run_dir, "finished", where=trainer.where(), resumes=resumes)
     append_log(run_dir, f"finished at {trainer.where()}")
     return summary
-
-
-def _remove_if_empty(folder: Path, stop: Path | None = None) -> None:
-    """Remove ``folder`` and its parents below ``stop`` while they are empty (made for a run that did not start)."""
-    folder, stop = folder.resolve(), (stop or Path.cwd()).resolve()
-    while folder != stop and stop in folder.parents:
-        try:
-            folder.rmdir()
-        except OSError:
-            return
-        folder = folder.parent
-
-
-def remove_unused(folder: Path) -> None:
-    """Hydra makes the run folder before main() runs; one this process left empty goes again."""
-    if folder.is_dir() and not any(folder.iterdir()):
-        _remove_if_empty(folder)

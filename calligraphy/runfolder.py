@@ -37,7 +37,7 @@ RUN_FILES = (CONFIG, CHECKPOINT, EVAL, WRITTEN, SUMMARY, STATUS, LOG, LOGS)
 __all__ = [
     "ASIDE", "CHECKPOINT", "CONFIG", "EVAL", "LOCK", "LOG", "RUN_FILES", "RunFolderError", "STATES", "STATUS", "SUMMARY",
     "WRITTEN", "FolderLock", "append_log", "check_run_folder", "holds_run", "load_config", "load_trainer", "move_aside",
-    "read_status", "state_of", "status_note", "truncate_logs", "write_status",
+    "read_status", "refuse_if_in_use", "remove_if_empty", "state_of", "status_note", "truncate_logs", "write_status",
 ]
 
 
@@ -136,6 +136,14 @@ class FolderLock:
             os.close(fd)
 
 
+def refuse_if_in_use(folder) -> None:
+    """A RunFolderError naming the process that trains in ``folder``, if one does."""
+    holder = FolderLock.held(folder) if Path(folder).is_dir() else None
+    if holder is not None:
+        raise RunFolderError(f"{folder} is in use: process {holder} is training in it; wait for it to end or stop it, "
+                             "or train into another folder")
+
+
 def _holder_pid(fd: int) -> int | None:
     for _ in range(40):  # the holder writes its pid just after taking the lock
         os.lseek(fd, 0, os.SEEK_SET)
@@ -217,6 +225,20 @@ def move_aside(folder) -> Path:
         if entry.name not in (LOCK, ASIDE):
             shutil.move(str(entry), str(dest / entry.name))
     return dest
+
+
+def remove_if_empty(folder, stop=None) -> None:
+    """Remove ``folder`` and its parents below ``stop`` (default: the working directory) while they are
+    empty: Hydra makes a run folder before train.py's main() runs, and a refused start leaves none."""
+    folder, stop = Path(folder).resolve(), Path(stop or Path.cwd()).resolve()
+    while folder != stop:
+        try:
+            folder.rmdir()  # only an empty folder goes
+        except OSError:
+            return
+        if stop not in folder.parents:
+            return
+        folder = folder.parent
 
 
 # ---- metric logs -------------------------------------------------------------------------------------

@@ -7,6 +7,7 @@ pairs per class) and ``random.png`` (what random actions write).  Ink is drawn b
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import cv2
@@ -15,6 +16,7 @@ import torch
 
 from envs import RobotWriter, WriterConfig
 
+from .cli import one_line_errors
 from .data import DEFAULT_CLASSES, StrokeDataset
 from .oracle import oracle_actions
 
@@ -38,6 +40,7 @@ def write_png(path: Path, image: np.ndarray) -> Path:
     return path
 
 
+@one_line_errors
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(prog="python -m calligraphy.show", description=__doc__)
     p.add_argument("--out", default="show")
@@ -66,4 +69,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

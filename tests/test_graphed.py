@@ -72,7 +72,7 @@ def test_graphed_iteration_makes_the_eager_updates(tmp_path, device, experiment,
     assert graphed.last_critic_loss == pytest.approx(eager.last_critic_loss, rel=1e-3, abs=1e-6)
 
 
-def test_graphed_nan_guard_saves_the_last_good_state(tmp_path, device):
+def test_graphed_nan_guard_keeps_the_last_good_state(tmp_path, device):
     trainer = graphed_trainer(config("smoke", device), tmp_path, device)
     real = trainer.losses["critic"].forward
 
@@ -84,8 +84,9 @@ def test_graphed_nan_guard_saves_the_last_good_state(tmp_path, device):
     trainer.losses["critic"].forward = poisoned
     with pytest.raises(NonFiniteLossError, match="critic loss became nan at actor_critic iteration 2"):
         trainer.run(progress=False)
+    # nothing saved on the NaN: the checkpoint is the last one written before it (the phase change)
     state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
-    assert state["phase"] == "actor_critic" and state["ac_iteration"] == 1
+    assert state["phase"] == "actor_critic" and state["ac_iteration"] == 0 and state["counts"].get("critic", 0) == 0
     assert all(torch.isfinite(v).all() for v in state["models"]["critic"].values())
 
 

@@ -80,6 +80,10 @@ def test_training_into_a_run_is_refused_and_overwrite_moves_it_aside(finished, t
     assert OmegaConf.load(run / "config.yaml").seed == 2
     assert csv_rows(run).keys() == rows.keys() and all(len(csv_rows(run)[k]) == len(v) for k, v in rows.items())
     assert state_of(run) == "finished" and "overwrite=true" in (run / "run.log").read_text()
+    from calligraphy.report import ReportError, find_runs
+
+    with pytest.raises(ReportError, match="no run folders"):  # the moved-aside run is not reported as this one
+        find_runs([run])
 
 
 # ---- cases 2, 3, 4: resume -------------------------------------------------------------------------
@@ -155,7 +159,7 @@ def test_sigint_checkpoints_and_an_unfinished_run_is_stated_everywhere(finished,
     monkeypatch.setattr(Trainer, "_after_iteration", ctrl_c)
     run = tmp_path / "run"
     with pytest.raises(RunInterrupted, match="SIGINT: the run stopped at actor-critic iteration 13"):
-        train(config("algorithm.stop.min_iterations=1000"), run)
+        train(config(), run)  # the config of `finished`, the same run uninterrupted
     monkeypatch.undo()
     assert read_status(run)["state"] == "interrupted"
     assert torch.load(run / CHECKPOINT, weights_only=False)["ac_iteration"] == 13  # saved at the boundary
@@ -168,12 +172,12 @@ def test_sigint_checkpoints_and_an_unfinished_run_is_stated_everywhere(finished,
         build_report([run], tmp_path / "report")
     paths = build_report([run, finished], tmp_path / "report")
     assert paths["runs"] == [finished] and paths["unfinished"] == [(run, "interrupted")]
-    # case 6: resumed, it logs each step once, the same rows as the uninterrupted run
+    # case 6: resumed, it logs each step once, the same rows as the uninterrupted run, and evaluates as it
     train(config(f"resume={run}"), tmp_path / "x", overrides=[])
-    whole = tmp_path / "whole"
-    train(config("algorithm.stop.min_iterations=1000", "eval.at_end=false"), whole)
-    assert csv_rows(run) == csv_rows(whole)
-    assert state_of(run) == "finished" and json.loads((run / "eval.json").read_text())["trained"]["phase"] == "done"
+    assert csv_rows(run) == csv_rows(finished)
+    ev = [json.loads((f / "eval.json").read_text()) for f in (run, finished)]
+    assert state_of(run) == "finished" and ev[0]["trained"]["phase"] == "done"
+    assert {k: v for k, v in ev[0].items() if k != "run_dir"} == {k: v for k, v in ev[1].items() if k != "run_dir"}
 
 
 # ---- case 8: bad input at every entry point, one line, nothing written --------------------------------
@@ -289,23 +293,21 @@ def train_py(*args, cwd=ROOT):
                             stderr=subprocess.PIPE, text=True)
 
 
-def test_train_py_refusal_leaves_no_hydra_folder(tmp_path):
-    res = train_py("+experiment=smoke", "seed=abc", cwd=tmp_path)  # the default runs/smoke/seed-abc/<time>/
-    out, err = res.communicate(timeout=120)
-    assert res.returncode == 1 and err.strip().splitlines() == ["error: seed must be an integer, got 'abc'"], err
-    assert list(tmp_path.iterdir()) == []  # Hydra made runs/... before main(); the refused start removed it
-
-
-def test_two_processes_one_folder_then_sigterm(tmp_path):
-    run = tmp_path / "run"
+def test_two_train_py_into_one_folder_sigterm_and_a_refused_start(tmp_path):
+    run, elsewhere = tmp_path / "run", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    # GAN pre-training without end, no logger, no periodic checkpoint: after its start it writes nothing
     long = ["+experiment=smoke", "run.progress=false", "logger=none", "run.checkpoint_every=0", "run.images_every=0",
-            "algorithm.actor_critic.max_iterations=1000000", "algorithm.stop.min_iterations=1000000", f"hydra.run.dir={run}"]
+            "algorithm.gan.pretrain_iterations=100000000", f"hydra.run.dir={run}"]
     first = train_py(*long)
+    refused = train_py("+experiment=smoke", "seed=abc", cwd=elsewhere)  # Hydra's default runs/smoke/seed-abc/<time>/
+    out, err = refused.communicate(timeout=120)
+    assert refused.returncode == 1 and err.strip().splitlines() == ["error: seed must be an integer, got 'abc'"], err
+    assert list(elsewhere.iterdir()) == []  # Hydra made runs/... before main(); the refused start removed it
     deadline = time.time() + 120
-    while (read_status(run) or {}).get("state") != "running" or not (run / CHECKPOINT).is_file():
+    while (read_status(run) or {}).get("state") != "running":
         assert first.poll() is None and time.time() < deadline, first.stderr.read() if first.poll() is not None else "timeout"
         time.sleep(0.2)
-    time.sleep(1.0)  # into the actor-critic, where it writes nothing until it ends
     before = snapshot(run)
     second = train_py(*long)
     out, err = second.communicate(timeout=120)
@@ -317,7 +319,7 @@ def test_two_processes_one_folder_then_sigterm(tmp_path):
     assert "interrupted: SIGTERM: the run stopped at" in err
     status = read_status(run)
     assert status["state"] == "interrupted" and status["reason"] == "SIGTERM"
-    assert torch.load(run / CHECKPOINT, weights_only=False)["ac_iteration"] > 0  # saved at the boundary
+    assert torch.load(run / CHECKPOINT, weights_only=False)["gan_iteration"] > 0  # saved at the boundary
 
 
 # ---- the chaos test: SIGKILL at random points, resumed each time --------------------------------------
@@ -345,8 +347,11 @@ def _attempt(run_dir: str, resume: bool, phase: str, at: int) -> None:
 
 def test_chaos_sigkill_and_resume_ends_as_an_uninterrupted_run(tmp_path, monkeypatch):
     monkeypatch.setenv("OMP_NUM_THREADS", "1")
-    ctx = multiprocessing.get_context("forkserver")  # children start with everything imported, in a clean process
-    ctx.set_forkserver_preload(["calligraphy.run", "calligraphy.eval.run", "hydra", "torchrl"])
+    # children start with everything imported: forked from here when torch runs one thread (no OpenMP
+    # pool to inherit), else from a fresh fork server
+    ctx = multiprocessing.get_context("fork" if torch.get_num_threads() == 1 else "forkserver")
+    if ctx.get_start_method() == "forkserver":
+        ctx.set_forkserver_preload(["calligraphy.run", "calligraphy.eval.run", "hydra", "torchrl"])
     rng = random.Random(int(os.environ.get("CHAOS_SEED", "13")))
     kills = [("gan", k) for k in sorted(rng.sample(range(1, 10), 2))]
     kills += [("actor_critic", k) for k in sorted(rng.sample(range(1, 30), 2))] + [("evaluation", 0)]

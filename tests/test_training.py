@@ -1,4 +1,5 @@
-"""Algorithm 1 as run: its schedule, the stop rule, resume, bad checkpoints, NaN, and train.py itself."""
+"""Algorithm 1 as run: its schedule, the stop rule, NaN, and train.py itself (resume, bad checkpoints and
+run folders: tests/test_runfolder.py)."""
 
 import json
 import math
@@ -13,7 +14,6 @@ from hydra import compose, initialize_config_dir
 
 from calligraphy.checkpoint import CHECKPOINT
 from calligraphy.exploration import SharedOUNoise
-from calligraphy.run import RunError, RunInterrupted, train
 from calligraphy.stopping import TerminalThreshold
 from calligraphy.trainer import NonFiniteLossError, Trainer
 
@@ -82,54 +82,6 @@ def test_stop_rule_on_a_synthetic_loss_curve():
     assert stop_at == 1060
     never = TerminalThreshold(lag=11, window=1)  # odd lag: each value meets the other level
     assert not any(never.update(1.0 + (t % 2), -1.0) for t in range(500))  # oscillating losses never stop it
-
-
-def test_resume_continues_exactly(tmp_path, monkeypatch):
-    overrides = ["algorithm.actor_critic.max_iterations=24", "algorithm.stop.min_iterations=1000", "run.checkpoint_every=10"]
-    train(config(*overrides), tmp_path / "whole")
-    # a run killed at actor-critic iteration 13, three iterations after its last checkpoint ...
-    original = Trainer._after_iteration
-
-    def dying(self, it, bar, last):
-        out = original(self, it, bar, last)
-        if self.phase == "actor_critic" and self.ac_iteration == 13:
-            raise KeyboardInterrupt
-        return out
-
-    monkeypatch.setattr(Trainer, "_after_iteration", dying)
-    killed = tmp_path / "killed"
-    with pytest.raises(RunInterrupted):
-        train(config(*overrides), killed)
-    monkeypatch.undo()
-    assert torch.load(killed / CHECKPOINT, weights_only=False)["ac_iteration"] == 10
-    # ... resumed from its folder, ends exactly where the uninterrupted run did
-    summary = train(config(f"resume={killed}"), tmp_path / "unused")
-    assert summary["resumed"] and summary["ac_iterations"] == 24
-    assert not (tmp_path / "unused").exists()
-    a = torch.load(tmp_path / "whole" / CHECKPOINT, weights_only=False)
-    b = torch.load(killed / CHECKPOINT, weights_only=False)
-    assert a["counts"] == b["counts"]
-    for name in a["models"]:
-        for key, value in a["models"][name].items():
-            assert torch.equal(value, b["models"][name][key]), (name, key)
-
-
-def test_resume_refuses_corrupt_or_foreign_checkpoints(tmp_path):
-    cfg = config()
-    folder = tmp_path / "run"
-    train(cfg, folder)
-    (folder / CHECKPOINT).write_bytes(b"not a checkpoint")
-    before = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
-    with pytest.raises(RunError, match="corrupt"):
-        train(config(f"resume={folder}"), tmp_path / "x")
-    assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before  # touched nothing
-    other = tmp_path / "other"
-    train(config("model.actor_hidden=8"), other)
-    (folder / CHECKPOINT).write_bytes((other / CHECKPOINT).read_bytes())
-    with pytest.raises(RunError, match="belongs to another model"):
-        train(config(f"resume={folder}"), tmp_path / "x")
-    with pytest.raises(RunError, match="does not exist"):
-        train(config(f"resume={tmp_path / 'nowhere'}"), tmp_path / "x")
 
 
 def test_nan_loss_stops_with_a_checkpoint(tmp_path, monkeypatch):

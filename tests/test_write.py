@@ -229,8 +229,8 @@ def _bad_run(run, tmp_path, kind):
 @pytest.mark.parametrize(
     "kind, message",
     [
-        ("missing", "is not a run folder"),
-        ("not_a_run", "holds no config.yaml; is it a run folder"),
+        ("missing", "does not exist"),
+        ("not_a_run", "holds no config.yaml: is it a run folder"),
         ("corrupt", "corrupt or unreadable"),
         ("other_model", "belongs to another model"),
     ],

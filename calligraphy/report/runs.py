@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 
 __all__ = ["Run", "ReportError", "find_runs", "load_run", "read_scalars"]
 
-from ..runfolder import CONFIG, EVAL, SCALARS, SUMMARY, WRITTEN, state_of
+from ..runfolder import ASIDE, CONFIG, EVAL, SCALARS, SUMMARY, WRITTEN, state_of
 
 
 class ReportError(RuntimeError):
@@ -76,7 +76,8 @@ def find_runs(folders) -> tuple[list[Path], list[Path]]:
         for here, dirs, files in os.walk(top):
             here_p = Path(here)
             dirs.sort()
-            dirs[:] = [d for d in dirs if not d.startswith(".")]  # .hydra holds a config.yaml of its own
+            # .hydra holds a config.yaml of its own; previous/ the runs overwrite=true moved aside
+            dirs[:] = [d for d in dirs if not d.startswith(".") and d != ASIDE]
             if CONFIG in files and EVAL in files:
                 dirs[:] = []
                 found += 1
