@@ -52,4 +52,8 @@ def main(cfg: DictConfig) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:  # Ctrl-C before the run started (its own handler saves a started one)
+        print("interrupted: before the run started; nothing was trained", file=sys.stderr)
+        sys.exit(130)

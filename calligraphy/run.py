@@ -63,6 +63,8 @@ def apply_overrides(saved: DictConfig, overrides: list[str]) -> dict:
         key = o.key_or_group
         if key in ("resume", "overwrite") or key.split(".")[0] == "hydra":
             continue
+        if key == "experiment" and o.value() == saved.get("experiment"):
+            continue  # +experiment=<the run's own>: names the run, changes nothing
         if key.split("/")[0] in groups and "." not in key:
             raise RunError(f"resume: {o.input_line} changes the config group {key!r}; a resumed run keeps its own "
                            "groups (start a new run for another experiment, learner or budget)")

@@ -95,7 +95,9 @@ def test_resume_refuses_empty_checks_the_checkpoint_and_applies_overrides(finish
     run = copy_of(finished, tmp_path)
     before = snapshot(run)
     with pytest.raises(RunError, match="config group 'learner'"):
-        train(config(f"resume={run}"), tmp_path / "x", overrides=[f"resume={run}", "learner=stable"])
+        train(config(f"resume={run}"), tmp_path / "x", overrides=[f"resume={run}", "+experiment=smoke", "learner=stable"])
+    with pytest.raises(RunError, match="config group 'experiment'"):
+        train(config(f"resume={run}"), tmp_path / "x", overrides=[f"resume={run}", "+experiment=paper"])
     # case 4: a checkpoint of another run with the same network shapes
     other = tmp_path / "other"
     train(config("algorithm.exploration.type=none", "eval.at_end=false", "logger=none"), other)
