@@ -235,7 +235,11 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
             shown = ", ".join(f"{k}: {old!r} -> {new!r}" for k, (old, new) in changes.items()) or "no changed keys"
             append_log(run_dir, f"resumed at {trainer.where()} ({shown}; {dropped} metric rows after step {step} dropped)")
         write_status(run_dir, "running", where=trainer.where(), resumes=resumes)
-        logger = make_logger(cfg.logger, run_dir, resolved, name=f"{cfg.experiment}-seed{cfg.seed}")
+        try:
+            logger = make_logger(cfg.logger, run_dir, resolved, name=f"{cfg.experiment}-seed{cfg.seed}")
+        except (ValueError, ImportError) as e:  # an unknown logger.mode, a logger package not installed
+            write_status(run_dir, "failed", where=trainer.where(), reason=f"logger: {e}", resumes=resumes)
+            raise RunError(f"logger: {e}") from None
         trainer.logger = logger
         return _run(cfg, trainer, run_dir, state is not None, resumes)
     finally:

@@ -174,6 +174,14 @@ def test_sigint_checkpoints_and_an_unfinished_run_is_stated_everywhere(finished,
         build_report([run], tmp_path / "report")
     paths = build_report([run, finished], tmp_path / "report")
     assert paths["runs"] == [finished] and paths["unfinished"] == [(run, "interrupted")]
+    from calligraphy.write import write_stroke
+
+    stroke = np.full((64, 64), 255, np.uint8)
+    cv2.line(stroke, (10, 34), (54, 30), 0, 6)
+    cv2.imwrite(str(tmp_path / "stroke.png"), stroke)
+    written = write_stroke(run, tmp_path / "stroke.png", stroke="j", out_dir=tmp_path / "out")
+    assert "not finished: interrupted" in written["warning"]
+    assert json.loads((tmp_path / "out" / "waypoints.json").read_text())["run"]["state"] == "interrupted"
     # case 6: resumed, it logs each step once, the same rows as the uninterrupted run, and evaluates as it
     train(config(f"resume={run}"), tmp_path / "x", overrides=[])
     assert csv_rows(run) == csv_rows(finished)

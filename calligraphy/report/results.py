@@ -317,7 +317,7 @@ def build_results(folders, results_path, report: dict, command: str, machine: st
     base = results_path.parent
     figures_dir = Path(figures_dir) if figures_dir is not None else base / "docs" / "results"
     paths, unevaluated = find_runs([Path(f) for f in folders])
-    by_method = group_runs([load_run(p) for p in paths])
+    by_method = group_runs([r for r in map(load_run, paths) if r.state == "finished"])  # as the report: unfinished runs left out
     runs = [r for rs in by_method.values() for r in rs]
     classes = _classes(runs)
     names = class_names(runs, classes)
