@@ -310,25 +310,30 @@ def test_two_train_py_into_one_folder_sigterm_and_a_refused_start(tmp_path):
     long = ["+experiment=smoke", "run.progress=false", "logger=none", "run.checkpoint_every=0", "run.images_every=0",
             "algorithm.gan.pretrain_iterations=100000000", f"hydra.run.dir={run}"]
     first = train_py(*long)
-    refused = train_py("+experiment=smoke", "seed=abc", cwd=elsewhere)  # Hydra's default runs/smoke/seed-abc/<time>/
-    out, err = refused.communicate(timeout=120)
-    assert refused.returncode == 1 and err.strip().splitlines() == ["error: seed must be an integer, got 'abc'"], err
-    assert list(elsewhere.iterdir()) == []  # Hydra made runs/... before main(); the refused start removed it
-    deadline = time.time() + 120
-    while (read_status(run) or {}).get("state") != "running":
-        assert first.poll() is None and time.time() < deadline, first.stderr.read() if first.poll() is not None else "timeout"
-        time.sleep(0.2)
-    before = snapshot(run)
-    second = train_py(*long)
-    out, err = second.communicate(timeout=120)
-    assert second.returncode == 1 and f"process {first.pid} is training in it" in err and "Traceback" not in err, err
-    assert snapshot(run) == before and first.poll() is None  # nothing of the first changed; it trains on
-    first.send_signal(signal.SIGTERM)
-    out, err = first.communicate(timeout=120)
-    assert first.returncode == 128 + signal.SIGTERM and "Traceback" not in err, err
-    assert "interrupted: SIGTERM: the run stopped at" in err
-    status = read_status(run)
-    assert status["state"] == "interrupted" and status["reason"] == "SIGTERM"
+    try:
+        refused = train_py("+experiment=smoke", "seed=abc", cwd=elsewhere)  # Hydra's default runs/smoke/seed-abc/<time>/
+        out, err = refused.communicate(timeout=120)
+        assert refused.returncode == 1 and err.strip().splitlines() == ["error: seed must be an integer, got 'abc'"], err
+        assert list(elsewhere.iterdir()) == []  # Hydra made runs/... before main(); the refused start removed it
+        deadline = time.time() + 120
+        while (read_status(run) or {}).get("state") != "running":
+            assert first.poll() is None and time.time() < deadline, first.stderr.read() if first.poll() is not None else "timeout"
+            time.sleep(0.2)
+        before = snapshot(run)
+        second = train_py(*long)
+        out, err = second.communicate(timeout=120)
+        assert second.returncode == 1 and f"process {first.pid} is training in it" in err and "Traceback" not in err, err
+        assert snapshot(run) == before and first.poll() is None  # nothing of the first changed; it trains on
+        first.send_signal(signal.SIGTERM)
+        out, err = first.communicate(timeout=120)
+        assert first.returncode == 128 + signal.SIGTERM and "Traceback" not in err, err
+        assert "interrupted: SIGTERM: the run stopped at" in err
+        status = read_status(run)
+        assert status["state"] == "interrupted" and status["reason"] == "SIGTERM"
+    finally:
+        if first.poll() is None:  # a failed assertion above must not leave it training
+            first.kill()
+            first.communicate()
     assert torch.load(run / CHECKPOINT, weights_only=False)["gan_iteration"] > 0  # saved at the boundary
 
 
