@@ -86,6 +86,8 @@ def main(cfg: DictConfig):
     except WriteError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)
+    if result["warning"]:
+        print(f"warning: {result['warning']}: written with the actor as it was then", file=sys.stderr)
     print(json.dumps(result, indent=1, ensure_ascii=False))
     return result
 

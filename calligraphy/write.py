@@ -36,10 +36,9 @@ import torch
 from envs import RobotWriter, UnreachableWaypointError, WriterConfig
 from envs.arm import Arm
 from envs.preprocess import binarize, preprocess_image
-from envs.trajectory import PROFILES, JointSpeedError, TimeLaw, Trajectory, stroke_trajectory
+from envs.trajectory import PROFILES, JointSpeedError, TimeLaw, Trajectory, TrajectoryTooLongError, stroke_trajectory
 from envs.writer import check_action
 
-from .checkpoint import CHECKPOINT, CheckpointError
 from .data import STROKE_TYPES, resolve_classes
 # the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
 # given here is treated exactly as the same PNG in a user data folder
@@ -52,6 +51,11 @@ WAYPOINTS, JOINTS, PREVIEW = "waypoints.json", "joints.csv", "preview.png"
 OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW)
 PREVIEW_SCALE = 8  # 32 px panels become 256 px: big enough to judge a stroke by eye
 PREVIEW_GAP = 16  # grey pixels between the panels
+# what a stroke image must hold: smaller images, or less ink (a speck of dust, which crop
+# normalisation would blow up into a block), make no stroke
+MIN_SIDE_PX = 16
+MIN_INK_PX = 16
+MIN_INK_FRACTION = 5e-4  # of the image's pixels: 8,000 of a 4000x4000 scan
 CSV_HEADER = ("t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m", "pen")
 
 
@@ -91,6 +95,8 @@ def detect_ink_is_dark(gray: np.ndarray) -> bool:
 
 def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert="auto", where="image") -> tuple[np.ndarray, bool]:
     """Grey image -> ((R, R) float32 target in {0, 1}, 1 = ink; whether the ink was dark)."""
+    if min(gray.shape[:2]) < MIN_SIDE_PX:
+        raise WriteError(f"{where} is {gray.shape[1]}x{gray.shape[0]} px: too small for a stroke (each side must be >= {MIN_SIDE_PX} px)")
     if int(gray.max()) == int(gray.min()):
         raise WriteError(f"{where} is one flat grey level ({int(gray.min())}): no stroke in it (empty image)")
     if invert == "auto":
@@ -104,6 +110,10 @@ def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert=
         raise WriteError(f"{where} holds no ink after binarisation (empty image)")
     if ink.all():
         raise WriteError(f"{where} is ink everywhere after binarisation (no paper: empty image; wrong invert?)")
+    need = max(MIN_INK_PX, int(math.ceil(MIN_INK_FRACTION * ink.size)))
+    if int(ink.sum()) < need:
+        raise WriteError(f"{where} holds {int(ink.sum())} ink pixels after binarisation, less than a stroke's minimum of {need} "
+                         f"(>= {MIN_INK_PX} px and >= {MIN_INK_FRACTION:.2%} of the image): dust or noise, no stroke")
     norm = data_cfg["normalisation"]
     target = preprocess_image(gray, size=resolution, normalisation=PREPROCESS_NORMALISATION[norm], margin=data_cfg["margin"], ink_is_dark=ink_dark)
     if not target.any():
@@ -116,31 +126,13 @@ def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert=
 # ---- the run -------------------------------------------------------------------------------------
 def load_run(run_dir: str | Path, device: str = "cpu"):
     """A run folder (or its checkpoint.pt) -> the Trainer, every failure as a WriteError naming it."""
-    import yaml
-    from omegaconf.errors import OmegaConfBaseException
+    from .runfolder import CHECKPOINT, CONFIG, RunFolderError, check_run_folder, load_trainer
 
-    from .eval.run import load_trainer
-    from .factory import make_device
-    from .run import CONFIG
-
-    run_dir = Path(run_dir)
-    if run_dir.is_file() and run_dir.name == CHECKPOINT:
-        run_dir = run_dir.parent  # checkpoint=<run>/checkpoint.pt names the same run
-    if not run_dir.is_dir():
-        raise WriteError(f"checkpoint: {run_dir} is not a run folder (no such folder)")
-    for need in (CONFIG, CHECKPOINT):
-        if not (run_dir / need).is_file():
-            raise WriteError(f"checkpoint: {run_dir} holds no {need}; is it a run folder of train.py?")
     try:
-        make_device(device)
-    except (ValueError, RuntimeError) as e:
-        raise WriteError(f"device: {e}") from None
-    try:
+        run_dir = check_run_folder(run_dir, need=(CONFIG, CHECKPOINT))
         trainer = load_trainer(run_dir, device)
-    except CheckpointError as e:
-        raise WriteError(f"checkpoint: cannot use the run folder {run_dir}: {e}") from None
-    except (OSError, ValueError, KeyError, RuntimeError, yaml.YAMLError, OmegaConfBaseException) as e:
-        raise WriteError(f"checkpoint: cannot load the run folder {run_dir} ({type(e).__name__}: {e})") from None
+    except RunFolderError as e:
+        raise WriteError(f"checkpoint: {e}") from None
     for net in trainer.nets.values():
         net.eval()
     return trainer, run_dir
@@ -178,7 +170,7 @@ def as_write_error(make, *args):
     """Run a trajectory builder; a stroke the arm cannot follow becomes a ``WriteError`` for the user."""
     try:
         return make(*args)
-    except (UnreachableWaypointError, JointSpeedError) as e:
+    except (UnreachableWaypointError, JointSpeedError, TrajectoryTooLongError) as e:
         raise WriteError(str(e)) from None
 
 
@@ -303,6 +295,7 @@ def _policy_source(run_dir, gray, image_path, stroke, invert, device):
     """The run's trained actor: its robot, its data preprocessing, its class label."""
     trainer, run_dir = load_run(run_dir, device)
     from .factory import make_writer_config, plain
+    from .runfolder import state_of, status_note
 
     cfg = trainer.cfg
     writer_cfg = make_writer_config(cfg.robot)
@@ -322,6 +315,8 @@ def _policy_source(run_dir, gray, image_path, stroke, invert, device):
         "seed": cfg.get("seed"),
         "gan_iterations": trainer.gan_iteration,
         "ac_iterations": trainer.ac_iteration,
+        "state": state_of(run_dir),  # finished, or how far from it (calligraphy/runfolder.py)
+        "warning": status_note(run_dir),  # None for a finished run
     }
     return actions, writer_cfg, target, ink_dark, label, letter, record, cfg.data.normalisation
 
@@ -445,6 +440,7 @@ def write_stroke(
         "clamped": record["written"]["clamped"],
         "samples": len(traj.t),
         "duration_s": record["trajectory"]["duration_s"],
+        "warning": run_record.get("warning"),  # None for a finished run (or a fit, which has no run)
     }
 
 

@@ -8,11 +8,14 @@ defaults:
   - logger: csv
   - _self_
   - budget: paper        # paper | smoke: iteration counts and sizes; after _self_ so a budget wins over the defaults here
+  # the run folder is train.py's alone (calligraphy/runfolder.py): no .hydra/ or log file of Hydra's in it
+  - override hydra/job_logging: none
 
 experiment: paper        # the name of the experiment; experiment/*.yaml set it
 seed: 0                  # training seed (networks, noise, sampling); data.seed fixes the data split
 device: auto             # auto: cuda when torch sees a GPU, else cpu; or cpu, cuda, cuda:1
-resume: null             # a run folder: continue that run from its checkpoint (its own config is used)
+resume: null             # a run folder: continue that run from its checkpoint (its own config, with the overrides given here)
+overwrite: false         # true: train into a folder that holds a run, its files moved to previous/<time>/ first
 actor_init: null         # not in the paper: a run folder whose trained actor this run's actor starts from (a warm
                          # start, e.g. the paper's actor-critic from a pathwise or supervised run); null: random
 
@@ -30,6 +33,7 @@ eval:
                          # through the writer (python -m calligraphy.fit), cached once per data set and robot
 
 hydra:
+  output_subdir: null    # config.yaml (resolved) and run.log record the run; a refused start leaves nothing
   run:
     dir: runs/${experiment}/${hydra.job.override_dirname}/${now:%Y-%m-%d_%H-%M-%S}  # the folder names its overrides
   sweep:
@@ -44,4 +48,4 @@ hydra:
         # resume=<folder> or write.py checkpoint=<folder>, and the override grammar reads = and , itself
         kv_sep: "-"
         item_sep: "+"
-        exclude_keys: [experiment, sweep, resume, device, run.progress, actor_init]
+        exclude_keys: [experiment, sweep, resume, overwrite, device, run.progress, actor_init]

@@ -37,10 +37,15 @@ PEN_DOWN, PEN_UP = 1, 0
 FINE_SAMPLES = 64  # spline samples per waypoint segment for the arc length (chord error << 0.1 mm)
 LIMIT_TOL = 1e-9  # radians: clamped joints sit exactly on a limit, allow float rounding only
 SPEED_MARGIN = 0.95  # a slowed air move aims this far under the joint-speed limit (sampling rounds)
+MAX_SAMPLES = 1_000_000  # samples of one move: 10,000 s at 100 Hz; more is a typo in a speed or the rate
 
 
 class JointSpeedError(ValueError):
     """A step between two samples would turn a joint faster than the arm's maximum joint speed."""
+
+
+class TrajectoryTooLongError(ValueError):
+    """A time law that would sample a move more than ``MAX_SAMPLES`` times (refused before allocating)."""
 
 
 @dataclass
@@ -113,7 +118,12 @@ def _timed(fine: np.ndarray, duration: float, rate: float, profile: str) -> tupl
     first at or after ``duration``, holding the path's end."""
     cum = _arc(fine)
     length = float(cum[-1])
-    n = int(math.ceil(duration * rate - 1e-9))
+    samples = duration * rate
+    if not samples <= MAX_SAMPLES:  # refused before anything of that size is allocated
+        raise TrajectoryTooLongError(
+            f"the trajectory would have {samples:.3g} samples ({duration:.3g} s at {rate:g} Hz), over the limit of "
+            f"{MAX_SAMPLES:,}: raise speed_m_s (the path is {length:.4f} m), or set duration_s, or lower control_rate_hz")
+    n = int(math.ceil(samples - 1e-9))
     t = np.arange(n + 1) / rate
     s = _progress(np.clip(t / duration, 0.0, 1.0), profile) * length
     xyz = np.stack([np.interp(s, cum, fine[:, k]) for k in range(3)], axis=1) if length > 0 else np.repeat(fine[:1], len(t), 0)

@@ -11,8 +11,7 @@ from omegaconf import OmegaConf
 
 __all__ = ["Run", "ReportError", "find_runs", "load_run", "read_scalars"]
 
-CONFIG, EVAL, SUMMARY, WRITTEN = "config.yaml", "eval.json", "summary.json", "written.pt"
-SCALARS = Path("logs") / "scalars"
+from ..runfolder import ASIDE, CONFIG, EVAL, SCALARS, SUMMARY, WRITTEN, state_of
 
 
 class ReportError(RuntimeError):
@@ -43,6 +42,14 @@ class Run:
         return [c for c in end if c != "all"]
 
     @property
+    def state(self) -> str:
+        """finished, or how far from it: the folder's recorded state, and eval.json's "trained" (an
+        evaluation of a half-trained actor is not a finished run's)."""
+        state = state_of(self.path)
+        phase = (self.eval.get("trained") or {}).get("phase", "done")
+        return state if phase == "done" or state != "finished" else f"evaluated at {phase}"
+
+    @property
     def written(self) -> Path | None:
         p = self.path / WRITTEN
         return p if p.is_file() else None
@@ -69,7 +76,8 @@ def find_runs(folders) -> tuple[list[Path], list[Path]]:
         for here, dirs, files in os.walk(top):
             here_p = Path(here)
             dirs.sort()
-            dirs[:] = [d for d in dirs if not d.startswith(".")]  # .hydra holds a config.yaml of its own
+            # .hydra holds a config.yaml of its own; previous/ the runs overwrite=true moved aside
+            dirs[:] = [d for d in dirs if not d.startswith(".") and d != ASIDE]
             if CONFIG in files and EVAL in files:
                 dirs[:] = []
                 found += 1
@@ -102,8 +110,8 @@ def load_run(folder: Path) -> Run:
 
 def read_scalars(run: Run, name: str) -> dict[int, float] | None:
     """step -> value of torchrl CSVLogger's ``logs/scalars/<name>.csv`` (rows "step,value", no
-    header); None when the run has no such file.  The logger appends, so a resumed run logs the
-    steps after its last checkpoint twice: the later row wins."""
+    header); None when the run has no such file.  A resume drops the rows after its checkpoint's step
+    before it logs again (runfolder.truncate_logs); were a step there twice, the later row would win."""
     d = run.scalars_dir
     if d is None or not (d / f"{name}.csv").is_file():
         return None
