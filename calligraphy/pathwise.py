@@ -35,6 +35,37 @@ from .trainer import Trainer
 REWARDS = ("discriminator", "pair", "fidelity")
 
 
+def stroke_targets(images: torch.Tensor, device) -> dict[str, torch.Tensor]:
+    """What the fidelity reward needs of target images (N, 1, H, W): their distance transforms and skeletons."""
+    pts, mask = skeleton_points(thin(images[:, 0].cpu()), images.shape[-1])
+    return {"target_distance": distance_to_ink(images).to(device), "skeleton_points": pts.to(device), "skeleton_mask": mask.to(device)}
+
+
+def augment_strokes(images: torch.Tensor, gen: torch.Generator, max_degrees: float = 15.0, min_ink: int = 6) -> torch.Tensor:
+    """Random variations of binary strokes (N, 1, H, W): a rotation (+-``max_degrees``), scale (0.85-1.1)
+    and shift (+-2 px), then one of thinner (a 3x3 erosion), thicker (a 3x3 dilation) or as is.  The
+    data set's strokes are one hand's Kai outlines; a policy trained on variations of them writes
+    strokes of other widths and slants too.  A variation that leaves under ``min_ink`` pixels is
+    replaced by the stroke itself."""
+    n, _, h, w = images.shape
+    u = torch.rand(n, 5, generator=gen).to(images.device)
+    angle = (2 * u[:, 0] - 1) * max_degrees * torch.pi / 180
+    scale = 0.85 + 0.25 * u[:, 1]
+    shift = (2 * u[:, 2:4] - 1) * (4.0 / w)  # 2 px in grid units (the grid spans 2)
+    cos, sin = torch.cos(angle) / scale, torch.sin(angle) / scale
+    theta = torch.stack([torch.stack([cos, -sin, shift[:, 0]], 1), torch.stack([sin, cos, shift[:, 1]], 1)], 1)
+    grid = torch.nn.functional.affine_grid(theta, list(images.shape), align_corners=False)
+    out = (torch.nn.functional.grid_sample(images, grid, align_corners=False) >= 0.5).float()
+    dilated = torch.nn.functional.max_pool2d(out, 3, 1, 1)
+    eroded = -torch.nn.functional.max_pool2d(-out, 3, 1, 1)
+    whole = eroded.flatten(1).sum(1) >= 0.5 * out.flatten(1).sum(1)
+    eroded = torch.where(whole[:, None, None, None], eroded, out)
+    pick = u[:, 4:5, None, None]
+    out = torch.where(pick < 1 / 3, eroded, torch.where(pick < 2 / 3, dilated, out))
+    keep = out.flatten(1).sum(1) >= min_ink
+    return torch.where(keep[:, None, None, None], out, images)
+
+
 class WriterModule(nn.Module):
     """action -> the robot's writing, differentiable: the binarised image with the soft ink's gradient
     (straight-through, what a discriminator trained on binary strokes should see), or the soft ink."""
@@ -110,15 +141,16 @@ class PathwiseTrainer(Trainer):
         """The training strokes' distance transforms and skeletons, once (the fidelity reward's targets)."""
         if self.cfg.algorithm.actor_critic.state != "dataset":
             raise ValueError("algorithm.pathwise.reward=fidelity needs data set states (algorithm.actor_critic.state=dataset)")
-        images = self.train_ds.images
-        pts, mask = skeleton_points(thin(images[:, 0]), images.shape[-1])
-        self.target_parts = {"target_distance": distance_to_ink(images).to(self.device), "skeleton_points": pts.to(self.device), "skeleton_mask": mask.to(self.device)}
+        self.target_parts = stroke_targets(self.train_ds.images, self.device)
 
     def sample_states(self) -> TensorDict:
         if self.reward_kind != "fidelity":
             state, labels = self.states(self.batch)
             return TensorDict({"observation": state, "label": labels}, batch_size=[self.batch])
         idx = self._sample_index(self.batch)
+        if self.cfg.algorithm.pathwise.augment:
+            images = augment_strokes(self.real[idx], self.rng)
+            return TensorDict({"observation": images, "label": self.real_labels[idx], **stroke_targets(images, self.device)}, batch_size=[self.batch])
         td = {"observation": self.real[idx], "label": self.real_labels[idx], **{k: v[idx] for k, v in self.target_parts.items()}}
         return TensorDict(td, batch_size=[self.batch])
 

@@ -21,6 +21,25 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _folder(a) -> dict:
+    """The run's actor writing a folder's stroke images (preprocessed as the run's data were)."""
+    from ..data import load_image_folder
+    from ..factory import make_writer_config
+    from ..runfolder import load_trainer
+    from .fidelity import folder_fidelity
+
+    trainer = load_trainer(a.run_dir, a.device)
+    d = trainer.cfg.data
+    try:
+        ds = load_image_folder(a.folder, resolution=int(trainer.cfg.robot.resolution), normalisation=d.normalisation, margin=float(d.margin))
+        letters = [ds.classes[int(k)] for k in ds.labels]
+        actor = trainer.nets["actor"].eval()
+        rows = folder_fidelity(lambda x, y: actor(x, y), ds.images, letters, trainer.train_ds.classes, make_writer_config(trainer.cfg.robot), str(trainer.device))
+    except (ValueError, OSError) as e:
+        raise RunFolderError(f"--folder: {e}") from None
+    return {"run_dir": str(a.run_dir), "folder": str(a.folder), "fidelity": rows}
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["characters"]:
@@ -33,9 +52,14 @@ def main(argv=None) -> int:
     p.add_argument("--add-inception", action="store_true", help="only add the Inception FID/KID to eval.json, from written.pt")
     p.add_argument("--device", default="cpu")
     p.add_argument("--samples-per-class", type=_positive_int, default=None)
+    p.add_argument("--folder", default=None, help="only the fidelity of the run's actor on a folder of class sub-folders of stroke images")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     try:
+        if a.folder is not None:
+            out = _folder(a)
+            print(json.dumps(out, ensure_ascii=False) if a.json else "\n".join(f"{k} IoU {v['iou']:.3f} (n={v['n']})" for k, v in out["fidelity"].items()))
+            return 0
         if a.add_inception:
             out = add_inception(a.run_dir, device=a.device)
         else:

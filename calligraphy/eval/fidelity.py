@@ -22,7 +22,7 @@ from calligraphy.oracle import oracle_actions
 from envs import RobotWriter, WriterConfig
 from envs.env import iou
 
-__all__ = ["fidelity", "fidelity_from_actions", "oracle_fidelity"]
+__all__ = ["fidelity", "fidelity_from_actions", "folder_fidelity", "oracle_fidelity"]
 
 Policy = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
@@ -84,3 +84,28 @@ def fidelity(policy: Policy, dataset, writer_config: WriterConfig, device: str =
 def oracle_fidelity(dataset, writer_config: WriterConfig, device: str = "cpu") -> dict:
     """The ceiling: the oracle's own waypoints as the policy (IoU ceiling, waypoint distance 0)."""
     return fidelity_from_actions(oracle_actions(dataset, writer_config), dataset, writer_config, device)
+
+
+@torch.no_grad()
+def folder_fidelity(policy: Policy, images: torch.Tensor, letters: list[str], run_classes, writer_config: WriterConfig, device: str = "cpu", batch: int = 1024) -> dict:
+    """IoU of ``policy`` writing stroke images from elsewhere (a user's folder: no medians, so no
+    waypoint distance), per class letter and "all"; ``letters`` (N,) the class of each image, which
+    must be one the run writes (``run_classes``, the label order of its networks)."""
+    run_classes = list(run_classes)
+    unknown = sorted(set(letters) - set(run_classes))
+    if unknown:
+        raise ValueError(f"the folder holds classes {unknown} that the run does not write (it writes {run_classes})")
+    labels = torch.tensor([run_classes.index(c) for c in letters])
+    robot = RobotWriter(writer_config)
+    scores = []
+    for i in range(0, len(images), batch):
+        x, y = images[i : i + batch].to(device), labels[i : i + batch].to(device)
+        actions = torch.as_tensor(policy(x, y)).detach().float()
+        scores.append(iou(x, robot.write(actions).image)[:, 0].cpu())
+    scores = torch.cat(scores).double()
+    out = {}
+    for c in dict.fromkeys(letters):
+        mask = torch.tensor([l == c for l in letters])
+        out[c] = {"n": int(mask.sum()), "iou": round(float(scores[mask].mean()), 4)}
+    out["all"] = {"n": len(letters), "iou": round(float(scores.mean()), 4)}
+    return out

@@ -17,6 +17,8 @@ pathwise:
                            # ink's gradient; false: D sees the soft ink
   chamfer_weight: 1.0      # fidelity: weight of the chamfer terms at the start ...
   chamfer_until: 0.5       # ... decaying to 0 by this fraction of max_iterations (then the soft IoU alone)
+  augment: false           # fidelity: true trains on random variations of the data set's strokes (rotation, scale,
+                           # shift, thinner or thicker: calligraphy/pathwise.py augment_strokes), for strokes of other hands
 actor_critic:
   max_iterations: 2000     # the only stop: Eq. 8-10 watch a critic loss this learner does not have
 exploration:
