@@ -20,6 +20,7 @@ resume, evaluation, write.py) is the Trainer's, so these runs are measured exact
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
@@ -64,6 +65,39 @@ def augment_strokes(images: torch.Tensor, gen: torch.Generator, max_degrees: flo
     out = torch.where(pick < 1 / 3, eroded, torch.where(pick < 2 / 3, dilated, out))
     keep = out.flatten(1).sum(1) >= min_ink
     return torch.where(keep[:, None, None, None], out, images)
+
+
+def random_strokes(n: int, n_waypoints: int, gen: torch.Generator) -> torch.Tensor:
+    """(n, 3 * n_waypoints) actions of smooth random strokes: a start in the writing area, a heading
+    that turns a little at each waypoint, steps of one length per stroke, a press per stroke with a
+    little variation along it."""
+    u = torch.rand(n, 4, generator=gen)
+    start = 0.2 + 0.6 * u[:, :2]
+    heading = 2 * torch.pi * u[:, 2]
+    step = 0.06 + 0.1 * u[:, 3]
+    turns = 0.5 * torch.randn(n, n_waypoints - 1, generator=gen)
+    angles = heading[:, None] + torch.cumsum(turns, dim=1)
+    steps = step[:, None, None] * torch.stack([torch.cos(angles), torch.sin(angles)], dim=-1)
+    uv = torch.cat([start[:, None], start[:, None] + torch.cumsum(steps, dim=1)], dim=1)
+    press = 0.3 * torch.rand(n, 1, generator=gen) + 0.05 * torch.randn(n, n_waypoints, generator=gen)
+    return torch.cat([uv, press[..., None]], dim=-1).clamp(0.02, 0.98).reshape(n, -1)
+
+
+def self_written_states(writer, n: int, margin: float, gen: torch.Generator, device) -> torch.Tensor:
+    """(n, 1, H, W) strokes the robot itself wrote from ``random_strokes``, cropped as the data set is
+    (``crop`` normalisation): states any stroke image could be, with no data behind them."""
+    from dataclasses import replace
+
+    from envs import RobotWriter
+    from envs.preprocess import fit_to_square, resize_binary
+
+    res = writer.config.resolution
+    actions = random_strokes(n, writer.config.n_waypoints, gen).to(device)
+    with torch.no_grad():  # written at twice the resolution, so the crop does not blow up coarse pixels
+        fine = RobotWriter(replace(writer.config, resolution=2 * res))
+        ink = fine.write(actions, check=False).image[:, 0].cpu().numpy()
+    out = [resize_binary(fit_to_square(im, margin), res) if im.any() else im for im in ink]
+    return torch.from_numpy(np.stack(out)).float()[:, None].to(device)
 
 
 class WriterModule(nn.Module):
@@ -148,8 +182,12 @@ class PathwiseTrainer(Trainer):
             state, labels = self.states(self.batch)
             return TensorDict({"observation": state, "label": labels}, batch_size=[self.batch])
         idx = self._sample_index(self.batch)
-        if self.cfg.algorithm.pathwise.augment:
-            images = augment_strokes(self.real[idx], self.rng)
+        p = self.cfg.algorithm.pathwise
+        if p.augment or p.self_written_fraction > 0:
+            images = augment_strokes(self.real[idx], self.rng) if p.augment else self.real[idx]
+            k = int(round(p.self_written_fraction * self.batch))
+            if k:  # the label of a self-written stroke is that of the data stroke it replaces (a random class)
+                images = torch.cat([self_written_states(self.env.writer, k, float(self.cfg.data.margin), self.rng, self.device), images[k:]])
             return TensorDict({"observation": images, "label": self.real_labels[idx], **stroke_targets(images, self.device)}, batch_size=[self.batch])
         td = {"observation": self.real[idx], "label": self.real_labels[idx], **{k: v[idx] for k, v in self.target_parts.items()}}
         return TensorDict(td, batch_size=[self.batch])

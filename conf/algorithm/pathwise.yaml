@@ -19,6 +19,8 @@ pathwise:
   chamfer_until: 0.5       # ... decaying to 0 by this fraction of max_iterations (then the soft IoU alone)
   augment: false           # fidelity: true trains on random variations of the data set's strokes (rotation, scale,
                            # shift, thinner or thicker: calligraphy/pathwise.py augment_strokes), for strokes of other hands
+  self_written_fraction: 0.0  # fidelity: share of each batch's states that are the robot's own writing of smooth
+                           # random strokes, cropped as the data are (any stroke can be a state: the reward needs no label)
 actor_critic:
   max_iterations: 2000     # the only stop: Eq. 8-10 watch a critic loss this learner does not have
 exploration:
