@@ -134,3 +134,34 @@ def test_actor_init_warm_starts_the_papers_actor_critic(tmp_path):
     assert all(torch.equal(start[k], v) for k, v in donor.nets["actor"].state_dict().items())
     with pytest.raises(ValueError, match="actor_init"):
         make_trainer(config("smoke", f"actor_init={tmp_path / 'nowhere'}"), tmp_path / "bad")
+
+
+def test_augmented_and_self_written_states_are_strokes():
+    from calligraphy.data import StrokeDataset
+    from calligraphy.pathwise import augment_strokes, random_strokes, self_written_states
+    from envs import RobotWriter
+
+    images = StrokeDataset(split="train", max_per_class=40).images[:32]
+    a = augment_strokes(images, torch.Generator().manual_seed(0))
+    b = augment_strokes(images, torch.Generator().manual_seed(0))
+    assert torch.equal(a, b) and a.shape == images.shape and set(a.unique().tolist()) <= {0.0, 1.0}
+    assert (a.flatten(1).sum(1) >= 6).all() and not torch.equal(a, images)
+    actions = random_strokes(16, 6, torch.Generator().manual_seed(1))
+    assert actions.shape == (16, 18) and actions.min() >= 0 and actions.max() <= 1
+    states = self_written_states(RobotWriter(), 16, 0.125, torch.Generator().manual_seed(1), "cpu")
+    assert states.shape == (16, 1, 32, 32) and (states.flatten(1).sum(1) > 0).all()
+    # cropped as the data set is: the ink reaches within the margin of two opposite sides
+    ys, xs = torch.nonzero(states[0, 0], as_tuple=True)
+    assert max(int(ys.max() - ys.min()), int(xs.max() - xs.min())) >= 20
+
+
+def test_eval_folder_reports_a_runs_fidelity_on_strokes_from_elsewhere(tiny_run, capsys):
+    import json
+
+    from calligraphy.eval.__main__ import main as eval_main
+
+    folder = ROOT / "tests" / "data" / "procedural_strokes"
+    assert eval_main([str(tiny_run), "--folder", str(folder), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["fidelity"]
+    assert set(rows) == {"j", "l", "h", "s", "e", "k", "all"} and rows["all"]["n"] == 60
+    assert all(0 <= r["iou"] <= 1 for r in rows.values())
