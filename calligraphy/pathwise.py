@@ -247,5 +247,5 @@ class SupervisedTrainer(PathwiseTrainer):
         out = self.losses["actor"](td)
         self.step("actor", out)
         self.ac_iteration += 1
-        self.metrics["train/reward"] = -float(out["loss_actor"])
+        self.metrics["train/reward"] = -float(out["loss_actor"].detach())
         return False

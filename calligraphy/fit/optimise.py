@@ -193,7 +193,3 @@ def fit_strokes(images: torch.Tensor, writer: WriterConfig | None = None, config
         actions[lo:hi], ious[lo:hi], start_ious[lo:hi] = best.cpu(), best_iou.cpu(), start_iou.cpu()
     return FitResult(actions=actions, iou=ious, start_iou=start_ious)
 
-
-def steps_note(cfg: FitConfig) -> str:
-    return f"{cfg.steps} Adam steps x {2 * len(cfg.press_scales)} starts" + (f", CEM {cfg.cem_iterations} x {cfg.cem_samples}" if cfg.cem_iterations else "")
-
