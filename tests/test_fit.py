@@ -104,3 +104,10 @@ def test_fit_split_reports_every_class(capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out["fit"]) == {"j", "l", "h", "s", "e", "k", "all"} and out["strokes"] == 6
     assert out["fit"]["all"]["iou"] >= out["start"]["all"]["iou"]
+
+
+def test_cem_refiner_never_loses_and_can_gain():
+    images = StrokeDataset(split="test", max_per_class=40).images[:4]
+    plain = fit_strokes(images, config=FitConfig(steps=5))
+    refined = fit_strokes(images, config=FitConfig(steps=5, cem_iterations=3, cem_samples=32))
+    assert (refined.iou >= plain.iou - 1e-6).all() and refined.iou.mean() > plain.iou.mean()
