@@ -19,7 +19,10 @@ ROOT = Path(__file__).resolve().parents[1]
 # the cheapest runs: no evaluation, no images, no logger, no progress bar, the CPU
 FAST = ["run.progress=false", "eval.at_end=false", "run.images_every=0", "logger=none", "device=cpu"]
 # every experiment the project ships; a missing or an unlisted conf/experiment/*.yaml fails the glob test
-EXPERIMENTS = {"paper", "smoke", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward"}
+EXPERIMENTS = {
+    "paper", "smoke", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward",
+    "pathwise", "pathwise_pair", "pathwise_fidelity", "pathwise_fidelity_mixed", "best", "supervised",
+}
 SWEEPS = {
     "table2": ({"paper", "ablation_nonoise", "ablation_cosine_ddpg"}, {0, 1, 2}),
     "table3": ({"paper", "baseline_chao_gan"}, {0, 1, 2}),
