@@ -378,9 +378,16 @@ def test_chaos_sigkill_and_resume_ends_as_an_uninterrupted_run(tmp_path, monkeyp
         p.join(120)
         assert p.exitcode == -signal.SIGKILL, (phase, at, p.exitcode)
         assert state_of(run) == "killed"
-    train(config(*CHAOS, f"resume={run}"), tmp_path / "x", overrides=[])
-    whole = tmp_path / "whole"
-    train(config(*CHAOS), whole)
+    # the children trained on one thread; so must the rest here, or CPU reductions (convolutions) split
+    # across threads round differently and the parameters differ in their last bits
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        train(config(*CHAOS, f"resume={run}"), tmp_path / "x", overrides=[])
+        whole = tmp_path / "whole"
+        train(config(*CHAOS), whole)
+    finally:
+        torch.set_num_threads(threads)
     a, b = (torch.load(f / CHECKPOINT, weights_only=False) for f in (run, whole))
     for name in a["models"]:
         for key, value in a["models"][name].items():
