@@ -61,6 +61,93 @@ def time_backward(writer: RobotWriter, actions: torch.Tensor, min_seconds: float
             return repeats * actions.shape[0] / elapsed
 
 
+def _median_ms(fn, device, repeats: int) -> float:
+    import statistics
+
+    fn()
+    _sync(device)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        _sync(device)
+        times.append(1000 * (time.perf_counter() - start))
+    return round(statistics.median(times), 3)
+
+
+def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -> dict:
+    """Median milliseconds of each stage of a fast-path write, each run alone and synchronised: the tip
+    path (spline, IK, Warp FK), the brush's inputs, its three kernels, and the binarisation."""
+    from envs import warp_bridge
+    from envs.brush import _tile_ranges, _vec4i, stroke_inputs
+    from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
+
+    device, c = actions.device, writer.config
+    size, brush = c.resolution, c.brush
+    tip, _ = writer.tip_path(actions, None, False)
+    path, bbox = stroke_inputs(tip, brush)
+    b, s = path.shape[:2]
+    k = brush_kernels(warp_bridge.scalar_type(path.dtype))
+    wrap = warp_bridge.as_warp
+    edge = float(brush.edge_px / size)
+    caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=device, dtype=path.dtype)
+    ink = torch.empty((b, size, size), device=device, dtype=path.dtype)
+    no_arg = torch.empty((0, 0, 0), device=device, dtype=torch.int32)
+
+    def capsules():
+        inputs = [wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps, k.capsule)]
+        warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=inputs, device=device)
+
+    capsules()
+    ranges, tile = _tile_ranges(k, caps, s, brush.tile_px, size)
+
+    def brush_ink():
+        inputs = [wrap(caps, k.capsule), wrap(ranges, _vec4i()), *tile, wrap(bbox), edge, wrap(ink), wrap(no_arg)]
+        warp_bridge.launch(k.brush_ink, dim=(b, size, size), inputs=inputs, device=device)
+
+    return {
+        "tip_path": _median_ms(lambda: writer.tip_path(actions, None, False), device, repeats),
+        "brush_inputs": _median_ms(lambda: stroke_inputs(tip, brush), device, repeats),
+        "brush_capsules": _median_ms(capsules, device, repeats),
+        "brush_tiles": _median_ms(lambda: _tile_ranges(k, caps, s, brush.tile_px, size), device, repeats),
+        "brush_ink": _median_ms(brush_ink, device, repeats),
+        "binarise": _median_ms(lambda: (ink >= 0.5).to(ink.dtype), device, repeats),
+        "write": _median_ms(lambda: writer.write(actions, check=False), device, repeats),
+    }
+
+
+def _tiles(text: str) -> list[tuple[int, int]]:
+    out = []
+    for item in text.split(","):
+        w, _, h = item.partition("x")
+        out.append((int(w), int(h or w)))
+    return out
+
+
+def bench_brush(args) -> None:
+    """The writing speed and each stage's time for several culling tile sizes (same ink for all)."""
+    device = torch.device(args.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise SystemExit("--device cuda asked for, but torch sees no CUDA device")
+    machine = describe(device)
+    for batch in [int(b) for b in args.batch.split(",")]:
+        base = WriterConfig()
+        actions = random_actions(batch, base.n_waypoints, device)
+        for tile in _tiles(args.tiles):
+            writer = RobotWriter(replace(base, brush=replace(base.brush, tile_px=tile)))
+            row = {
+                "bench": "brush",
+                "device": str(device),
+                "machine": machine,
+                "batch": batch,
+                "resolution": base.resolution,
+                "tile_px": list(tile),
+                "strokes_per_s": round(time_writes(writer, actions, args.min_seconds), 1),
+                "stages_ms": stage_times(writer, actions),
+            }
+            print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+
+
 def random_actions(batch: int, n_waypoints: int, device, seed: int = 0) -> torch.Tensor:
     g = torch.Generator().manual_seed(seed)
     return torch.rand(batch, 3 * n_waypoints, generator=g).to(device)
@@ -174,6 +261,12 @@ def main(argv=None) -> None:
     w.add_argument("--min-seconds", type=float, default=2.0)
     w.add_argument("--json", action="store_true", help="one JSON object per line")
     w.add_argument("--backward", action="store_true", help="forward + backward through the differentiable writer (fast path)")
+    br = sub.add_parser("brush", help="writing speed and per-stage times for several culling tile sizes")
+    br.add_argument("--device", default="cpu")
+    br.add_argument("--batch", default="4096", help="comma list of batch sizes")
+    br.add_argument("--tiles", default="0x0,8x8,4x4,32x1,32x2,32x4,16x4", help="comma list of WxH tiles (0x0: no tiles)")
+    br.add_argument("--min-seconds", type=float, default=2.0)
+    br.add_argument("--json", action="store_true")
     it = sub.add_parser("iteration", help="median time of one GAN and one actor-critic iteration")
     it.add_argument("--device", default="cpu")
     it.add_argument("--iterations", type=int, default=200)
@@ -183,6 +276,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     if args.what == "writing":
         bench_writing(args)
+    elif args.what == "brush":
+        bench_brush(args)
     elif args.what == "iteration":
         bench_iterations(args)
 

@@ -64,6 +64,10 @@ def check_config(cfg) -> None:
 
         if not Path(str(folder)).is_dir():
             raise ConfigError(f"data.folder={folder}: no such folder (one sub-folder of images per stroke class)")
+    fraction = cfg.run.get("gpu_memory_fraction")
+    number = isinstance(fraction, (int, float)) and not isinstance(fraction, bool)
+    if fraction not in (None, "auto") and not (number and 0 < fraction <= 1):
+        raise ConfigError(f"run.gpu_memory_fraction must be a number in (0, 1], auto or null, got {fraction!r}")
     for key in ("overwrite",):
         if key in cfg and not isinstance(cfg[key], bool):
             raise ConfigError(f"{key} must be true or false, got {cfg[key]!r}")

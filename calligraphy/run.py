@@ -174,6 +174,34 @@ def _build(cfg, run_dir: Path):
         raise RunError(f"cannot start the run: {e}") from None
 
 
+def gpu_share(fraction, launcher) -> float | None:
+    """The share of the GPU's memory a run may take: a number as given; ``auto``: 0.95 / n_jobs when the
+    run is one of several local joblib processes (``hydra/launcher=one_gpu``), else no cap."""
+    if fraction != "auto":
+        return None if fraction is None else float(fraction)
+    target = str((launcher or {}).get("_target_", ""))
+    n_jobs = int((launcher or {}).get("n_jobs", 1) or 1)
+    return round(0.95 / n_jobs, 4) if "joblib" in target.lower() and n_jobs > 1 else None
+
+
+def _cap_gpu_memory(cfg: DictConfig) -> None:
+    """``run.gpu_memory_fraction``: the share of the GPU's memory this run may take, so that the runs of a
+    sweep that share one GPU (``hydra/launcher=one_gpu``) cannot starve each other."""
+    from hydra.core.hydra_config import HydraConfig
+
+    launcher = HydraConfig.get().launcher if HydraConfig.initialized() else None
+    fraction = gpu_share(cfg.run.get("gpu_memory_fraction"), launcher)
+    if fraction is None:
+        return
+    import torch
+
+    from .factory import make_device
+
+    device = make_device(str(cfg.device))
+    if device.type == "cuda":
+        torch.cuda.set_per_process_memory_fraction(float(fraction), device)
+
+
 def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) -> dict:
     """Train into ``run_dir`` (or, with ``resume=``, continue that run in its own folder)."""
     run_dir = Path(run_dir)
@@ -194,6 +222,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
                 f"{run_dir} already holds a run ({state_of(run_dir)}): continue it with resume={run_dir}, start "
                 f"afresh with overwrite=true (its files move to {run_dir}/previous/<time>/), or choose another folder"
             )
+    _cap_gpu_memory(cfg)
     trainer = _build(cfg, run_dir)  # in memory: data, env, networks
     if state is not None:
         stored = state.get("data_fingerprint")

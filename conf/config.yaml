@@ -24,6 +24,8 @@ run:
   images_every: 500      # iterations between PNG grids of states and written strokes (0: off)
   checkpoint_every: 500  # iterations between checkpoints (also at the phase change and the end)
   progress: true         # a progress bar with phase, iteration and the main metrics
+  gpu_memory_fraction: auto  # a cap on this run's share of the GPU's memory, in (0, 1]; auto: 0.95 / n_jobs
+                         # when several joblib runs share the GPU (hydra/launcher=one_gpu), else none; null: none
 
 eval:
   at_end: true           # evaluate the trained actor when training ends (eval.json in the run folder)

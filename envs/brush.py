@@ -34,10 +34,17 @@ class BrushConfig:
     tail_length: float = 1.25  # tail length / radius (calibrated, conf/robot/default.yaml)
     tail_tip: float = 0.0  # tail tip radius / radius
     edge_px: float = 1.0  # soft-edge width in output pixels
+    # culling tiles, (width, height) in pixels; (0, 0): every pixel tests every capsule.  The ink is the
+    # same either way; the best size depends on the device (BENCHMARKS.md, "The brush kernel").
+    tile_px: tuple = (8, 8)
 
     def __post_init__(self):
         if self.shape not in SHAPES:
             raise ValueError(f"unknown brush shape {self.shape!r}; expected one of {SHAPES}")
+        tile = (self.tile_px, self.tile_px) if isinstance(self.tile_px, int) else tuple(int(t) for t in self.tile_px)
+        if len(tile) != 2 or min(tile) < 0 or (0 in tile and tile != (0, 0)):
+            raise ValueError(f"brush tile_px must be (width, height) in pixels, both > 0, or (0, 0) for no tiles; got {self.tile_px!r}")
+        self.tile_px = tile
         if not 0 <= self.r_min < self.r_max:
             raise ValueError(f"brush needs 0 <= r_min < r_max, got r_min={self.r_min}, r_max={self.r_max}")
 
@@ -80,6 +87,30 @@ def render(tip: torch.Tensor, brush: BrushConfig, size: int) -> torch.Tensor:
     return _BrushInk.apply(path, bbox, brush, size)
 
 
+def _vec4i():
+    return warp_bridge.warp_module().vec4i
+
+
+def _tile_ranges(k, caps: torch.Tensor, samples: int, tile_px: tuple, size: int):
+    """Per tile of ``tile_px`` (width, height) pixels, the segment and tail index ranges ``brush_ink``
+    visits (kernels' docstring), and the tile size; (0, 0): one tile, every capsule."""
+    b = caps.shape[0]
+    tw, th = (min(t, size) for t in tile_px)
+    if tw == 0 or (tw, th) == (size, size):
+        full = torch.tensor([0, samples - 2, samples - 1, 2 * samples - 2], dtype=torch.int32, device=caps.device)
+        return full.expand(b, 1, 1, 4).contiguous(), (size, size)
+    nx, ny = -(-size // tw), -(-size // th)
+    ranges = torch.empty((b, ny, nx, 4), dtype=torch.int32, device=caps.device)
+    wrap = warp_bridge.as_warp
+    warp_bridge.launch(
+        k.brush_tiles,
+        dim=(b, ny, nx),
+        inputs=[wrap(caps, k.capsule), samples - 1, tw, th, size, size, wrap(ranges, _vec4i())],
+        device=caps.device,
+    )
+    return ranges, (tw, th)
+
+
 class _BrushInk(torch.autograd.Function):
     """path (B, S, 3: u, v, radius) -> ink (B, H, W); backward through the kernels' adjoints."""
 
@@ -99,9 +130,15 @@ class _BrushInk(torch.autograd.Function):
             inputs=[wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps, k.capsule)],
             device=path.device,
         )
+        ranges, tile = _tile_ranges(k, caps, s, brush.tile_px, size)
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
-        warp_bridge.launch(k.brush_ink, dim=(b, size, size), inputs=[wrap(caps, k.capsule), wrap(bbox), edge, wrap(ink), wrap(arg)], device=path.device)
+        warp_bridge.launch(
+            k.brush_ink,
+            dim=(b, size, size),
+            inputs=[wrap(caps, k.capsule), wrap(ranges, _vec4i()), *tile, wrap(bbox), edge, wrap(ink), wrap(arg)],
+            device=path.device,
+        )
         if grad:
             ctx.save_for_backward(path, caps, arg)
             ctx.brush, ctx.edge = brush, edge

@@ -57,6 +57,15 @@ class WriterConfig:
         if self.n_waypoints < 2:
             raise ValueError("n_waypoints must be at least 2")
 
+    def output_settings(self) -> dict:
+        """Every setting that can change what is written: the config as a dict without the ones that only
+        change speed (the brush's culling tiles), for cache keys of results derived from the writing."""
+        from dataclasses import asdict
+
+        d = asdict(self)
+        d["brush"].pop("tile_px")
+        return d
+
     @property
     def action_size(self) -> int:
         return 3 * self.n_waypoints

@@ -23,6 +23,32 @@ def test_kernel_matches_torch_reference(device, shape):
     assert (ink - ref).abs().max().item() < 1e-4
 
 
+@pytest.mark.parametrize("resolution", [32, 64])
+def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
+    """The tiled brush (the default) against the full loop over every capsule: the same soft ink to the
+    bit, so the same binarised pixels, and the same gradient.  65,536 strokes on a GPU, 256 on the CPU."""
+    from dataclasses import replace
+
+    from calligraphy.bench import random_actions
+
+    n = 65536 if device == "cuda" and resolution == 32 else 256
+    base = WriterConfig(resolution=resolution)
+    actions = random_actions(n, base.n_waypoints, device, seed=3)
+    full = RobotWriter(replace(base, brush=replace(base.brush, tile_px=(0, 0)))).write(actions, check=False)
+    small = actions[:64].clone().requires_grad_(True)
+    full_grad = torch.autograd.grad(
+        RobotWriter(replace(base, brush=replace(base.brush, tile_px=(0, 0)))).write(small, check=False).ink.square().sum(), small
+    )[0]
+    for tile in [(8, 8), (4, 4), (32, 1), (5, 3), (16, 64)]:
+        writer = RobotWriter(replace(base, brush=replace(base.brush, tile_px=tile)))
+        tiled = writer.write(actions, check=False)
+        assert torch.equal(tiled.ink, full.ink), tile
+        assert torch.equal(tiled.image, full.image), tile
+        grad = torch.autograd.grad(writer.write(small, check=False).ink.square().sum(), small)[0]
+        assert torch.equal(grad, full_grad), tile
+    assert full.image.sum() > 0.05 * full.image.numel()  # strokes that ink the page, not empty images
+
+
 def test_width_linear_in_press():
     """A horizontal stroke at constant press: the inked width grows linearly with z."""
     brush = BrushConfig(shape="disc", r_min=0.02, r_max=0.2)
@@ -106,6 +132,8 @@ def test_bad_configs_are_named():
         BrushConfig(shape="square")
     with pytest.raises(ValueError, match="r_min < r_max"):
         BrushConfig(r_min=0.3, r_max=0.1)
+    with pytest.raises(ValueError, match="tile_px must be"):
+        BrushConfig(tile_px=(8, 0))
     with pytest.raises(ValueError, match="unknown writing path"):
         WriterConfig(path="slow")
     with pytest.raises(ValueError, match=r"unknown brush setting\(s\) \['size'\]"):

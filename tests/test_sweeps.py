@@ -101,13 +101,56 @@ def test_every_learner_runs_with_every_reward(tmp_path):
         assert cfg["algorithm"]["actor_critic"]["invert_gradients"] == (cfg["recipe"] == "stable_adversarial")
 
 
-def test_joblib_runs_the_smoke_sweep(tmp_path):
-    multirun("+sweep=smoke", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={tmp_path}")
+def test_one_gpu_launcher_runs_the_smoke_sweep(tmp_path):
+    """hydra/launcher=one_gpu (conf/hydra/launcher/): joblib's processes, several runs at a time."""
+    multirun("+sweep=smoke", "hydra/launcher=one_gpu", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={tmp_path}")
     folders = run_folders(tmp_path)
     assert sorted(folders) == [0, 1]
     assert {experiment_and_seed(d) for d in folders.values()} == {("smoke", 0), ("smoke", 1)}
     assert all(d.name.startswith(f"{n}_smoke_") for n, d in folders.items())  # the folder names the experiment
     assert (tmp_path / "multirun.yaml").is_file()
+
+
+def test_runs_sharing_one_gpu_cap_their_memory():
+    from calligraphy.run import gpu_share
+
+    joblib = {"_target_": "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher", "n_jobs": 5}
+    assert gpu_share("auto", joblib) == 0.19
+    assert gpu_share("auto", {**joblib, "n_jobs": 1}) is None
+    assert gpu_share("auto", {"_target_": "hydra._internal.core_plugins.basic_launcher.BasicLauncher"}) is None
+    assert gpu_share(0.3, joblib) == 0.3 and gpu_share(None, joblib) is None
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=["+sweep=fidelity", "hydra/launcher=one_gpu"], return_hydra_config=True)
+    assert cfg.hydra.launcher.n_jobs == 5 and "Joblib" in cfg.hydra.launcher._target_
+    assert gpu_share(cfg.run.gpu_memory_fraction, cfg.hydra.launcher) == 0.19
+
+
+def test_slurm_launcher_config_resolves_as_a_cluster_gets_it():
+    """The command of README's "Sweeps and launchers" for a Slurm cluster: one GPU per job, the partition
+    and the time limit reach submitit's executor parameters, and every job of the sweep is in the array."""
+    overrides = [
+        "+sweep=fidelity", "hydra/launcher=submitit_slurm", "hydra.launcher.partition=gpu", "hydra.launcher.gpus_per_task=1",
+        "hydra.launcher.tasks_per_node=1", "hydra.launcher.cpus_per_task=8", "hydra.launcher.timeout_min=60",
+        "hydra.launcher.array_parallelism=15",
+    ]
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=overrides, return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("SlurmLauncher")
+    assert (launcher.partition, launcher.gpus_per_task, launcher.timeout_min, launcher.cpus_per_task) == ("gpu", 1, 60, 8)
+    # submitit's Slurm executor takes these keys: what the launcher passes on is the parameters minus its own
+    from hydra_plugins.hydra_submitit_launcher.config import SlurmQueueConf
+    from submitit.slurm.slurm import _make_sbatch_string
+
+    params = {k: v for k, v in launcher.items() if k not in ("_target_", "submitit_folder", "name", "setup", "additional_parameters", "srun_args")}
+    assert set(params) <= set(SlurmQueueConf.__dataclass_fields__)
+    sbatch = _make_sbatch_string(
+        command="python train.py", folder="/tmp/sweep/.submitit/%j", job_name="train", partition=launcher.partition,
+        time=launcher.timeout_min, gpus_per_task=launcher.gpus_per_task, cpus_per_task=launcher.cpus_per_task,
+        ntasks_per_node=launcher.tasks_per_node, array_parallelism=launcher.array_parallelism, map_count=15,
+    )
+    for line in ("#SBATCH --partition=gpu", "#SBATCH --gpus-per-task=1", "#SBATCH --time=60", "#SBATCH --cpus-per-task=8", "#SBATCH --array=0-14%15"):
+        assert line in sbatch, line
 
 
 def test_submitit_local_runs_the_smoke_sweep(tmp_path):

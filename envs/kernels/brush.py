@@ -7,10 +7,14 @@ tip trailing opposite to the motion, which gives strokes the pointed entry of a 
 smooth step of the signed distance (soft edges, width ``edge`` in image units), so the field has a
 gradient; ``ink >= 0.5`` is exactly ``distance <= 0`` (the binarised paper path).
 
-Why two forward kernels: every pixel of a stroke meets the same 2S - 1 capsules, so what depends on
+Why three forward kernels: every pixel of a stroke meets the same 2S - 1 capsules, so what depends on
 the capsule alone (its axis, 1 / |axis|^2, the hull's cone, a culling box) is computed once per
-capsule by ``brush_capsules`` instead of once per pixel; ``brush_ink`` is then a loop of multiply-adds
-with one square root per capsule that is near the pixel.
+capsule by ``brush_capsules`` instead of once per pixel.  Most capsules are far from most pixels:
+``brush_tiles`` cuts the image into tiles (``BrushConfig.tile_px``) and records, per tile, the index
+ranges of the segments and of the tails whose box reaches it, so that ``brush_ink``, a loop of
+multiply-adds with one square root per capsule near the pixel, visits only those.  The culling is
+exact: a skipped capsule would have failed the per-pixel box test (same comparisons, same order), so
+the ink is bit for bit that of the full loop (``tile = 0`` in ``envs.brush`` runs the full loop).
 
 The gradient (``envs.brush.render`` when the path requires grad).  A pixel's distance is the minimum
 over capsules, found by a loop that stops early; neither a data-dependent loop nor its early exit
@@ -154,9 +158,46 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
         t = wp.clamp(scalar(0.5) - d / edge, scalar(0.0), scalar(1.0))
         return t * t * (scalar(3.0) - scalar(2.0) * t)
 
+    @wp.kernel(module="unique", enable_backward=False)  # a culling structure: it has no gradient
+    def brush_tiles(
+        caps: wp.array2d(dtype=capsule),  # (B, K) from brush_capsules: S - 1 segments, then S tails
+        n_segments: int,  # S - 1
+        tile_w: int,  # tile size in pixels
+        tile_h: int,
+        width: int,
+        height: int,
+        ranges: wp.array3d(dtype=wp.vec4i),  # (B, TY, TX) out: first, last segment; first, last tail
+    ):
+        """For each tile of pixels, the index ranges of the segments and tails whose culling box reaches
+        one of its pixel centres.  A capsule outside the range fails ``brush_ink``'s box test at every
+        pixel of the tile, so skipping it changes no pixel: the ink is bit for bit that of the full loop."""
+        b, ty, tx = wp.tid()
+        x0 = tx * tile_w
+        y0 = ty * tile_h
+        lo = pixel_centre(x0, y0, width, height)
+        hi = pixel_centre(wp.min(x0 + tile_w, width) - 1, wp.min(y0 + tile_h, height) - 1, width, height)
+        s_lo = int(caps.shape[1])
+        s_hi = int(-1)
+        t_lo = int(caps.shape[1])
+        t_hi = int(-1)
+        for k in range(caps.shape[1]):
+            c = caps[b, k]
+            # the same comparisons as brush_ink's per-pixel test, against the tile's extreme centres
+            if c[10] <= hi[0] and c[12] >= lo[0] and c[11] <= hi[1] and c[13] >= lo[1]:
+                if k < n_segments:
+                    s_lo = wp.min(s_lo, k)
+                    s_hi = k
+                else:
+                    t_lo = wp.min(t_lo, k)
+                    t_hi = k
+        ranges[b, ty, tx] = wp.vec4i(s_lo, s_hi, t_lo, t_hi)
+
     @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's (module docstring)
     def brush_ink(
         caps: wp.array2d(dtype=capsule),  # (B, K) from brush_capsules
+        ranges: wp.array3d(dtype=wp.vec4i),  # (B, TY, TX) from brush_tiles
+        tile_w: int,  # tile size in pixels (ranges' tiling)
+        tile_h: int,
         bbox: wp.array2d(dtype=scalar),  # (B, 4): u0, v0, u1, v1 of everything the brush may touch
         edge: scalar,  # soft-edge width in image units
         ink: wp.array3d(dtype=scalar),  # (B, H, W) out
@@ -171,19 +212,24 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
             if record:
                 arg[b, y, x] = NO_CAPSULE
             return
+        r = ranges[b, y / tile_h, x / tile_w]
         d = scalar(1.0e9)
         best = int(NO_CAPSULE)
-        for k in range(caps.shape[1]):
-            # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min can only lower d,
-            # so no later capsule can change this pixel
-            if d <= -pad:
-                break
-            c = caps[b, k]
-            if p[0] >= c[10] and p[0] <= c[12] and p[1] >= c[11] and p[1] <= c[13]:
-                dk = capsule_distance(p, c)
-                if dk < d:
-                    d = dk
-                    best = k
+        # segments then tails, each in index order (the order of the full loop, so ties resolve alike)
+        for part in range(2):
+            first = r[2 * part]
+            last = r[2 * part + 1]
+            for k in range(first, last + 1):
+                # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min can only lower
+                # d, so no later capsule can change this pixel
+                if d <= -pad:
+                    break
+                c = caps[b, k]
+                if p[0] >= c[10] and p[0] <= c[12] and p[1] >= c[11] and p[1] <= c[13]:
+                    dk = capsule_distance(p, c)
+                    if dk < d:
+                        d = dk
+                        best = k
         ink[b, y, x] = smooth_step(d, edge)
         if record:
             # only the soft band has a gradient: outside it the smooth step is clamped flat
@@ -204,5 +250,5 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
             ink[b, y, x] = smooth_step(capsule_distance(p, caps[b, k]), edge)
 
     return SimpleNamespace(
-        scalar=scalar, vec3=vec3, capsule=capsule, brush_capsules=brush_capsules, brush_ink=brush_ink, brush_ink_at=brush_ink_at
+        scalar=scalar, vec3=vec3, capsule=capsule, brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at
     )
