@@ -6,6 +6,7 @@
     python write.py character=永 method=oracle                        # ... by its oracle waypoints, no run
     python write.py text=永字八法 method=oracle                         # one out folder per character
     python write.py strokes=<folder> checkpoint=<run folder>          # a character the data lacks: 01_k.png, 02_j.png, ...
+    python write.py strokes=<file>.svg method=fit                     # ... as one SVG file, one <path> per stroke
 
 A stroke: ``waypoints.json``, ``joints.csv`` (joint angles at ``control_rate_hz``, with ``pen``) and
 ``preview.png`` into ``out`` (default ``<image folder>/<image stem>_write/``).  A character: the
@@ -86,8 +87,9 @@ def main(cfg: DictConfig):
     except WriteError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)
-    if result["warning"]:
-        print(f"warning: {result['warning']}: written with the actor as it was then", file=sys.stderr)
+    warning = result.get("warning") if isinstance(result, dict) else None  # a stroke's result; a character's has none
+    if warning:
+        print(f"warning: {warning}: written with the actor as it was then", file=sys.stderr)
     print(json.dumps(result, indent=1, ensure_ascii=False))
     return result
 

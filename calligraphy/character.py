@@ -1,4 +1,4 @@
-"""The strokes of a character, in writing order: from the built-in data, or from a user's folder.
+"""The strokes of a character, in writing order: from the built-in data, or a user's folder or SVG file.
 
 Either source gives, per stroke, its type letter and, in the character box frame (the whole
 writing area is the character's box, u right, v down), its reference image; in the crop frame
@@ -10,6 +10,14 @@ A user's folder holds one image per stroke, all of the same character box, named
 stroke type after an underscore: ``01_k.png``, ``02_j.png``, ... (a letter of cnchar's table,
 ``python -m calligraphy.data stats --classes all``, or its Chinese name: ``02_横.png``); the number
 fixes the order.
+
+A user's SVG file holds one ``<path>`` per stroke, in writing order (document order), its outline
+in the character box (the root's ``viewBox``; ``calligraphy.svg`` reads it): a font glyph split into
+strokes, or a hanzi-writer style file.  Each path gives its type by a ``data-type`` attribute
+(``data-type="k"`` or ``"横"``) or by an ``id`` named as the folder's files are (``id="01_k"``);
+where every id carries an order number, the numbers fix the order.  Each stroke's mask is the
+outline rasterised into a 256 px square box (``calligraphy.svg.SVG_RESOLUTION``); its reference
+and crop images are rasterised from the outline itself at the resolution asked, as the data's are.
 """
 
 from __future__ import annotations
@@ -24,14 +32,17 @@ import torch
 from .data import StrokeDataset, load_records, resolve_classes
 from .data.folder import IMAGE_SUFFIXES
 
-__all__ = ["CharacterError", "DataStrokes", "FolderStrokes", "character_strokes", "folder_strokes", "to_char_box"]
+__all__ = ["CharacterError", "DataStrokes", "FolderStrokes", "SvgStrokes", "character_strokes", "folder_strokes", "svg_strokes", "to_char_box",
+           "user_strokes"]
 
 FOLDER_NAME = re.compile(r"^(\d+)_(.+)$")
 FOLDER_HINT = "one image per stroke, named by order and type: 01_k.png, 02_j.png, ... (or 01_点.png, 02_横.png)"
+SVG_HINT = ("an .svg file with one <path> per stroke in writing order, each typed by data-type=\"k\" (or \"横\") "
+            "or by an id named by order and type: id=\"01_k\"")
 
 
 class CharacterError(ValueError):
-    """A character or a stroke folder that cannot be written (not in the data, bad file...)."""
+    """A character, a stroke folder or an SVG file that cannot be written (not in the data, bad file...)."""
 
 
 def to_char_box(waypoints: torch.Tensor, transforms: torch.Tensor) -> torch.Tensor:
@@ -93,7 +104,10 @@ def _square(gray: np.ndarray, paper: int) -> np.ndarray:
 
 @dataclass
 class FolderStrokes:
-    """A user's strokes of one character: ``ink`` (K, S, S) {0, 1} masks of one square character box."""
+    """A user's strokes of one character: ``ink`` (K, S, S) {0, 1} masks of one square character box.
+
+    ``folder`` is the folder of stroke images or the SVG file; ``files`` per stroke its image, or
+    for an SVG file ``<file>#<n>`` with n the path's place among the file's ``<path>`` elements."""
 
     folder: Path
     files: list[Path]
@@ -102,8 +116,13 @@ class FolderStrokes:
     has_oracle = False
 
     @property
+    def name(self) -> str:
+        """The character's name: the folder's, or the SVG file's without its suffix."""
+        return self.folder.stem if self.folder.suffix.lower() == ".svg" else self.folder.name
+
+    @property
     def chars(self) -> list[str]:
-        return [self.folder.name] * len(self.types)
+        return [self.name] * len(self.types)
 
     @property
     def order(self) -> list[int]:
@@ -131,7 +150,31 @@ class FolderStrokes:
 
     def oracle(self, n: int, r_min: float, r_max: float) -> torch.Tensor:
         raise CharacterError(f"the strokes of {self.folder} come with no medians, so there are no oracle waypoints: "
-                             "write them with method=policy")
+                             "write them with method=policy (a run's actor) or method=fit")
+
+
+@dataclass
+class SvgStrokes(FolderStrokes):
+    """A user's SVG file of one character: as a folder's strokes, with the outlines themselves
+    (``polys``, per stroke its polygons in the character box), so that the reference and the crop
+    are rasterised from the outline at the resolution asked, as the built-in data's are."""
+
+    polys: list[list[np.ndarray]] = None
+
+    def reference(self, resolution: int) -> torch.Tensor:
+        from .data.dataset import SUPERSAMPLE
+        from .data.raster import rasterise
+
+        return torch.from_numpy(np.stack([rasterise(p, resolution, SUPERSAMPLE) for p in self.polys]))
+
+    def crop(self, resolution: int, margin: float = 0.125) -> tuple[torch.Tensor, torch.Tensor]:
+        """The data set's crop normalisation of the outline (``normalising_transform``), with the transform."""
+        from .data.dataset import SUPERSAMPLE
+        from .data.raster import normalising_transform, rasterise
+
+        transforms = [normalising_transform(p, "crop", margin) for p in self.polys]
+        images = [rasterise([q * sc + (du, dv) for q in p], resolution, SUPERSAMPLE) for p, (sc, du, dv) in zip(self.polys, transforms)]
+        return torch.from_numpy(np.stack(images))[:, None], torch.tensor(transforms, dtype=torch.float64)
 
 
 def character_strokes(char: str) -> DataStrokes:
@@ -143,7 +186,7 @@ def character_strokes(char: str) -> DataStrokes:
     if not len(idx):
         raise CharacterError(
             f"the character {char} (U+{ord(char):04X}) is not in the built-in data ({len(np.unique(recs.char_codes))} characters); "
-            f"write it from a folder of its strokes instead: strokes=<folder>, {FOLDER_HINT}"
+            f"write it from a folder of its strokes instead: strokes=<folder>, {FOLDER_HINT}; or strokes=<file>.svg, {SVG_HINT}"
         )
     return DataStrokes(idx[np.argsort(recs.stroke_index[idx], kind="stable")])
 
@@ -156,7 +199,7 @@ def folder_strokes(folder: str | Path, invert="auto") -> FolderStrokes:
 
     folder = Path(folder)
     if not folder.is_dir():
-        raise CharacterError(f"strokes: {folder} is not a folder ({FOLDER_HINT})")
+        raise CharacterError(f"strokes: {folder} is not a folder ({FOLDER_HINT}) nor an .svg file ({SVG_HINT})")
     files = sorted(p for p in folder.iterdir() if p.is_file() and not p.name.startswith("."))
     if not files:
         raise CharacterError(f"strokes: the folder {folder} is empty ({FOLDER_HINT})")
@@ -195,3 +238,65 @@ def folder_strokes(folder: str | Path, invert="auto") -> FolderStrokes:
             raise CharacterError(f"strokes: {p} holds no stroke after binarisation (empty image)")
         masks.append(ink)
     return FolderStrokes(folder, [p for _, _, p in numbered], [t for _, t, _ in numbered], np.stack(masks))
+
+
+def _stroke_type(path, file: Path) -> tuple[int | None, str]:
+    """(order number from the id or None, type letter) of one SVG path."""
+    given = path.attrib.get("data-type")
+    m = FOLDER_NAME.match(path.id or "")
+    order = int(m.group(1)) if m else None
+    name = given if given is not None else (m.group(2) if m else None)
+    if name is None:
+        raise CharacterError(f"strokes: {file.name}: {path.label} has no stroke type: give it data-type=\"k\" (a letter of "
+                             "cnchar's table, python -m calligraphy.data stats --classes all, or its Chinese name: data-type=\"横\") "
+                             "or an id named by order and type: id=\"01_k\"")
+    how = "data-type" if given is not None else "id"
+    try:
+        letters = resolve_classes([name])
+    except ValueError as e:
+        raise CharacterError(f"strokes: {file.name}: {path.label}, its {how}: {e}") from None
+    if len(letters) != 1:
+        raise CharacterError(f"strokes: {file.name}: {path.label}: one stroke type per path, not {name!r}")
+    return order, letters[0]
+
+
+def svg_strokes(file: str | Path) -> SvgStrokes:
+    """A user's SVG file of one character's strokes, one ``<path>`` per stroke (see the module's docstring)."""
+    from .svg import SVG_RESOLUTION, SvgError, rasterise_path, read_svg
+
+    file = Path(file)
+    if not file.is_file():
+        raise CharacterError(f"strokes: {file} " + ("is not a file" if file.exists() else "does not exist") + f" ({SVG_HINT})")
+    try:
+        paths = read_svg(file)
+    except SvgError as e:
+        raise CharacterError(f"strokes: {e}") from None
+    typed = [(*_stroke_type(p, file), p) for p in paths]
+    numbered = [t for t in typed if t[0] is not None]
+    if numbered and len(numbered) != len(typed):
+        bare = next(p for n, _, p in typed if n is None)
+        raise CharacterError(f"strokes: {file.name}: some paths carry an order number in their id ({numbered[0][2].label}) and "
+                             f"others do not ({bare.label}): number every path (id=\"01_k\", ...) or none (document order)")
+    if numbered:
+        orders = [n for n, _, _ in typed]
+        if len(set(orders)) != len(orders):
+            raise CharacterError(f"strokes: two paths of {file.name} have the same order number "
+                                 f"{sorted(n for n in orders if orders.count(n) > 1)[0]}")
+        typed.sort(key=lambda t: t[0])
+    masks = []
+    for _, _, p in typed:
+        mask = rasterise_path(p, SVG_RESOLUTION)
+        if not mask.any():
+            raise CharacterError(f"strokes: {file.name}: {p.label} covers no pixel of the {SVG_RESOLUTION} px character box "
+                                 "(an empty outline, or one outside the viewBox)")
+        masks.append(mask)
+    return SvgStrokes(file, [Path(f"{file}#{p.index}") for _, _, p in typed], [t for _, t, _ in typed], np.stack(masks),
+                      [p.polys for _, _, p in typed])
+
+
+def user_strokes(path: str | Path, invert="auto") -> FolderStrokes:
+    """A user's strokes of one character: an ``.svg`` file (``svg_strokes``; ``invert`` does not
+    apply to outlines) or a folder of stroke images (``folder_strokes``)."""
+    if Path(path).suffix.lower() == ".svg":
+        return svg_strokes(path)
+    return folder_strokes(path, invert)

@@ -1,7 +1,7 @@
 """Write whole characters: strokes in order, each by a stroke method, as one arm trajectory.
 
-``write_character(character=..., method=...)`` (or ``strokes=<folder>`` for a character the data
-lacks) gets each stroke's waypoints in the character box from a stroke method
+``write_character(character=..., method=...)`` (or ``strokes=<folder>`` or ``strokes=<file>.svg``
+for a character the data lacks) gets each stroke's waypoints in the character box from a stroke method
 (``calligraphy.stroke_methods``), has the simulated robot write them, joins them into one arm
 trajectory (``envs.trajectory.character_trajectory``: pen lifted between strokes) and saves, in one
 out folder:
@@ -31,7 +31,7 @@ from envs import RobotWriter, UnreachableWaypointError, WriterConfig
 from envs.trajectory import TimeLaw, Travel, character_trajectory
 
 from .animation import writing_gif
-from .character import CharacterError, character_strokes, folder_strokes
+from .character import CharacterError, character_strokes, user_strokes
 from .data import STROKE_TYPES
 from .stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
 from .write import (
@@ -83,8 +83,8 @@ def preview_png(reference: torch.Tensor, written: torch.Tensor, starts: np.ndarr
 def _source(character, strokes, invert):
     try:
         if (character is None) == (strokes is None):
-            raise WriteError("give one of character=<one character> or strokes=<folder of its stroke images>")
-        return character_strokes(character) if strokes is None else folder_strokes(strokes, invert)
+            raise WriteError("give one of character=<one character> or strokes=<folder of its stroke images, or an .svg file>")
+        return character_strokes(character) if strokes is None else user_strokes(strokes, invert)
     except CharacterError as e:
         raise WriteError(str(e)) from None
 
@@ -203,7 +203,7 @@ def write_text(text: str | None = None, *, strokes: str | Path | None = None, me
                profile: str = "minimum_jerk", lift_m: float = 0.02, travel_speed_m_s: float = 0.1,
                travel_profile: str = "minimum_jerk", resolution: int = 128, gif_fps: float = 20.0, device: str = "cpu",
                fallback: str = "oracle", invert="auto", seed: int = 0) -> list[dict]:
-    """Write each character of ``text`` (or the folder ``strokes``) into its own out folder.
+    """Write each character of ``text`` (or the folder or SVG file ``strokes``) into its own out folder.
 
     One character: ``out_dir`` (default ``./<character>_write/``); several: ``out_dir/<nn>_<character>/``
     (default ``./<text>_write/``).  Every character is composed before any is written, so an error
@@ -214,10 +214,11 @@ def write_text(text: str | None = None, *, strokes: str | Path | None = None, me
     if strokes is not None:
         if text is not None:
             raise WriteError("give one of character=/text= or strokes=<folder>, not both")
-        sources = [(_source(None, strokes, invert), Path(strokes).name)]
+        source = _source(None, strokes, invert)
+        sources = [(source, source.name)]
     else:
         if not isinstance(text, str) or not text.strip():
-            raise WriteError("give character=<one character>, text=<characters> or strokes=<folder of its stroke images>")
+            raise WriteError("give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>")
         chars = [c for c in text if not c.isspace()]
         sources = [(_source(c, None, invert), c) for c in chars]  # every character checked before the run loads
     ctx, run_info = _context(method, checkpoint, device, fallback)
@@ -242,7 +243,7 @@ def write_text(text: str | None = None, *, strokes: str | Path | None = None, me
 
 
 def write_character(character: str | None = None, **kwargs) -> dict:
-    """Write one character (from the data, or ``strokes=<folder>``); see ``write_text`` for the settings."""
+    """Write one character (from the data, or ``strokes=<folder>`` or ``<file>.svg``); see ``write_text`` for the settings."""
     if character is not None and (not isinstance(character, str) or len(character) != 1):
         raise WriteError(f"character must be one character, got {character!r} (several: text=...)")
     (result,) = write_text(character, **kwargs)

@@ -132,7 +132,7 @@ class FitMethod:
     """Waypoints fitted to each stroke's image by gradient descent through the differentiable writer
     (``calligraphy.fit``), in the crop frame (where the fitter works at the robot's resolution), mapped
     back to the character box with the press re-solved as for the policy.  Needs no run and no
-    medians: it writes a user's stroke folder as well as the built-in data."""
+    medians: it writes a user's stroke folder or SVG file as well as the built-in data."""
 
     name = "fit"
     needs_run = False

@@ -12,7 +12,7 @@ control_rate_hz: 100     # joints.csv: one row every 1 / rate seconds
 # -- whole characters (give one of character, text, strokes; then image is not used) --
 character: null          # one character of the built-in data, e.g. 永
 text: null               # several characters, one out folder each, e.g. 永字八法
-strokes: null            # a folder of one character's stroke images the data lacks: 01_k.png, 02_j.png, ...
+strokes: null            # a folder of one character's stroke images the data lacks: 01_k.png, 02_j.png, ...; or an .svg file, one <path> per stroke
                          # (order number, underscore, cnchar type letter; every image the same character box)
 method: policy           # the stroke method: policy (the run's actor, needs checkpoint) | fit (waypoints fitted to
                          # each stroke's image by gradient descent through the differentiable writer, calligraphy.fit;

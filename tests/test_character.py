@@ -1,5 +1,6 @@
 """Whole characters: strokes in order by a stroke method, the crop frame mapped back to the
-character box, a user's stroke folder, the outputs, the errors (nothing written), the evaluation."""
+character box, a user's stroke folder or SVG file, the outputs, the errors (nothing written), the
+evaluation."""
 
 import csv
 import json
@@ -14,11 +15,12 @@ import torch
 from hydra import compose, initialize_config_dir
 from PIL import Image
 
-from calligraphy.character import character_strokes, folder_strokes, to_char_box
+from calligraphy.character import SvgStrokes, character_strokes, folder_strokes, to_char_box, user_strokes
 from calligraphy.character_writer import CHARACTER_OUTPUTS
 from calligraphy.data import STROKE_TYPES, StrokeDataset, load_records
 from calligraphy.eval.characters import _evaluate, evaluate_characters, gallery_png, split_characters
 from calligraphy.stroke_methods import STROKE_METHODS, resolve_press
+from calligraphy.svg import flatten_path, parse_transform, read_svg
 from calligraphy.write import JOINTS, WAYPOINTS, WriteError, write_character, write_text
 from envs import RobotWriter, WriterConfig
 
@@ -40,6 +42,45 @@ def stroke_folder(tmp_path: Path, char: str, side: int = 256) -> Path:
     for k, (mask, letter) in enumerate(zip(strokes.reference(side).numpy(), strokes.types)):
         assert cv2.imwrite(str(folder / f"{k + 1:02d}_{letter}.png"), (255 * (1 - mask)).astype(np.uint8))
     return folder
+
+
+def relative(d: str) -> str:
+    """An absolute M L Q C Z outline (the data's form) in relative commands, commas between pairs and
+    the command letter left out where it repeats: the same outline as a font editor may write it."""
+    parts, cur, start, last = [], np.zeros(2), np.zeros(2), None
+    for cmd, args in __import__("re").findall(r"([MLQCZ])([^MLQCZ]*)", d):
+        pts = np.array(args.split(), float).reshape(-1, 2)
+        if cmd == "Z":
+            parts.append("z")
+            cur, last = start, None
+            continue
+        rel = pts - cur
+        letter = "" if cmd.lower() == last else cmd.lower()
+        parts.append(letter + " ".join(f"{x:g},{y:g}" for x, y in rel))
+        cur, last = pts[-1], cmd.lower()
+        if cmd == "M":
+            start, last = cur, None
+    return " ".join(parts)
+
+
+def char_svg(tmp_path: Path, char: str, typed_by: str = "id", shuffle: bool = False) -> Path:
+    """The data set's outlines of ``char`` as a user's SVG file, as hanzi-writer draws them (a 1024 box,
+    y up, top edge 900), here in a 512 px viewBox through a matrix; every second stroke in relative
+    commands.  ``typed_by``: ids <order>_<type>, or data-type with the Chinese names (document order)."""
+    strokes, recs = character_strokes(char), load_records()
+    paths = []
+    for k, (i, letter) in enumerate(zip(strokes.record_indices.tolist(), strokes.types)):
+        d = recs.path(i) if k % 2 == 0 else relative(recs.path(i))
+        typ = f'id="{k + 1:02d}_{letter}"' if typed_by == "id" else f'id="stroke-{k}" data-type="{STROKE_TYPES[letter].name}"'
+        paths.append(f'    <path {typ} d="{d}"/>')
+    if shuffle:
+        paths = paths[1::2] + paths[::2]
+    file = tmp_path / f"{char}.svg"
+    file.write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512">\n'
+        '  <g transform="matrix(0.5,0,0,0.5,0,0)"><g transform="scale(1, -1) translate(0 -900)">\n'
+        + "\n".join(paths) + "\n  </g></g>\n</svg>\n", encoding="utf-8")
+    return file
 
 
 def nothing_written(out: Path) -> bool:
@@ -177,6 +218,102 @@ def test_a_stroke_folder_has_no_oracle_and_methods_are_registered(tmp_path):
     assert {"oracle", "policy"} <= set(STROKE_METHODS)
     with pytest.raises(WriteError, match="unknown method 'nope'"):
         write_character("永", method="nope", out_dir=tmp_path / "n")
+
+
+# ---- a user's SVG file ----------------------------------------------------------------------------
+@pytest.mark.parametrize("typed_by, shuffle", [("id", True), ("data-type", False)])
+def test_an_svg_file_of_a_characters_outlines_gives_the_datas_strokes(tmp_path, typed_by, shuffle):
+    data = character_strokes("永")
+    user = user_strokes(char_svg(tmp_path, "永", typed_by, shuffle))
+    assert isinstance(user, SvgStrokes) and user.types == data.types and user.name == "永"
+    assert user.ink.shape == (5, 256, 256) and [f.name for f in user.files][:2] == (["永.svg#3", "永.svg#1"] if shuffle else ["永.svg#1", "永.svg#2"])
+    for resolution in (64, 128):
+        ours, theirs = user.reference(resolution), data.reference(resolution)
+        assert min(iou(a, b) for a, b in zip(ours, theirs)) > 0.95
+    assert min(iou(a, b) for a, b in zip(torch.from_numpy(user.ink), data.reference(256))) > 0.95
+    (ci, ct), (di, dt) = user.crop(32), data.crop(32)  # the crop frame, as the data set's
+    assert ct.shape == dt.shape and torch.allclose(ct, dt, atol=1e-9) and min(iou(a, b) for a, b in zip(ci, di)) > 0.95
+
+
+def test_svg_path_data_and_transforms_in_all_their_forms():
+    square = flatten_path("M 10 10 H 50 V 50 H 10 Z")
+    for d in ("m10,10h40v40h-40z", "M10 10L50 10 50 50 10 50z", "M 10,10 l 40,0 0,40 -40,0 Z", "M10-0 0 0 m10 10 40 0V50H10"):
+        got = flatten_path(d)
+        assert len(got) == 1 and np.allclose(got[0], square[0]), d
+    q = flatten_path("M0 0 Q 10 20 20 0 T 40 0 Z")[0]
+    assert np.allclose(q, flatten_path("M0 0 Q 10 20 20 0 Q 30 -20 40 0 Z")[0]) and len(q) == 1 + 2 * 16
+    c = flatten_path("m0 0 c 0 10 10 10 10 0 s 10 -10 10 0 z")[0]
+    assert np.allclose(c, flatten_path("M0 0 C 0 10 10 10 10 0 C 10 -10 20 -10 20 0 Z")[0])
+    two = flatten_path("M0 0 L1 0 1 1 Z M5 5 L6 5 6 6 z l 1 0 0 1")  # a subpath after z starts at its start
+    assert [p.tolist() for p in two] == [[[0, 0], [1, 0], [1, 1]], [[5, 5], [6, 5], [6, 6]], [[5, 5], [6, 5], [6, 6]]]
+    m = parse_transform("translate(10) scale(2,3), matrix(1 0 0 1 5 -5)")
+    assert np.allclose(m @ [1, 1, 1], [10 + 2 * 6, 3 * -4, 1])
+    assert np.allclose(parse_transform("scale(2)") @ [1, 1, 1], [2, 2, 1])
+
+
+def test_an_svg_box_that_is_not_square_is_centred_and_undrawn_paths_are_not_strokes(tmp_path):
+    file = tmp_path / "wide.svg"
+    file.write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" width="200" height="100">'
+        '<defs><path id="guide" d="M0 0 H 200 V 100 Z"/></defs>'
+        '<g fill="none"><path d="M0 50 H 200 V 60 H 0 Z"/></g>'
+        '<g transform="translate(100, 0)"><path id="1_h" fill="black" d="M -100 0 H 100 V 100 H -100 Z"/></g></svg>')
+    (path,) = read_svg(file)
+    assert path.index == 3 and path.label == "path 3 (id '1_h')"
+    assert np.allclose(path.polys[0].min(0), [0, 0.25]) and np.allclose(path.polys[0].max(0), [1, 0.75])
+    mask = user_strokes(file).ink[0]
+    rows = np.nonzero(mask.any(1))[0]
+    assert mask.all(1).sum() == 128 and (rows.min(), rows.max()) == (64, 191)
+
+
+def test_write_py_writes_a_character_and_prints_its_summary(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "argv", [str(ROOT / "write.py"), "character=永", "method=oracle", "resolution=64", "gif_fps=2",
+                                      f"out={tmp_path / 'yong'}"])
+    runpy.run_path(str(ROOT / "write.py"), run_name="__main__")
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["character"] == "永" and summary["written_by"] == {"oracle": 5}
+    assert sorted(p.name for p in (tmp_path / "yong").iterdir()) == sorted(CHARACTER_OUTPUTS)
+
+
+def test_an_svg_file_is_written_by_the_fitter(tmp_path, monkeypatch):
+    file = char_svg(tmp_path, "八")
+    monkeypatch.chdir(tmp_path)
+    result = write_character(strokes=file, method="fit", resolution=64, gif_fps=5)
+    out = tmp_path / "八_write"  # named by the file's stem
+    assert Path(result["out_dir"]) == Path("八_write") and sorted(p.name for p in out.iterdir()) == sorted(CHARACTER_OUTPUTS)
+    record = json.loads((out / WAYPOINTS).read_text())
+    assert record["source"] == str(file.resolve()) and [s["type"]["letter"] for s in record["strokes"]] == character_strokes("八").types
+    assert result["written_by"] == {"fit": 2} and result["iou"] > 0.8
+
+
+SVG = '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">{}</svg>'
+LINE = 'd="M 10 40 H 90 V 50 H 10 Z"'
+
+
+@pytest.mark.parametrize("kind, text, message", [
+    ("no_type", SVG.format(f'<path data-type="h" {LINE}/><path id="second" {LINE}/>'),
+     r"path 2 \(id 'second'\) has no stroke type: give it data-type=\"k\""),
+    ("unknown_type", SVG.format(f'<path data-type="zz" {LINE}/>'), r"path 1 \(no id\), its data-type: unknown stroke class 'zz'"),
+    ("arc", SVG.format(f'<path id="1_h" {LINE}/><path id="2_d" d="M 10 10 A 5 5 0 0 1 20 20 Z"/>'),
+     r"path 2 \(id '2_d'\): it uses an arc \(A or a\)"),
+    ("empty", "", "is empty"),
+    ("no_paths", SVG.format('<rect width="10" height="10"/>'), "holds no <path> to write"),
+    ("bad_xml", '<svg viewBox="0 0 100 100"><path d="M 0 0 L 1 1 Z"></svg>', "is not valid XML"),
+    ("missing", None, "does not exist"),
+    ("outside", SVG.format('<path id="1_h" d="M 200 200 H 300 V 300 Z"/>'), r"path 1 \(id '1_h'\) covers no pixel"),
+    ("same_order", SVG.format(f'<path id="1_h" {LINE}/><path id="1_s" {LINE}/>'), "same order number 1"),
+    ("some_numbered", SVG.format(f'<path id="1_h" {LINE}/><path data-type="s" {LINE}/>'), "number every path"),
+    ("no_box", f'<svg xmlns="http://www.w3.org/2000/svg" width="10cm" height="10cm"><path data-type="h" {LINE}/></svg>', "has no viewBox"),
+    ("bad_path", SVG.format('<path data-type="h" d="M 10 10 L 20 Z"/>'), r"path 1 \(no id\): L needs 2 numbers"),
+])
+def test_bad_svg_files_are_errors_naming_the_problem_and_write_nothing(tmp_path, kind, text, message):
+    file = tmp_path / "char.svg"
+    if text is not None:
+        file.write_text(text)
+    out = tmp_path / "out"
+    with pytest.raises(WriteError, match=message):
+        write_character(strokes=file, method="fit", out_dir=out)
+    assert nothing_written(out)
 
 
 # ---- the evaluation and the all-types data --------------------------------------------------------
