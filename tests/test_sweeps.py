@@ -91,14 +91,21 @@ def test_sweep_expands_to_its_jobs(sweep):
 
 
 def test_every_learner_runs_with_every_reward(tmp_path):
-    """The learner settings (conf/learner/) compose with each reward and train at the smoke budget."""
-    multirun("-m", "+experiment=smoke,ablation_cosine_ddpg,conditional_reward", "learner=stable,stable_adversarial", "budget=smoke", f"hydra.sweep.dir={tmp_path}")
-    folders = run_folders(tmp_path)
-    assert len(folders) == 6
-    for d in folders.values():
-        cfg = yaml.safe_load((d / "config.yaml").read_text())
-        assert cfg["model"]["critic_arch"] == "conv" and cfg["algorithm"]["replay_buffer"]["enabled"]
-        assert cfg["algorithm"]["actor_critic"]["invert_gradients"] == (cfg["recipe"] == "stable_adversarial")
+    """The learner settings (conf/learner/) compose with each reward, and each reward and each learner
+    trains at the smoke budget (three runs cover them: a run costs seconds, a composition nothing)."""
+    rewards, learners = ("smoke", "ablation_cosine_ddpg", "conditional_reward"), ("stable", "stable_adversarial")
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        for experiment in rewards:
+            for learner in learners:
+                cfg = compose("config", overrides=[f"+experiment={experiment}", f"learner={learner}", "budget=smoke"])
+                assert cfg.model.critic_arch == "conv" and cfg.algorithm.replay_buffer.enabled
+                assert cfg.algorithm.actor_critic.invert_gradients == (learner == "stable_adversarial")
+    # three runs in two processes: every reward trains once, every learner at least once
+    multirun("-m", "+experiment=smoke,conditional_reward", "learner=stable_adversarial", "budget=smoke", f"hydra.sweep.dir={tmp_path / 'a'}")
+    multirun("-m", "+experiment=ablation_cosine_ddpg", "learner=stable", "budget=smoke", f"hydra.sweep.dir={tmp_path / 'b'}")
+    folders = [*run_folders(tmp_path / "a").values(), *run_folders(tmp_path / "b").values()]
+    got = {(c["experiment"], c["recipe"]) for c in (yaml.safe_load((d / "config.yaml").read_text()) for d in folders)}
+    assert got == {("smoke", "stable_adversarial"), ("conditional_reward", "stable_adversarial"), ("ablation_cosine_ddpg", "stable")}
 
 
 def test_one_gpu_launcher_runs_the_smoke_sweep(tmp_path):
