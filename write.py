@@ -27,9 +27,6 @@ import sys
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from calligraphy.stroke_methods import STROKE_METHODS
-from calligraphy.write import WriteError, write_stroke, write_text
-
 CHARACTER_MODE = ("character", "text", "strokes")
 UNQUOTED_TEXT = re.compile(r"^([\w.]+)=([^'\"].*)$")
 
@@ -49,6 +46,9 @@ def _value(cfg, key):
 
 
 def write_characters(cfg: DictConfig) -> list[dict] | dict:
+    from calligraphy.stroke_methods import STROKE_METHODS
+    from calligraphy.write import WriteError, write_text
+
     given = [k for k in CHARACTER_MODE if cfg[k] is not None]
     if len(given) > 1:
         raise WriteError(f"give one of {', '.join(f'{k}=...' for k in CHARACTER_MODE)}, not {' and '.join(given)}")
@@ -69,16 +69,20 @@ def write_characters(cfg: DictConfig) -> list[dict] | dict:
 
 @hydra.main(config_path="conf", config_name="write", version_base="1.3")
 def main(cfg: DictConfig):
+    characters = any(cfg[k] is not None for k in CHARACTER_MODE)
+    if not characters:  # a missing argument is named at once, before torch is imported
+        needs = ("checkpoint", "image") if cfg.method == "policy" else ("image",)
+        missing = [k for k in needs if OmegaConf.is_missing(cfg, k)]
+        if missing:
+            print(f"error: give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
+                  "or method=fit image=<png>), or character=<character> (see conf/write.yaml)", file=sys.stderr)
+            sys.exit(1)
+    from calligraphy.write import WriteError, write_stroke
+
     try:
-        if any(cfg[k] is not None for k in CHARACTER_MODE):
+        if characters:
             result = write_characters(cfg)
         else:
-            needs = ("checkpoint", "image") if cfg.method == "policy" else ("image",)
-            missing = [k for k in needs if OmegaConf.is_missing(cfg, k)]
-            if missing:
-                print(f"error: give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
-                      "or method=fit image=<png>), or character=<character> (see conf/write.yaml)", file=sys.stderr)
-                sys.exit(1)
             result = write_stroke(
                 None if OmegaConf.is_missing(cfg, "checkpoint") else cfg.checkpoint, cfg.image, stroke=cfg.stroke,
                 out_dir=cfg.out, control_rate_hz=cfg.control_rate_hz, speed_m_s=cfg.speed_m_s, duration_s=cfg.duration_s,

@@ -100,12 +100,18 @@ def test_every_learner_runs_with_every_reward(tmp_path):
                 cfg = compose("config", overrides=[f"+experiment={experiment}", f"learner={learner}", "budget=smoke"])
                 assert cfg.model.critic_arch == "conv" and cfg.algorithm.replay_buffer.enabled
                 assert cfg.algorithm.actor_critic.invert_gradients == (learner == "stable_adversarial")
-    # three runs in two processes: every reward trains once, every learner at least once
-    multirun("-m", "+experiment=smoke,conditional_reward", "learner=stable_adversarial", "budget=smoke", f"hydra.sweep.dir={tmp_path / 'a'}")
-    multirun("-m", "+experiment=ablation_cosine_ddpg", "learner=stable", "budget=smoke", f"hydra.sweep.dir={tmp_path / 'b'}")
-    folders = [*run_folders(tmp_path / "a").values(), *run_folders(tmp_path / "b").values()]
-    got = {(c["experiment"], c["recipe"]) for c in (yaml.safe_load((d / "config.yaml").read_text()) for d in folders)}
-    assert got == {("smoke", "stable_adversarial"), ("conditional_reward", "stable_adversarial"), ("ablation_cosine_ddpg", "stable")}
+    # three runs, in this process (the launchers are the other tests' business): every reward trains
+    # once, every learner at least once
+    from calligraphy.run import train
+
+    for n, (experiment, learner) in enumerate([("smoke", "stable_adversarial"), ("conditional_reward", "stable_adversarial"), ("ablation_cosine_ddpg", "stable")]):
+        overrides = [f"+experiment={experiment}", f"learner={learner}", "budget=smoke", *FAST]
+        with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+            cfg = compose("config", overrides=overrides)
+        summary = train(cfg, tmp_path / str(n), overrides=overrides)
+        assert summary["ac_iterations"] > 0
+        saved = yaml.safe_load((tmp_path / str(n) / "config.yaml").read_text())
+        assert (saved["experiment"], saved["recipe"]) == (experiment, learner)
 
 
 def test_one_gpu_launcher_runs_the_smoke_sweep(tmp_path):
