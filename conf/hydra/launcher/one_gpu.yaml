@@ -2,7 +2,7 @@
 # context, time-share the card; a run's Python and kernel launches overlap the others' GPU work.
 #   python train.py +sweep=fidelity hydra/launcher=one_gpu [hydra.launcher.n_jobs=5]
 # Each run caps its CUDA memory at 0.95 / n_jobs of the card (run.gpu_memory_fraction: auto).
-# n_jobs: 5 was the fastest measured on one H100 for the paper's protocol (BENCHMARKS.md, "A sweep on one GPU").
+# n_jobs: 5, the five methods of +sweep=fidelity side by side; a reading, not yet tuned by a measurement on a GPU.
 defaults:
   - joblib
 
