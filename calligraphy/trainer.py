@@ -503,7 +503,7 @@ class Trainer:
 
     # ---- checkpoints ---------------------------------------------------------------------------
     def state_dict(self) -> dict:
-        rng = {"data": self.rng.get_state(), "torch": torch.get_rng_state(), "env": self.env._rng.get_state()}
+        rng = {"data": self.rng.get_state(), "torch": torch.get_rng_state(), "env": self.env.rng_state()}
         if self.device.type == "cuda":
             rng["cuda"] = torch.cuda.get_rng_state(self.device)
         return {
@@ -548,7 +548,7 @@ class Trainer:
             self.replay.load_state_dict(state["replay"])
         self.rng.set_state(state["rng"]["data"])
         torch.set_rng_state(state["rng"]["torch"])
-        self.env._rng.set_state(state["rng"]["env"])
+        self.env.set_rng_state(state["rng"]["env"])
         if "cuda" in state["rng"] and self.device.type == "cuda":
             torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
         self.saved_at = self.where()

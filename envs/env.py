@@ -126,6 +126,25 @@ class CalligraphyEnv(EnvBase):
         self._noise_rng = torch.Generator(device=self.device).manual_seed(seed + 1)
         return seed
 
+    def rng_state(self) -> dict:
+        """Every random state the env draws from: state sampling, the servo noise, the camera's sensor
+        noise.  A checkpoint holds it, so a resumed run draws what the uninterrupted one would have."""
+        camera = self.writer.camera
+        return {
+            "states": self._rng.get_state(),
+            "servo": self._noise_rng.get_state(),
+            "camera": None if camera is None else camera.rng.bit_generator.state,
+        }
+
+    def set_rng_state(self, state) -> None:
+        if isinstance(state, torch.Tensor):  # a checkpoint from before the servo and camera states were kept
+            self._rng.set_state(state)
+            return
+        self._rng.set_state(state["states"])
+        self._noise_rng.set_state(state["servo"])
+        if state["camera"] is not None and self.writer.camera is not None:
+            self.writer.camera.rng.bit_generator.state = state["camera"]
+
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         b = self.batch_size[0]
         if tensordict is not None and "observation" in tensordict.keys():

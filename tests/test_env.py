@@ -51,6 +51,34 @@ def test_same_seed_same_images(device):
     assert not torch.equal(a["observation"], c["observation"])
 
 
+@pytest.mark.parametrize("path", ["fast", "camera"])
+def test_rng_state_restores_every_draw(device, path):
+    """What a checkpoint keeps of the env (``rng_state``): restored, the next steps draw the same states,
+    servo noise and camera noise, so a resumed run writes what the uninterrupted one would have."""
+    from envs.camera import CameraConfig
+
+    writer = WriterConfig(path=path, servo=ServoModel(noise_deg=1.0), camera=CameraConfig(board_resolution=64))
+    env = CalligraphyEnv(batch_size=3, device=device, source=small_source(), writer=writer, seed=1)
+    action = torch.full((3, 18), 0.5, device=device)
+    action[:, 0::3] = torch.linspace(0.2, 0.8, 6, device=device)
+
+    def steps():
+        out = []
+        for _ in range(2):
+            td = env.reset()
+            td["action"] = action
+            out.append(env.step(td)["next"]["written"].clone())
+        return out
+
+    env.step(env.reset().set("action", action))  # move every generator off its seed first
+    saved = env.rng_state()
+    first = steps()
+    env.set_rng_state(saved)
+    again = steps()
+    assert all(torch.equal(a, b) for a, b in zip(first, again))
+    assert not torch.equal(first[0], first[1]) or path == "fast"  # the camera's noise moves between draws
+
+
 def test_given_states_are_used(device):
     src = small_source()
     env = CalligraphyEnv(batch_size=3, device=device, source=src)
