@@ -347,6 +347,19 @@ def test_a_runs_character_scores_come_with_the_oracle_ceiling_and_a_gallery(tiny
     assert np.array_equal(oracle_panel < 128, scores["oracle"][64]["written"][0].numpy() >= 0.5)
 
 
+def test_the_fitter_as_a_ceiling_beside_the_policy_and_in_the_gallery(tiny_run):
+    """--ceilings oracle,fit: the report's gallery, reference | oracle | fit | policy, per character."""
+    out, scores = _evaluate("policy", tiny_run, "test", 1, (64,), "cpu", "oracle", 1024, ("oracle", "fit"))
+    assert set(out["ceilings"]) == {"oracle", "fit"} and set(scores) == {"policy", "oracle", "fit"}
+    assert out["ceilings"]["fit"]["iou_64"] > out["ceilings"]["oracle"]["iou_64"]
+    gallery = cv2.imdecode(np.frombuffer(gallery_png(scores, 64), np.uint8), cv2.IMREAD_GRAYSCALE)
+    assert gallery.shape[1] == 2 * (4 * (64 + 2) + 2)  # reference | oracle | fit | policy, x2
+    fit_panel = gallery[4:132:2, 268:396:2]
+    assert np.array_equal(fit_panel < 128, scores["fit"][64]["written"][0].numpy() >= 0.5)
+    with pytest.raises(ValueError, match="needs no run"):
+        _evaluate("oracle", None, "test", 1, (64,), "cpu", "oracle", 1024, ("policy",))
+
+
 def test_fit_method_writes_a_character_without_a_run(tmp_path):
     """method=fit: each stroke fitted in the crop frame, mapped back to its place in the box."""
     from calligraphy.character_writer import write_character

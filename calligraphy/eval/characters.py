@@ -81,9 +81,12 @@ def _overall(scores: dict) -> dict:
     return {f"{k}_{r}": round(float(v[k].mean()), 4) for r, v in scores.items() for k in ("iou", "stroke_iou")}
 
 
-def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch):
-    if method not in STROKE_METHODS:
-        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(STROKE_METHODS)}")
+def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, ceilings=("oracle",)):
+    for m in (method, *ceilings):
+        if m not in STROKE_METHODS:
+            raise ValueError(f"unknown method {m!r}; expected one of {', '.join(STROKE_METHODS)}")
+        if m != method and STROKE_METHODS[m].needs_run:
+            raise ValueError(f"a ceiling is a method that needs no run ({', '.join(k for k, v in STROKE_METHODS.items() if not v.needs_run)}), not {m!r}")
     test_fraction, seed, run_info, trainer = 0.2, 0, None, None
     writer = WriterConfig()
     if run_dir is not None:
@@ -107,8 +110,9 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch):
     ctx = MethodContext(writer, trainer, fallback, device=str(trainer.device) if trainer is not None else device)
     plan = make_stroke_method(method, ctx).plan(strokes)
     scores = {method: _score(plan, writer, strokes, counts, resolutions, batch)}
-    if method != "oracle":  # the ceiling of the same robot on the same characters
-        scores["oracle"] = _score(make_stroke_method("oracle", ctx).plan(strokes), writer, strokes, counts, resolutions, batch)
+    for m in ceilings:  # what the same robot reaches on the same characters without a policy
+        if m != method:
+            scores[m] = _score(make_stroke_method(m, ctx).plan(strokes), writer, strokes, counts, resolutions, batch)
     main = scores[method]
     types = np.array(strokes.types)
     by = np.array([str(m) for m in plan.by])
@@ -146,9 +150,16 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch):
 
 
 def evaluate_characters(method: str = "oracle", run_dir=None, split: str = "test", n: int | None = 200,
-                        resolutions=RESOLUTIONS, device: str = "cpu", fallback: str = "oracle", batch: int = 1024) -> dict:
-    """The character scores of ``method`` (with a run's policy, the oracle's as a ceiling beside them)."""
-    return _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch)[0]
+                        resolutions=RESOLUTIONS, device: str = "cpu", fallback: str = "oracle", batch: int = 1024,
+                        ceilings=("oracle",)) -> dict:
+    """The character scores of ``method``, with those of the ``ceilings`` methods (no run: oracle, fit)
+    on the same characters beside them."""
+    return _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, tuple(ceilings))[0]
+
+
+def _column(item) -> int:
+    """Gallery order: the oracle, the fitter, then the method evaluated (e.g. the policy)."""
+    return {"oracle": 0, "fit": 1}.get(item[0], 2)
 
 
 def gallery_png(scores: dict, resolution: int, rows: int = 12) -> bytes:
@@ -157,7 +168,7 @@ def gallery_png(scores: dict, resolution: int, rows: int = 12) -> bytes:
 
     from ..show import grid_image
 
-    scores = dict(sorted(scores.items(), key=lambda kv: kv[0] != "oracle"))
+    scores = dict(sorted(scores.items(), key=_column))
     first = next(iter(scores.values()))[resolution]
     k = min(rows, len(first["reference"]))
     grid = [torch.stack([first["reference"][i]] + [s[resolution]["written"][i] for s in scores.values()])[:, None] for i in range(k)]
@@ -178,6 +189,7 @@ def main(argv=None) -> None:
     p.add_argument("--device", default="cpu")
     p.add_argument("--gallery", default=None, help="write a PNG: per character reference | each method's writing (64x64)")
     p.add_argument("--gallery-rows", type=int, default=12, help="characters in the gallery")
+    p.add_argument("--ceilings", default="oracle", help="comma list of methods that need no run (oracle, fit) scored beside it")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     method = a.method or ("policy" if a.run_dir else "oracle")
@@ -190,9 +202,10 @@ def main(argv=None) -> None:
     from ..write import WriteError
 
     try:
-        out, scores = _evaluate(method, a.run_dir, a.split, a.n or None, RESOLUTIONS, a.device, a.fallback, 1024)
+        ceilings = tuple(c for c in a.ceilings.split(",") if c)
+        out, scores = _evaluate(method, a.run_dir, a.split, a.n or None, RESOLUTIONS, a.device, a.fallback, 1024, ceilings)
         if a.gallery:
-            columns = " | ".join(["reference", *sorted(scores, key=lambda m: m != "oracle")])
+            columns = " | ".join(["reference", *(m for m, _ in sorted(scores.items(), key=_column))])
             Path(a.gallery).write_bytes(gallery_png(scores, RESOLUTIONS[0], a.gallery_rows))
             out["gallery"] = {"file": str(a.gallery), "columns": columns, "rows": min(a.gallery_rows, out["n"])}
     except (ValueError, OSError, WriteError) as e:
