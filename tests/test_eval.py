@@ -283,7 +283,9 @@ def test_add_inception_keeps_the_other_numbers(tmp_path, monkeypatch):
     gen = torch.Generator().manual_seed(0)
     labels = torch.tensor([0] * 4 + [1] * 4)
     torch.save({"end": {"images": (torch.rand(8, 1, 32, 32, generator=gen) > 0.8).to(torch.uint8), "labels": labels}}, run / "written.pt")
-    out = add_inception(run)
+    with pytest.raises(ValueError, match=r"holds \['end'\], not \['start'\]"):
+        add_inception(run, parts=("start",))
+    out = add_inception(run, parts=("end",))
     again = json.loads((run / "eval.json").read_text())
     assert again == out
     assert again["end"]["j"]["fid_stroke"] == 1.5 and again["end"]["all"]["fid_stroke"] == 2.5 and again["fidelity_iou"] == 0.3

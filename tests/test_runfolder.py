@@ -339,7 +339,8 @@ def test_two_train_py_into_one_folder_sigterm_and_a_refused_start(tmp_path):
 
 
 # ---- the chaos test: SIGKILL at random points, resumed each time --------------------------------------
-CHAOS = ["algorithm.stop.min_iterations=1000", "run.checkpoint_every=20", "eval.samples_per_class=10"]
+# servo noise on: the env's noise generator must come back with the checkpoint for the runs to agree
+CHAOS = ["algorithm.stop.min_iterations=1000", "run.checkpoint_every=20", "eval.samples_per_class=10", "robot.servo.noise_deg=0.5"]
 
 
 def _attempt(run_dir: str, resume: bool, phase: str, at: int) -> None:

@@ -50,6 +50,7 @@ def main(argv=None) -> int:
     p.add_argument("run_dir")
     p.add_argument("--inception", action="store_true", help="add the TF-FID Inception-v3 FID (slow on a CPU)")
     p.add_argument("--add-inception", action="store_true", help="only add the Inception FID/KID to eval.json, from written.pt")
+    p.add_argument("--parts", default=None, help="with --add-inception: comma list of written.pt's actors to score (end, start; default all)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--samples-per-class", type=_positive_int, default=None)
     p.add_argument("--folder", default=None, help="only the fidelity of the run's actor on a folder of class sub-folders of stroke images")
@@ -61,7 +62,7 @@ def main(argv=None) -> int:
             print(json.dumps(out, ensure_ascii=False) if a.json else "\n".join(f"{k} IoU {v['iou']:.3f} (n={v['n']})" for k, v in out["fidelity"].items()))
             return 0
         if a.add_inception:
-            out = add_inception(a.run_dir, device=a.device)
+            out = add_inception(a.run_dir, device=a.device, parts=tuple(a.parts.split(",")) if a.parts else None)
         else:
             out = evaluate_run(a.run_dir, inception=a.inception, device=a.device, per_class=a.samples_per_class)
     except RunFolderError as e:

@@ -22,6 +22,8 @@ from calligraphy.oracle import oracle_actions
 from envs import RobotWriter, WriterConfig
 from envs.env import iou
 
+EVAL_NOISE_SEED = 0  # the servo noise of every fidelity row's writes (noise_generator)
+
 __all__ = ["fidelity", "fidelity_from_actions", "folder_fidelity", "oracle_fidelity"]
 
 Policy = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
@@ -41,6 +43,13 @@ def _summary(scores: dict[str, torch.Tensor], mask: torch.Tensor) -> dict:
     return row
 
 
+def noise_generator(device) -> torch.Generator:
+    """The servo noise of an evaluation's writes (when the robot has any): from a fixed seed, so a
+    fidelity row depends on the actions alone, not on what drew from torch's generator before it (a
+    fit computed just now or read from the cache, a resumed run or an uninterrupted one)."""
+    return torch.Generator(device=device).manual_seed(EVAL_NOISE_SEED)
+
+
 def fidelity_from_actions(
     actions: torch.Tensor, dataset, writer_config: WriterConfig, device: str = "cpu", batch: int = 1024
 ) -> dict:
@@ -52,8 +61,9 @@ def fidelity_from_actions(
     robot = RobotWriter(writer_config)
     images = dataset.images
     ious = []
+    noise = noise_generator(device)
     for i in range(0, len(dataset), batch):
-        written = robot.write(actions[i : i + batch].to(device)).image
+        written = robot.write(actions[i : i + batch].to(device), generator=noise).image
         ious.append(iou(images[i : i + batch].to(device), written)[:, 0].cpu())
     oracle = oracle_actions(dataset, writer_config)
     dist, dist_rev = _waypoint_distances(actions, oracle, n)
@@ -98,10 +108,11 @@ def folder_fidelity(policy: Policy, images: torch.Tensor, letters: list[str], ru
     labels = torch.tensor([run_classes.index(c) for c in letters])
     robot = RobotWriter(writer_config)
     scores = []
+    noise = noise_generator(device)
     for i in range(0, len(images), batch):
         x, y = images[i : i + batch].to(device), labels[i : i + batch].to(device)
         actions = torch.as_tensor(policy(x, y)).detach().float()
-        scores.append(iou(x, robot.write(actions).image)[:, 0].cpu())
+        scores.append(iou(x, robot.write(actions, generator=noise).image)[:, 0].cpu())
     scores = torch.cat(scores).double()
     out = {}
     for c in dict.fromkeys(letters):

@@ -90,19 +90,24 @@ def rescore_written(run_dir: str | Path, inception: bool = True, device: str = "
     return out
 
 
-def add_inception(run_dir: str | Path, device: str = "cpu") -> dict:
+def add_inception(run_dir: str | Path, device: str = "cpu", parts: tuple[str, ...] | None = None) -> dict:
     """Add the Inception-v3 FID/KID to ``eval.json`` from ``written.pt``, leaving every other number
     as it was: a run evaluated on a CPU (where Inception is slow) gets its Inception column on a GPU,
-    or the reverse, without its stroke-feature numbers moving by a float's rounding."""
+    or the reverse, without its stroke-feature numbers moving by a float's rounding.  ``parts``: only
+    these of written.pt's actors (e.g. ``("end",)``, the trained one: half the Inception passes)."""
     from .inception import InceptionFeatures
 
     run_dir = Path(run_dir)
     out, written, train_ds = _evaluated_run(run_dir)
+    unknown = sorted(set(parts or ()) - set(written))
+    if unknown:
+        raise ValueError(f"--parts: {run_dir / WRITTEN} holds {sorted(written)}, not {unknown}")
     extractors = {"inception": InceptionFeatures().to(device)}
-    parts = {"floor": cached_floor(train_ds, extractors, cache_dir())}
+    rows_of = {"floor": cached_floor(train_ds, extractors, cache_dir())}
     for name, w in written.items():
-        parts[name] = evaluate_images(train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir())
-    for part, rows in parts.items():
+        if parts is None or name in parts:
+            rows_of[name] = evaluate_images(train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir())
+    for part, rows in rows_of.items():
         for cls, values in rows.items():
             out.setdefault(part, {}).setdefault(cls, {}).update({k: v for k, v in values.items() if "inception" in k})
     out["extractors"] = sorted(set(out.get("extractors", [])) | {"inception"})
