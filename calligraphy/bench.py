@@ -61,10 +61,10 @@ def time_backward(writer: RobotWriter, actions: torch.Tensor, min_seconds: float
             return repeats * actions.shape[0] / elapsed
 
 
-def _median_ms(fn, device, repeats: int) -> float:
-    import statistics
-
-    fn()
+def _times_ms(fn, device, repeats: int, warmup: int = 1) -> list[float]:
+    """Sorted wall times in ms of ``repeats`` synchronised calls of ``fn``, after ``warmup`` untimed ones."""
+    for _ in range(warmup):
+        fn()
     _sync(device)
     times = []
     for _ in range(repeats):
@@ -72,14 +72,20 @@ def _median_ms(fn, device, repeats: int) -> float:
         fn()
         _sync(device)
         times.append(1000 * (time.perf_counter() - start))
-    return round(statistics.median(times), 3)
+    return sorted(times)
+
+
+def _median_ms(fn, device, repeats: int) -> float:
+    import statistics
+
+    return round(statistics.median(_times_ms(fn, device, repeats)), 3)
 
 
 def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -> dict:
     """Median milliseconds of each stage of a fast-path write, each run alone and synchronised: the tip
     path (spline, IK, Warp FK), the brush's inputs, its three kernels, and the binarisation."""
     from envs import warp_bridge
-    from envs.brush import _tile_ranges, _vec4i, stroke_inputs
+    from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
 
     device, c = actions.device, writer.config
@@ -88,22 +94,19 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     path, bbox = stroke_inputs(tip, brush)
     b, s = path.shape[:2]
     k = brush_kernels(warp_bridge.scalar_type(path.dtype))
-    wrap = warp_bridge.as_warp
     edge = float(brush.edge_px / size)
     caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=device, dtype=path.dtype)
     ink = torch.empty((b, size, size), device=device, dtype=path.dtype)
     no_arg = torch.empty((0, 0, 0), device=device, dtype=torch.int32)
 
     def capsules():
-        inputs = [wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps, k.capsule)]
-        warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=inputs, device=device)
+        warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=device)
 
     capsules()
     ranges, tile = _tile_ranges(k, caps, s, brush.tile_px, size)
 
     def brush_ink():
-        inputs = [wrap(caps, k.capsule), wrap(ranges, _vec4i()), *tile, wrap(bbox), edge, wrap(ink), wrap(no_arg)]
-        warp_bridge.launch(k.brush_ink, dim=(b, size, size), inputs=inputs, device=device)
+        warp_bridge.launch(k.brush_ink, dim=(b, size, size), inputs=ink_inputs(k, caps, ranges, tile, bbox, edge, ink, no_arg), device=device)
 
     return {
         "tip_path": _median_ms(lambda: writer.tip_path(actions, None, False), device, repeats),
@@ -223,16 +226,7 @@ def bench_iterations(args) -> None:
         if phase == "actor_critic":
             trainer.phase = "actor_critic"
             trainer.cfg.algorithm.actor_critic.discriminator_every = 0  # time the per-iteration work alone
-        for _ in range(args.warmup):
-            fn()
-        _sync(device)
-        times = []
-        for _ in range(args.iterations):
-            start = time.perf_counter()
-            fn()
-            _sync(device)
-            times.append(1000 * (time.perf_counter() - start))
-        times.sort()
+        times = _times_ms(fn, device, args.iterations, warmup=args.warmup)
         row = {
             "bench": "iteration",
             "phase": phase,

@@ -191,6 +191,24 @@ def character_strokes(char: str) -> DataStrokes:
     return DataStrokes(idx[np.argsort(recs.stroke_index[idx], kind="stable")])
 
 
+def _stroke_letter(name: str, where: str, per: str) -> str:
+    """The one cnchar letter that a stroke's given type (a letter or a Chinese name) names; ``where``
+    says which file or path gave it, ``per`` what holds one stroke ("file", "path")."""
+    try:
+        letters = resolve_classes([name])
+    except ValueError as e:
+        raise CharacterError(f"strokes: {where}: {e}") from None
+    if len(letters) != 1:
+        raise CharacterError(f"strokes: {where}: one stroke type per {per}, not {name!r}")
+    return letters[0]
+
+
+def _repeated(orders: list[int]) -> int | None:
+    """The smallest order number given to two strokes, or None."""
+    twice = sorted(n for n in orders if orders.count(n) > 1)
+    return twice[0] if twice else None
+
+
 def folder_strokes(folder: str | Path, invert="auto") -> FolderStrokes:
     """A user's folder of one character's strokes (see the module's docstring); every file is checked."""
     from envs.preprocess import binarize
@@ -208,17 +226,10 @@ def folder_strokes(folder: str | Path, invert="auto") -> FolderStrokes:
         m = FOLDER_NAME.match(p.stem)
         if p.suffix.lower() not in IMAGE_SUFFIXES or not m:
             raise CharacterError(f"strokes: {p.name} in {folder} is not named <order>_<type>.<image suffix> ({FOLDER_HINT})")
-        try:
-            letters = resolve_classes([m.group(2)])
-        except ValueError as e:
-            raise CharacterError(f"strokes: {p.name}: {e}") from None
-        if len(letters) != 1:
-            raise CharacterError(f"strokes: {p.name}: one stroke type per file, not {m.group(2)!r}")
-        (letter,) = letters
-        numbered.append((int(m.group(1)), letter, p))
-    orders = [n for n, _, _ in numbered]
-    if len(set(orders)) != len(orders):
-        raise CharacterError(f"strokes: two files of {folder} have the same order number {sorted(n for n in orders if orders.count(n) > 1)[0]}")
+        numbered.append((int(m.group(1)), _stroke_letter(m.group(2), p.name, "file"), p))
+    twice = _repeated([n for n, _, _ in numbered])
+    if twice is not None:
+        raise CharacterError(f"strokes: two files of {folder} have the same order number {twice}")
     numbered.sort()
     masks, shape = [], None
     for _, _, p in numbered:
@@ -251,13 +262,7 @@ def _stroke_type(path, file: Path) -> tuple[int | None, str]:
                              "cnchar's table, python -m calligraphy.data stats --classes all, or its Chinese name: data-type=\"横\") "
                              "or an id named by order and type: id=\"01_k\"")
     how = "data-type" if given is not None else "id"
-    try:
-        letters = resolve_classes([name])
-    except ValueError as e:
-        raise CharacterError(f"strokes: {file.name}: {path.label}, its {how}: {e}") from None
-    if len(letters) != 1:
-        raise CharacterError(f"strokes: {file.name}: {path.label}: one stroke type per path, not {name!r}")
-    return order, letters[0]
+    return order, _stroke_letter(name, f"{file.name}: {path.label}, its {how}", "path")
 
 
 def svg_strokes(file: str | Path) -> SvgStrokes:
@@ -278,10 +283,9 @@ def svg_strokes(file: str | Path) -> SvgStrokes:
         raise CharacterError(f"strokes: {file.name}: some paths carry an order number in their id ({numbered[0][2].label}) and "
                              f"others do not ({bare.label}): number every path (id=\"01_k\", ...) or none (document order)")
     if numbered:
-        orders = [n for n, _, _ in typed]
-        if len(set(orders)) != len(orders):
-            raise CharacterError(f"strokes: two paths of {file.name} have the same order number "
-                                 f"{sorted(n for n in orders if orders.count(n) > 1)[0]}")
+        twice = _repeated([n for n, _, _ in typed])
+        if twice is not None:
+            raise CharacterError(f"strokes: two paths of {file.name} have the same order number {twice}")
         typed.sort(key=lambda t: t[0])
     masks = []
     for _, _, p in typed:

@@ -111,6 +111,19 @@ def _tile_ranges(k, caps: torch.Tensor, samples: int, tile_px: tuple, size: int)
     return ranges, (tw, th)
 
 
+def capsule_inputs(k, path: torch.Tensor, brush: BrushConfig, edge: float, caps: torch.Tensor) -> list:
+    """``brush_capsules``' arguments: the path (B, S, 3) in, the capsules (B, 2S - 1, CAPSULE_FIELDS) out."""
+    wrap = warp_bridge.as_warp
+    return [wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps, k.capsule)]
+
+
+def ink_inputs(k, caps, ranges, tile: tuple, bbox, edge: float, ink, arg) -> list:
+    """``brush_ink``'s arguments: capsules, tile ranges and size (``_tile_ranges``), the stroke's box in;
+    the ink (B, H, W) and, where shaped (B, H, W), each pixel's arg-min capsule out."""
+    wrap = warp_bridge.as_warp
+    return [wrap(caps, k.capsule), wrap(ranges, _vec4i()), *tile, wrap(bbox), edge, wrap(ink), wrap(arg)]
+
+
 class _BrushInk(torch.autograd.Function):
     """path (B, S, 3: u, v, radius) -> ink (B, H, W); backward through the kernels' adjoints."""
 
@@ -123,22 +136,12 @@ class _BrushInk(torch.autograd.Function):
         k = brush_kernels(warp_bridge.scalar_type(path.dtype))
         edge = float(brush.edge_px / size)
         caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
-        wrap = warp_bridge.as_warp
-        warp_bridge.launch(
-            k.brush_capsules,
-            dim=(b, 2 * s - 1),
-            inputs=[wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps, k.capsule)],
-            device=path.device,
-        )
+        warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=path.device)
         ranges, tile = _tile_ranges(k, caps, s, brush.tile_px, size)
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
-        warp_bridge.launch(
-            k.brush_ink,
-            dim=(b, size, size),
-            inputs=[wrap(caps, k.capsule), wrap(ranges, _vec4i()), *tile, wrap(bbox), edge, wrap(ink), wrap(arg)],
-            device=path.device,
-        )
+        inputs = ink_inputs(k, caps, ranges, tile, bbox, edge, ink, arg)
+        warp_bridge.launch(k.brush_ink, dim=(b, size, size), inputs=inputs, device=path.device)
         if grad:
             ctx.save_for_backward(path, caps, arg)
             ctx.brush, ctx.edge = brush, edge
@@ -165,7 +168,7 @@ class _BrushInk(torch.autograd.Function):
         warp_bridge.launch(
             k.brush_capsules,
             dim=(b, 2 * s - 1),
-            inputs=[wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps.clone(), k.capsule)],
+            inputs=capsule_inputs(k, path, brush, edge, caps.clone()),
             adj_inputs=[wrap(grad_path, k.vec3), 0.0, 0.0, 0.0, wrap(grad_caps, k.capsule)],
             device=path.device,
         )

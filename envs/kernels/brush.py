@@ -14,7 +14,7 @@ capsule by ``brush_capsules`` instead of once per pixel.  Most capsules are far 
 ranges of the segments and of the tails whose box reaches it, so that ``brush_ink``, a loop of
 multiply-adds with one square root per capsule near the pixel, visits only those.  The culling is
 exact: a skipped capsule would have failed the per-pixel box test (same comparisons, same order), so
-the ink is bit for bit that of the full loop (``tile = 0`` in ``envs.brush`` runs the full loop).
+the ink is bit for bit that of the full loop (``BrushConfig.tile_px = (0, 0)`` runs the full loop).
 
 The gradient (``envs.brush.render`` when the path requires grad).  A pixel's distance is the minimum
 over capsules, found by a loop that stops early; neither a data-dependent loop nor its early exit
