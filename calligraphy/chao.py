@@ -36,7 +36,7 @@ class ChaoGANTrainer(Trainer):
 
     def build_networks(self) -> None:
         a, chao = self.cfg.algorithm, self.cfg.algorithm.chao
-        if self.cfg.get("actor_init"):
+        if self.cfg.actor_init:
             raise ValueError("actor_init: the Chao baseline's categorical policy cannot start from another run's actor")
         if a.actor_critic.state != "dataset":
             raise ValueError("baseline_chao_gan has no generator: algorithm.actor_critic.state must be 'dataset'")

@@ -181,11 +181,11 @@ def _context(method, checkpoint, device, fallback):
             raise WriteError(f"device: {e}") from None
         return MethodContext(WriterConfig(), None, fallback, device=dev), None
 
-    trainer, run_dir = load_run(checkpoint, device)
-    cfg = trainer.cfg
-    run_info = {"run_dir": str(run_dir.resolve()), "fingerprint": trainer.fingerprint, "experiment": cfg.get("experiment"),
-                "classes": list(trainer.train_ds.classes), "normalisation": cfg.data.normalisation, "seed": cfg.get("seed")}
-    return MethodContext(make_writer_config(cfg.robot), trainer, fallback, device=str(trainer.device)), run_info
+    policy, run_dir = load_run(checkpoint, device)
+    cfg = policy.cfg
+    run_info = {"run_dir": str(run_dir.resolve()), "fingerprint": policy.fingerprint, "experiment": cfg.experiment,
+                "classes": list(policy.classes), "normalisation": cfg.data.normalisation, "seed": cfg.seed}
+    return MethodContext(make_writer_config(cfg.robot), policy, fallback, device=str(policy.device)), run_info
 
 
 def _settings(control_rate_hz, speed_m_s, duration_s, profile, lift_m, travel_speed_m_s, travel_profile, resolution, gif_fps, invert):

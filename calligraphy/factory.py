@@ -54,7 +54,7 @@ def make_writer_config(robot_cfg) -> WriterConfig:
 
 
 def make_env(cfg, dataset, device: torch.device, batch_size: int, seed: int) -> CalligraphyEnv:
-    source = StrokeSource(dataset.images, dataset.labels, tuple(dataset.class_names))
+    source = StrokeSource(dataset.images, dataset.labels, tuple(dataset.class_names))  # a user's folder or the data set
     reward = cfg.algorithm.actor_critic.reward
     if reward not in REWARDS:
         raise ValueError(f"unknown algorithm.actor_critic.reward {reward!r}; expected one of {sorted(REWARDS)}")
@@ -77,7 +77,7 @@ def make_networks(model_cfg, n_classes: int, action_dim: int, resolution: int, p
     generator = Generator(m["noise_dim"], tuple(m["generator_channels"]), resolution=resolution, **common)
     discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, paired=paired, **common)
     actor = Actor(discriminator.trunk, action_dim, m["actor_hidden"], train_trunk=m["actor_trains_trunk"], **common)
-    arch = m.get("critic_arch", "mlp")
+    arch = m["critic_arch"]
     if arch == "mlp":  # the paper's five FC layers on (image, action)
         critic = Critic(resolution * resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], **common)
     elif arch in ("conv", "action_embedding"):
@@ -118,10 +118,11 @@ def lipschitz_settings(algo_cfg) -> dict:
     return {"lipschitz": gan["lipschitz"], "penalty_weight": gan["penalty_weight"], "clip_value": gan["clip_value"]}
 
 
-def make_adam(algo_cfg, params, name: str) -> torch.optim.Adam:
-    """Adam for network ``name``: ``algorithm.<name>_lr`` when set, else ``algorithm.lr`` (Table 1)."""
+def make_adam(algo_cfg, params, name: str, capturable: bool = False) -> torch.optim.Adam:
+    """Adam for network ``name``: ``algorithm.<name>_lr`` when set, else ``algorithm.lr`` (Table 1).
+    ``capturable``: its step may run inside a CUDA graph (its step count lives on the device)."""
     a = plain(algo_cfg)
-    return torch.optim.Adam(params, lr=a.get(f"{name}_lr") or a["lr"], betas=tuple(a["adam_betas"]))
+    return torch.optim.Adam(params, lr=a[f"{name}_lr"] or a["lr"], betas=tuple(a["adam_betas"]), capturable=capturable)
 
 
 def make_losses(algo_cfg, modules: dict) -> dict:
@@ -132,23 +133,25 @@ def make_losses(algo_cfg, modules: dict) -> dict:
         "discriminator_mixed": WGANDiscriminatorLoss(modules["discriminator"], mix_lambda=a["actor_critic"]["mix_lambda"], **lipschitz),
         "generator": WGANGeneratorLoss(modules["generator"], modules["discriminator"]),
         "critic": RewardRegressionLoss(modules["critic"]),
-        "actor": DeterministicPolicyGradientLoss(modules["actor"], modules["critic"], logits_penalty=a["actor_critic"].get("logits_penalty", 0.0),
-            invert_gradients=a["actor_critic"].get("invert_gradients", False),
+        "actor": DeterministicPolicyGradientLoss(modules["actor"], modules["critic"], logits_penalty=a["actor_critic"]["logits_penalty"],
+            invert_gradients=a["actor_critic"]["invert_gradients"],
         ),
     }
 
 
-def make_replay_buffer(algo_cfg, device: torch.device, batch_size: int):
+def make_replay_buffer(algo_cfg, device: torch.device):
     """The critic's replay buffer (the paper names none: off by default)."""
-    rb = plain(algo_cfg).get("replay_buffer") or {}
-    if not rb.get("enabled", False):
+    rb = plain(algo_cfg)["replay_buffer"]
+    if not rb["enabled"]:
         return None
-    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+    from .replay import ReplayRing
 
-    return TensorDictReplayBuffer(storage=LazyTensorStorage(int(rb["size"]), device=device), batch_size=batch_size)
+    keys = ["observation", "label", "action", ("next", "reward")] + ([("next", "written")] if rb["rescore"] else [])
+    return ReplayRing(int(rb["size"]), keys, device)
 
 
-def make_optimizers(algo_cfg, nets: dict) -> dict[str, torch.optim.Optimizer]:
+def make_optimizers(algo_cfg, nets: dict, capturable: bool = False) -> dict[str, torch.optim.Optimizer]:
+    """``capturable``: the actor's and the critic's steps run inside the CUDA-graph iteration."""
     actor = nets["actor"]
     # the actor's own layers; the shared convolutions belong to the discriminator's optimiser
     actor_params = [p for n, p in actor.named_parameters() if not n.startswith("trunk.")]
@@ -157,6 +160,6 @@ def make_optimizers(algo_cfg, nets: dict) -> dict[str, torch.optim.Optimizer]:
     return {
         "generator": make_adam(algo_cfg, nets["generator"].parameters(), "generator"),
         "discriminator": make_adam(algo_cfg, nets["discriminator"].parameters(), "discriminator"),
-        "actor": make_adam(algo_cfg, actor_params, "actor"),
-        "critic": make_adam(algo_cfg, nets["critic"].parameters(), "critic"),
+        "actor": make_adam(algo_cfg, actor_params, "actor", capturable),
+        "critic": make_adam(algo_cfg, nets["critic"].parameters(), "critic", capturable),
     }

@@ -139,6 +139,8 @@ class PairedScore(nn.Module):
 class PathwiseTrainer(Trainer):
     """The actor trained through the writer; a discriminator (if any) trained on the robot's writing."""
 
+    graphed_update = False
+
     @property
     def reward_kind(self) -> str:
         kind = self.cfg.algorithm.pathwise.reward
@@ -181,7 +183,7 @@ class PathwiseTrainer(Trainer):
         if self.reward_kind != "fidelity":
             state, labels = self.states(self.batch)
             return TensorDict({"observation": state, "label": labels}, batch_size=[self.batch])
-        idx = self._sample_index(self.batch)
+        idx = self.sample_index(self.batch)
         p = self.cfg.algorithm.pathwise
         if p.augment or p.self_written_fraction > 0:
             images = augment_strokes(self.real[idx], self.rng) if p.augment else self.real[idx]
@@ -242,7 +244,7 @@ class SupervisedTrainer(PathwiseTrainer):
         self.fitted = fitted.reshape(len(self.train_ds), -1).to(self.device)
 
     def ac_iteration_step(self) -> bool:
-        idx = self._sample_index(self.batch)
+        idx = self.sample_index(self.batch)
         td = TensorDict({"observation": self.real[idx], "label": self.real_labels[idx], "target_action": self.fitted[idx]}, batch_size=[self.batch])
         out = self.losses["actor"](td)
         self.step("actor", out)

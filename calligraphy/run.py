@@ -22,7 +22,7 @@ from .loggers import make_logger
 from .methods import make_trainer
 from .runfolder import (
     CHECKPOINT, CONFIG, SUMMARY, FolderLock, RunFolderError, append_log, check_run_folder, holds_run, load_config,
-    move_aside, read_status, refuse_if_in_use, remove_if_empty, state_of, truncate_logs, write_status,
+    move_aside, read_status, refuse_if_in_use, remove_if_empty, state_of, truncate_logs, upgraded, write_status,
 )
 from .trainer import NonFiniteLossError, TrainingInterrupted, fingerprint, structure_of
 
@@ -108,7 +108,7 @@ def resolve_resume(cfg: DictConfig, overrides: list[str] | None = None):
     if value is None or not str(value).strip():
         raise RunError("resume= is empty: name the run folder to continue (resume=runs/<experiment>/.../<time>); "
                        "to start a new run leave resume out")
-    if cfg.get("overwrite"):
+    if cfg.overwrite:
         raise RunError("resume= and overwrite=true contradict each other: resume continues a run, overwrite starts afresh")
     try:
         folder = check_run_folder(Path(str(value)), need=(CONFIG,))
@@ -126,7 +126,7 @@ def resolve_resume(cfg: DictConfig, overrides: list[str] | None = None):
     except (KeyError, TypeError) as e:
         raise RunError(f"resume: {folder / CONFIG} lacks a setting the run needs ({e})") from None
     if isinstance(state.get("config"), dict):
-        differ = config_differences(state["config"], folder_cfg)
+        differ = config_differences(OmegaConf.to_container(upgraded(OmegaConf.create(state["config"])), resolve=True), folder_cfg)
         if differ:
             shown = ", ".join(f"{k} ({_flat(state['config']).get(k, '<absent>')!r} vs {_flat(folder_cfg).get(k, '<absent>')!r})" for k in differ[:8])
             raise RunError(f"resume: the checkpoint in {folder} is not this folder's run: its config differs from {CONFIG} "
@@ -190,7 +190,7 @@ def _cap_gpu_memory(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
     launcher = HydraConfig.get().launcher if HydraConfig.initialized() else None
-    fraction = gpu_share(cfg.run.get("gpu_memory_fraction"), launcher)
+    fraction = gpu_share(cfg.run.gpu_memory_fraction, launcher)
     if fraction is None:
         return
     import torch
@@ -217,7 +217,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
             refuse_if_in_use(run_dir)
         except RunFolderError as e:
             raise RunError(str(e)) from None
-        if holds_run(run_dir) and not cfg.get("overwrite"):
+        if holds_run(run_dir) and not cfg.overwrite:
             raise RunError(
                 f"{run_dir} already holds a run ({state_of(run_dir)}): continue it with resume={run_dir}, start "
                 f"afresh with overwrite=true (its files move to {run_dir}/previous/<time>/), or choose another folder"

@@ -2,7 +2,8 @@
 
 One module owns what a run folder is, so train.py, the evaluation, the report and write.py agree:
 
-* files: ``config.yaml`` (the resolved config), ``checkpoint.pt``, ``eval.json``, ``written.pt``,
+* files: ``config.yaml`` (the resolved config), ``checkpoint.pt``, ``policy.pt`` (the actor alone,
+  ``calligraphy/policy.py``), ``eval.json``, ``written.pt``,
   ``summary.json``, ``status.json`` (the state below), ``run.log`` (one line per start, resume, end),
   ``logs/`` (metrics), ``images/``, and ``.lock``;
 * the lock: a process that trains in the folder holds an exclusive ``flock`` on ``.lock`` (the kernel
@@ -27,17 +28,17 @@ from pathlib import Path
 
 from .checkpoint import CHECKPOINT, CheckpointError, load_checkpoint, write_atomic, write_json_atomic
 
-CONFIG, EVAL, WRITTEN, SUMMARY = "config.yaml", "eval.json", "written.pt", "summary.json"
+CONFIG, EVAL, WRITTEN, SUMMARY, POLICY = "config.yaml", "eval.json", "written.pt", "summary.json", "policy.pt"
 STATUS, LOG, LOCK, LOGS, IMAGES, ASIDE = "status.json", "run.log", ".lock", "logs", "images", "previous"
 SCALARS = Path(LOGS) / "scalars"
 STATES = ("running", "finished", "failed", "interrupted")
 # what makes a folder "hold a run": any of these (a folder with other files only is still free)
-RUN_FILES = (CONFIG, CHECKPOINT, EVAL, WRITTEN, SUMMARY, STATUS, LOG, LOGS)
+RUN_FILES = (CONFIG, CHECKPOINT, POLICY, EVAL, WRITTEN, SUMMARY, STATUS, LOG, LOGS)
 
 __all__ = [
-    "ASIDE", "CHECKPOINT", "CONFIG", "EVAL", "LOCK", "LOG", "RUN_FILES", "RunFolderError", "STATES", "STATUS", "SUMMARY",
+    "ASIDE", "CHECKPOINT", "CONFIG", "EVAL", "LOCK", "LOG", "POLICY", "RUN_FILES", "RunFolderError", "STATES", "STATUS", "SUMMARY",
     "WRITTEN", "FolderLock", "append_log", "check_run_folder", "holds_run", "load_config", "load_trainer", "move_aside",
-    "read_status", "refuse_if_in_use", "remove_if_empty", "state_of", "status_note", "truncate_logs", "write_status",
+    "read_status", "refuse_if_in_use", "remove_if_empty", "state_of", "status_note", "truncate_logs", "upgraded", "write_status",
 ]
 
 
@@ -82,7 +83,37 @@ def load_config(folder):
     missing = [k for k in ("data", "robot", "model", "algorithm", "seed") if k not in cfg]
     if missing:
         raise RunFolderError(f"{folder / CONFIG} lacks the key{'s' if len(missing) > 1 else ''} {', '.join(missing)}: not a config of train.py")
-    return cfg
+    return upgraded(cfg)
+
+
+def default_config(algorithm: str = "paper"):
+    """conf/'s defaults (config.yaml and its default groups, ``algorithm/<algorithm>.yaml``), unresolved."""
+    from omegaconf import OmegaConf
+
+    conf = Path(__file__).resolve().parents[1] / "conf"
+
+    def group(name: str, option: str):
+        raw = OmegaConf.load(conf / name / f"{option}.yaml")
+        parents = [group(name, d) for d in raw.pop("defaults", []) if isinstance(d, str) and d != "_self_"]
+        return OmegaConf.merge(*parents, raw)
+
+    top = OmegaConf.load(conf / "config.yaml")
+    for key in ("defaults", "hydra"):
+        top.pop(key, None)
+    parts = {"data": "default", "robot": "default", "model": "paper", "algorithm": algorithm}
+    return OmegaConf.merge(top, {name: group(name, option) for name, option in parts.items()})
+
+
+def upgraded(cfg):
+    """A run's config with every setting added to conf/ since the run was made, at its default (the
+    value the code of the run's time behaved as): one config shape for old and new run folders."""
+    from omegaconf import OmegaConf
+
+    name = cfg.algorithm.get("name", "paper")
+    conf = Path(__file__).resolve().parents[1] / "conf" / "algorithm"
+    defaults = default_config(name if (conf / f"{name}.yaml").exists() else "paper")
+    merged = OmegaConf.merge(defaults, cfg)
+    return OmegaConf.create(OmegaConf.to_container(merged, resolve=False))
 
 
 # ---- the lock ----------------------------------------------------------------------------------------

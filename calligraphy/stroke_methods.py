@@ -1,7 +1,7 @@
 """Stroke methods: how each stroke of a character gets its waypoints in the character box.
 
 One small interface: a method is built from a ``MethodContext`` (the writer config, and the run's
-trainer where it needs one: ``needs_run``) and its ``plan(strokes)`` returns a ``Plan``: (K, N, 3) waypoints in
+policy where it needs one: ``needs_run``) and its ``plan(strokes)`` returns a ``Plan``: (K, N, 3) waypoints in
 action space of the character box, and per stroke which method wrote it and any notes (a width the
 brush cannot give, a fallback).  A new method is a class with ``name``, ``needs_run`` and that
 ``plan``, and one line in ``STROKE_METHODS`` below; write.py and the character evaluation take it
@@ -26,7 +26,7 @@ FALLBACKS = ("oracle", "error")
 @dataclass
 class MethodContext:
     writer: WriterConfig  # the robot that writes the character (its brush, its number of waypoints)
-    trainer: object = None  # a loaded run (calligraphy.write.load_run), for methods that need one
+    policy: object = None  # a run's Policy (calligraphy.policy.load_policy), for methods that need one
     fallback: str = "oracle"  # a stroke type the run was not trained on: written by the oracle, or an error
     device: str = "cpu"  # where a method that computes (fit) runs
 
@@ -78,7 +78,7 @@ class PolicyMethod:
     needs_run = True
 
     def __init__(self, ctx: MethodContext):
-        if ctx.trainer is None:
+        if ctx.policy is None:
             raise CharacterError("method=policy needs a run: checkpoint=<run folder> (method=oracle needs none)")
         if ctx.fallback not in FALLBACKS:
             raise CharacterError(f"fallback must be one of {FALLBACKS}, got {ctx.fallback!r}")
@@ -86,21 +86,21 @@ class PolicyMethod:
 
     def labels(self, types: list[str]) -> list[int | None]:
         """Per stroke its class index in the run, None where the run does not write that type."""
-        t = self.ctx.trainer
-        classes = tuple(t.train_ds.classes)
-        if not bool(t.cfg.model.get("conditional", True)):
+        policy = self.ctx.policy
+        classes = policy.classes
+        if not policy.conditional:
             return [0] * len(types)  # the networks ignore the label
         return [classes.index(k) if k in classes else None for k in types]
 
     def images(self, strokes) -> tuple[torch.Tensor, torch.Tensor]:
         """The strokes as the actor was trained to see them, and the map of that frame to the character box."""
-        data = self.ctx.trainer.cfg.data
+        data = self.ctx.policy.cfg.data
         if data.normalisation == "char_box":  # trained in the character box: nothing to map
             return strokes.reference(self.ctx.writer.resolution)[:, None], torch.tensor([[1.0, 0.0, 0.0]]).double().repeat(len(strokes.types), 1)
         return strokes.crop(self.ctx.writer.resolution, float(data.margin))
 
     def plan(self, strokes) -> Plan:
-        t, writer = self.ctx.trainer, self.ctx.writer
+        policy, writer = self.ctx.policy, self.ctx.writer
         types = strokes.types
         labels = self.labels(types)
         missing = [k for k, lab in enumerate(labels) if lab is None]
@@ -108,12 +108,12 @@ class PolicyMethod:
             k = missing[0]
             raise CharacterError(
                 f"stroke {k + 1} of {strokes.chars[k]} is of type {types[k]}, which the run does not write (it writes "
-                f"{', '.join(t.train_ds.classes)}): train with data=all_types"
+                f"{', '.join(policy.classes)}): train with data=all_types"
                 + (", or let the oracle write it (fallback=oracle)" if strokes.has_oracle else " (a stroke folder has no oracle to fall back on)")
             )
         images, transforms = self.images(strokes)
         lab = torch.tensor([0 if v is None else v for v in labels])
-        actions = t.policy(images.to(t.device), lab.to(t.device)).detach().float().cpu()
+        actions = policy(images, lab).float().cpu()
         crop = actions.reshape(len(types), writer.n_waypoints, 3)
         wps, outside = resolve_press(crop, transforms, writer)
         notes = [["width outside the brush's range at waypoints " + ", ".join(str(i) for i in o.nonzero()[:, 0].tolist())

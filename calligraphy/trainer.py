@@ -67,6 +67,8 @@ def structure_of(cfg) -> dict:
 
 
 class Trainer:
+    graphed_update = True  # the actor-critic update may be a CUDA graph (calligraphy/update.py)
+
     def __init__(self, cfg, run_dir: str | Path, logger=None, device: torch.device | None = None):
         self.cfg, self.run_dir, self.logger = cfg, Path(run_dir), logger
         a = cfg.algorithm
@@ -84,7 +86,7 @@ class Trainer:
         if ex.type == "ou":
             self.noise = SharedOUNoise(
                 self.action_dim, ex.theta, ex.sigma, dt=ex.dt, reset_every=ex.reset_every, seed=cfg.seed,
-                batch_size=None if ex.get("shared", True) else self.batch,
+                batch_size=None if ex.shared else self.batch,
             ).to(self.device)
         elif ex.type == "gaussian":  # not in the paper: per-stroke noise (conf/algorithm/paper.yaml)
             self.noise = GaussianNoise(self.action_dim, ex.sigma, seed=cfg.seed).to(self.device)
@@ -93,7 +95,7 @@ class Trainer:
         else:
             raise ValueError(f"unknown exploration {ex.type!r}; expected 'ou', 'gaussian' or 'none'")
         self.stop_rule = TerminalThreshold(**factory.plain(a.stop))
-        self.replay = factory.make_replay_buffer(a, self.device, self.batch)
+        self.replay = factory.make_replay_buffer(a, self.device)
         self.real = self.train_ds.images.to(self.device)
         self.real_labels = self.train_ds.labels.to(self.device)
         self.rng = torch.Generator(device="cpu").manual_seed(cfg.seed)
@@ -104,8 +106,8 @@ class Trainer:
         self.metrics: dict[str, float] = {}
         self.history: list[dict] = []  # (phase, iteration, metrics) at every log point
         self.actor_at_start: dict | None = None  # the untrained actor, kept for the evaluation's "start"
-        self._graphed = None  # the CUDA-graph iteration (built on first use), False where not used
-        self.graph_note: str | None = None
+        self.update = None  # the actor-critic update (calligraphy/update.py), built on first use
+        self.graph_note: str | None = None  # "captured", or why the actor-critic update runs uncaptured
         self.saved_at: str | None = None  # where the last checkpoint was written
         self.stop_requested = lambda: False  # set by the run: SIGINT/SIGTERM stop at the next iteration boundary
 
@@ -113,11 +115,12 @@ class Trainer:
         a = self.cfg.algorithm
         nets = factory.make_networks(self.cfg.model, self.n_classes, self.action_dim, self.cfg.robot.resolution, paired=self.paired)
         self.nets = {k: v.to(self.device) for k, v in nets.items()}
-        if self.cfg.get("actor_init"):  # before the losses take the actor's parameters; .get: older run folders lack the key
+        if self.cfg.actor_init:  # before the losses take the actor's parameters
             self.warm_start_actor(self.cfg.actor_init)
         self.modules = factory.as_modules(self.nets, paired=self.paired)
         self.losses = factory.make_losses(a, self.modules)
-        self.opt = factory.make_optimizers(a, self.nets)
+        # capturable Adam where the actor-critic update will be a CUDA graph (its steps run inside it)
+        self.opt = factory.make_optimizers(a, self.nets, capturable=self.graphed_update and self.graph_unsupported() is None)
 
     def warm_start_actor(self, run_dir) -> None:
         """``actor_init=<run>``: the actor starts as that run's trained actor (e.g. a pathwise or
@@ -156,11 +159,11 @@ class Trainer:
         return self.cfg.algorithm.actor_critic.state == "generator" or self.uses_discriminator
 
     # ---- sampling ---------------------------------------------------------------------------
-    def _sample_index(self, n: int) -> torch.Tensor:
+    def sample_index(self, n: int) -> torch.Tensor:
         return torch.randint(len(self.real), (n,), generator=self.rng).to(self.device)
 
     def sample_real(self, n: int):
-        idx = self._sample_index(n)
+        idx = self.sample_index(n)
         return self.real[idx], self.real_labels[idx]
 
     def real_of_class(self, labels: torch.Tensor) -> torch.Tensor:
@@ -174,7 +177,7 @@ class Trainer:
 
     def sample_labels(self, n: int) -> torch.Tensor:
         # classes in the proportions of the training data, so every stroke type is trained
-        return self.real_labels[self._sample_index(n)]
+        return self.real_labels[self.sample_index(n)]
 
     def noise_batch(self, n: int) -> torch.Tensor:
         return torch.randn(n, self.nets["generator"].noise_dim, generator=self.rng).to(self.device)
@@ -220,8 +223,8 @@ class Trainer:
         self._apply(name, {k: float(v.detach()) for k, v in out.items()})
 
     def _guard(self, name: str, loss: float) -> None:
-        """The NaN guard: a non-finite loss stops the run before its step moves any parameter.  Nothing
-        is saved: the checkpoint on disk, written before this iteration began, is the last good state."""
+        """The NaN guard: a non-finite loss stops the run, and nothing is saved after it: the checkpoint on
+        disk, written before this iteration began, is the last good state."""
         if not math.isfinite(loss):
             self._nonfinite(f"the {name} loss became {loss}")
 
@@ -232,7 +235,7 @@ class Trainer:
     def _nonfinite(self, what: str) -> None:
         where = f"{self.phase} iteration {self.gan_iteration + 1 if self.phase == 'gan' else self.ac_iteration + 1}"
         raise NonFiniteLossError(
-            f"{what} at {where}; the run stopped before that step, its last good state is the checkpoint "
+            f"{what} at {where}; the run stopped there and saved nothing after it: its last good state is the checkpoint "
             f"{self.run_dir / CHECKPOINT} ({self.saved_at or 'not saved yet'}): {NAN_HINT}"
         )
 
@@ -241,6 +244,10 @@ class Trainer:
         self.opt[name].step()
         if name == "discriminator":
             self.losses["discriminator"].clip_weights()
+        self._record(name, values)
+
+    def _record(self, name: str, values: dict[str, float]) -> None:
+        """One step of ``name`` counted, and its metrics."""
         self.counts[name] += 1
         for k, v in values.items():
             self.metrics[f"train/{name}_{k}" if not k.startswith("loss_") else f"train/{k}"] = v
@@ -255,14 +262,14 @@ class Trainer:
             # not in the paper, off by default: a share of the fakes are real strokes of another class under
             # this label (GAN-CLS's mismatched negatives for a class label), so D(x, label) must check the
             # class, and the reward D(written, label) asks for a stroke of the class shown
-            k = int(round(self.cfg.algorithm.gan.get("class_mismatch_fraction", 0.0) * len(labels)))
+            k = int(round(self.cfg.algorithm.gan.class_mismatch_fraction * len(labels)))
             if k and self.n_classes > 1:
                 shift = torch.randint(1, self.n_classes, (k,), generator=self.rng).to(labels.device)
                 g = g.clone()
                 g[:k] = self.real_of_class((labels[:k] + shift) % self.n_classes)
             return g
         fakes = pair(g, g)
-        k = int(round(self.cfg.algorithm.gan.get("mismatch_fraction", 0.5) * len(labels)))
+        k = int(round(self.cfg.algorithm.gan.mismatch_fraction * len(labels)))
         if k:
             state = self.real_of_class(labels[:k])
             other, _ = self.sample_real(k)
@@ -289,24 +296,6 @@ class Trainer:
     def score(self, images: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
         return self.nets["discriminator"](images, labels)
 
-    def rollout(self, explore: bool, random_actions: bool = False) -> TensorDict:
-        """One batch through the env: state, action (+ shared OU noise), the written image, the reward."""
-        state, labels = self.states(self.batch)
-        td = self.env.reset(TensorDict({"observation": state, "label": labels}, batch_size=[self.batch], device=self.device))
-        with torch.no_grad():
-            if random_actions:  # critic warm-up: uniform actions over the whole action box
-                td["action"] = torch.rand(self.batch, self.action_dim, generator=self.rng).to(self.device)
-            else:
-                self.modules["actor"](td)
-                self._check_actions(td["action"])
-                if explore and self.noise is not None:
-                    self.noise(td)
-        td = self.env.step(td)
-        if self.uses_discriminator:
-            written = td["next", "written"]
-            td["next", "reward"] = self.score(pair(state, written) if self.paired else written, labels)
-        return td
-
     def refresh_discriminator(self) -> None:
         """Every 1,000 iterations: the discriminator trains 5 iterations of Eq. 7 on the robot's writing."""
         ac = self.cfg.algorithm.actor_critic
@@ -326,91 +315,63 @@ class Trainer:
         """One actor-critic iteration; True when the terminal threshold says stop."""
         ac = self.cfg.algorithm.actor_critic
         t = self.ac_iteration + 1
-        warming = t <= ac.get("critic_warmup", 0)
-        graphed = None if warming else self.graphed()
-        score = self._graphed_updates(graphed, t) if graphed is not None else self._eager_updates(t, warming)
-        if ac.discriminator_every and t % ac.discriminator_every == 0 and self.uses_discriminator:
-            self.refresh_discriminator()
-        self.ac_iteration = t
-        self.metrics["train/reward"] = score
-        if math.isnan(self.last_critic_loss) or warming:  # the stop rule judges the actor-critic, not the warm-up
-            return False
-        stop = self.stop_rule.update(self.last_critic_loss, score)
-        self.metrics["train/R_d"], self.metrics["train/R_s"] = self.stop_rule.r_d, self.stop_rule.r_s
-        return stop
-
-    def _eager_updates(self, t: int, warming: bool) -> float:
-        """Lines 12-17 of Algorithm 1 through the TorchRL env and losses, op by op; the mean reward."""
-        ac = self.cfg.algorithm.actor_critic
-        td = self.rollout(explore=True, random_actions=warming)
-        reward = td["next", "reward"]
-        if t % ac.actor_every == 0 and not warming:
-            self.step("actor", self.losses["actor"](td))
-        rescore = self.replay is not None and self.uses_discriminator and self.cfg.algorithm.replay_buffer.get("rescore", False)
-        if self.replay is not None:  # the critic learns from past (state, action, reward) too
-            keys = ["observation", "label", "action", ("next", "reward")] + ([("next", "written")] if rescore else [])
-            self.replay.extend(td.select(*keys).detach())
-        if t % ac.critic_every == 0 or warming:
-            # critic_steps > 1 (not in the paper): several regression steps per iteration, on replayed batches
-            for _ in range(int(ac.get("critic_steps", 1)) if self.replay is not None else 1):
-                batch = td if self.replay is None else self.replay.sample()
-                if rescore:  # the discriminator of now scores the replayed writing (it changes at each refresh)
-                    written = batch["next", "written"]
-                    batch["next", "reward"] = self.score(pair(batch["observation"], written) if self.paired else written, batch["label"])
-                out = self.losses["critic"](batch)
-                self.step("critic", out)
-            self.last_critic_loss = float(out["loss_critic"].detach())
-        if self.noise is not None:
-            self.metrics["train/ou_norm"] = float(self.noise.state.norm())
-        return float(reward.mean())
-
-    def _graphed_updates(self, graphed, t: int) -> float:
-        """The same lines as one CUDA-graph replay (calligraphy/graphed.py) and the optimiser steps."""
-        ac = self.cfg.algorithm.actor_critic
-        if graphed.capture and graphed.graph is None:
-            try:
-                graphed.build()
-            except RuntimeError as e:  # a capture the driver refuses: the eager path still trains
-                if self.graph_mode == "true":
-                    raise
-                warnings.warn(f"CUDA-graph capture failed, the actor-critic runs eagerly: {e}")
-                self._graphed, self.graph_note = False, f"capture failed: {str(e)[:200]}"
-                return self._eager_updates(t, False)
-        s = graphed.run()
-        flagged = s["unreachable"] > 0 and self.env.writer.config.on_unreachable == "error"
-        if s["action_ok"] < 1 or flagged:
-            self._check_actions(graphed.action())
-            self.env.writer.write(graphed.action())  # the checked write raises the error that names it
-        if t % ac.actor_every == 0:
+        actor, critic = t % ac.actor_every == 0, t % ac.critic_every == 0
+        s = self.updater()(actor, critic)
+        self._check_written(s)
+        if actor:
             values = {"loss_actor": s["loss_actor"], "pred_value": s["actor_pred_value"]}
             if self.losses["actor"].logits_penalty > 0:
                 values["loss_logits_penalty"] = s["loss_logits_penalty"]
             self._guard("actor", sum(v for k, v in values.items() if k.startswith("loss_")))
-            graphed.attach("actor")
-            self._apply("actor", values)
-        if t % ac.critic_every == 0:
+            self._record("actor", values)
+        if critic:
             self._guard("critic", s["loss_critic"])
-            graphed.attach("critic")
-            self._apply("critic", {"loss_critic": s["loss_critic"], "pred_value": s["critic_pred_value"], "target_value": s["critic_target_value"]})
+            values = {"loss_critic": s["loss_critic"], "pred_value": s["critic_pred_value"], "target_value": s["critic_target_value"]}
+            for _ in range(self.update.critic_steps):
+                self._record("critic", values)
             self.last_critic_loss = s["loss_critic"]
         if self.noise is not None:
             self.metrics["train/ou_norm"] = s["ou_norm"]
-        return s["reward"]
+        if ac.discriminator_every and t % ac.discriminator_every == 0 and self.uses_discriminator:
+            self.refresh_discriminator()
+        self.ac_iteration = t
+        self.metrics["train/reward"] = s["reward"]
+        if math.isnan(self.last_critic_loss):  # no critic step yet: nothing for the stop rule to judge
+            return False
+        stop = self.stop_rule.update(self.last_critic_loss, s["reward"])
+        self.metrics["train/R_d"], self.metrics["train/R_s"] = self.stop_rule.r_d, self.stop_rule.r_s
+        return stop
 
-    def graphed(self):
-        """The CUDA-graph iteration when ``algorithm.cuda_graph`` allows it and the run supports it."""
-        if self._graphed is None:
-            from .graphed import GraphedActorCritic, unsupported
+    def _check_written(self, s: dict) -> None:
+        """What the checked writer would have refused: non-finite actions, or (``on_unreachable=error``)
+        a waypoint out of the arm's reach, reported with the writer's own message."""
+        flagged = s["unreachable"] > 0 and self.env.writer.config.on_unreachable == "error"
+        if s["action_ok"] < 1 or flagged:
+            self._check_actions(self.update.last_action)
+            self.env.writer.write(self.update.last_action)  # raises the error that names the problem
 
-            mode = self.graph_mode = str(self.cfg.algorithm.get("cuda_graph", "auto")).lower()
-            if mode not in ("auto", "true", "false"):
-                raise ValueError(f"algorithm.cuda_graph must be auto, true or false, got {mode!r}")
-            why = unsupported(self) if mode != "false" else "algorithm.cuda_graph=false"
-            if why is not None and mode == "true":
-                raise ValueError(f"algorithm.cuda_graph=true, but this run cannot use a CUDA graph: {why}")
-            self._graphed = False if why is not None else GraphedActorCritic(self)
+    def updater(self):
+        """The actor-critic update (calligraphy/update.py): a CUDA graph where ``algorithm.cuda_graph``
+        and the run allow it, else the same function run as it is."""
+        if self.update is None:
+            from .update import ActorCriticUpdate
+
+            why = self.graph_unsupported()
+            self.update = ActorCriticUpdate(self, capture=why is None)
             self.graph_note = why or "captured"
-        return self._graphed or None
+        return self.update
+
+    def graph_unsupported(self) -> str | None:
+        """Why the actor-critic iteration runs uncaptured (None: it is a CUDA graph)."""
+        from .update import unsupported
+
+        mode = str(self.cfg.algorithm.cuda_graph).lower()
+        if mode not in ("auto", "true", "false"):
+            raise ValueError(f"algorithm.cuda_graph must be auto, true or false, got {mode!r}")
+        why = unsupported(self) if mode != "false" else "algorithm.cuda_graph=false"
+        if why is not None and mode == "true":
+            raise ValueError(f"algorithm.cuda_graph=true, but this run cannot use a CUDA graph: {why}")
+        return why
 
     # ---- the whole run -------------------------------------------------------------------------
     def run(self, progress: bool = True) -> dict:
@@ -534,7 +495,7 @@ class Trainer:
         for k, opt in self.opt.items():
             opt.load_state_dict(state["optimizers"][k])
             for group in opt.param_groups:  # the config's rates, not the checkpoint's: resume=RUN algorithm.lr=... applies
-                group["lr"], group["betas"] = a.get(f"{k}_lr") or a["lr"], tuple(a["adam_betas"])
+                group["lr"], group["betas"] = a[f"{k}_lr"] or a["lr"], tuple(a["adam_betas"])
         if self.noise is not None and state["noise"] is not None:
             self.noise.load_state_dict(state["noise"]["buffers"])
             self.noise.load_state_dict_extra(state["noise"])
@@ -554,7 +515,10 @@ class Trainer:
         self.saved_at = self.where()
 
     def save(self) -> Path:
+        from .policy import POLICY, Policy
+
         path = save_atomic(self.state_dict(), self.run_dir / CHECKPOINT)
+        Policy.save(self, self.run_dir / POLICY)  # the actor alone, for write.py and a real arm (calligraphy/policy.py)
         self.saved_at = self.where()
         return path
 

@@ -125,24 +125,23 @@ def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert=
 
 # ---- the run -------------------------------------------------------------------------------------
 def load_run(run_dir: str | Path, device: str = "cpu"):
-    """A run folder (or its checkpoint.pt) -> the Trainer, every failure as a WriteError naming it."""
-    from .runfolder import CHECKPOINT, CONFIG, RunFolderError, check_run_folder, load_trainer
+    """A run folder (or its checkpoint.pt) -> its Policy (calligraphy/policy.py), every failure as a WriteError naming it."""
+    from .policy import load_policy
+    from .runfolder import CHECKPOINT, CONFIG, RunFolderError, check_run_folder
 
     try:
         run_dir = check_run_folder(run_dir, need=(CONFIG, CHECKPOINT))
-        trainer = load_trainer(run_dir, device)
+        policy = load_policy(run_dir, device)
     except RunFolderError as e:
         raise WriteError(f"checkpoint: {e}") from None
-    for net in trainer.nets.values():
-        net.eval()
-    return trainer, run_dir
+    return policy, run_dir
 
 
-def class_label(trainer, stroke) -> tuple[int, str | None]:
+def class_label(policy, stroke) -> tuple[int, str | None]:
     """The label index the policy wants and the class letter (None for an unconditional model)."""
-    letters = tuple(trainer.train_ds.classes)
+    letters = policy.classes
     listing = ", ".join(f"{c} ({STROKE_TYPES[c].name})" for c in letters)
-    conditional = bool(trainer.cfg.model.get("conditional", True))
+    conditional = policy.conditional
     if stroke is None:
         if len(letters) == 1:
             return 0, letters[0]
@@ -293,28 +292,27 @@ def _check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert) -> 
 
 def _policy_source(run_dir, gray, image_path, stroke, invert, device):
     """The run's trained actor: its robot, its data preprocessing, its class label."""
-    trainer, run_dir = load_run(run_dir, device)
+    policy, run_dir = load_run(run_dir, device)
     from .factory import make_writer_config, plain
     from .runfolder import state_of, status_note
 
-    cfg = trainer.cfg
+    cfg = policy.cfg
     writer_cfg = make_writer_config(cfg.robot)
     target, ink_dark = preprocess_stroke(gray, plain(cfg.data), writer_cfg.resolution, invert, where=f"image {image_path}")
-    label, letter = class_label(trainer, stroke)
-    images = torch.from_numpy(target)[None, None].to(trainer.device)
-    actions = trainer.policy(images, torch.tensor([label], device=trainer.device)).detach().float()
+    label, letter = class_label(policy, stroke)
+    actions = policy(torch.from_numpy(target)[None, None], torch.tensor([label])).float()
     try:
         check_action(actions, writer_cfg.n_waypoints)
     except ValueError as e:
         raise WriteError(f"checkpoint: the policy of {run_dir} does not give {writer_cfg.n_waypoints} waypoints in [0, 1]: {e}") from None
     record = {
         "run_dir": str(run_dir.resolve()),
-        "fingerprint": trainer.fingerprint,
-        "experiment": cfg.get("experiment"),
-        "method": cfg.algorithm.get("name"),
-        "seed": cfg.get("seed"),
-        "gan_iterations": trainer.gan_iteration,
-        "ac_iterations": trainer.ac_iteration,
+        "fingerprint": policy.fingerprint,
+        "experiment": cfg.experiment,
+        "method": cfg.algorithm.name,
+        "seed": cfg.seed,
+        "gan_iterations": policy.gan_iteration,
+        "ac_iterations": policy.ac_iteration,
         "state": state_of(run_dir),  # finished, or how far from it (calligraphy/runfolder.py)
         "warning": status_note(run_dir),  # None for a finished run
     }

@@ -49,13 +49,6 @@ class StrokeSource:
             raise ValueError(f"labels must be ({images.shape[0]},), got {tuple(labels.shape)}")
         self.images, self.labels, self.class_names = images.float(), labels.long(), tuple(class_names)
 
-    @classmethod
-    def builtin(cls, split: str = "train", resolution: int = 32, **dataset_kwargs) -> "StrokeSource":
-        from calligraphy.data import StrokeDataset  # the built-in data set lives with the framework
-
-        ds = StrokeDataset(split=split, resolution=resolution, **dataset_kwargs)
-        return cls(ds.images, ds.labels, tuple(ds.class_names))
-
 
 class CalligraphyEnv(EnvBase):
     """Batched single-step env: one stroke per batch element per episode.
@@ -64,7 +57,8 @@ class CalligraphyEnv(EnvBase):
         batch_size: number of strokes written per step.
         device: "cpu" or "cuda" (Warp kernels run there too).
         writer: a ``WriterConfig`` (arm, brush, camera) or a ready ``RobotWriter``.
-        source: a ``StrokeSource``; ``None`` loads the built-in data set's training split.
+        source: a ``StrokeSource`` (the env knows no data set: the built-in one is
+            ``calligraphy.data.StrokeDataset(split="train").as_source()``).
         reward: "cosine" (Eq. 11), "iou", or a callable ``(state, written) -> (B, 1)``.
         seed: seeds state sampling and servo noise.
     """
@@ -74,7 +68,7 @@ class CalligraphyEnv(EnvBase):
         batch_size: int = 64,
         device: str | torch.device = "cpu",
         writer: WriterConfig | RobotWriter | None = None,
-        source: StrokeSource | None = None,
+        source: StrokeSource | None = None,  # required; None only to name the problem
         reward: str | Callable = "cosine",
         seed: int | None = 0,
     ):
@@ -86,7 +80,12 @@ class CalligraphyEnv(EnvBase):
         super().__init__(device=device, batch_size=torch.Size([batch_size]))
         self.writer = writer if isinstance(writer, RobotWriter) else RobotWriter(writer or WriterConfig())
         cfg = self.writer.config
-        self.source = source if source is not None else StrokeSource.builtin(resolution=cfg.resolution)
+        if not isinstance(source, StrokeSource):
+            raise ValueError(
+                f"source must be a StrokeSource (images and labels to draw states from), got {type(source).__name__}: "
+                "e.g. source=calligraphy.data.StrokeDataset(split='train').as_source()"
+            )
+        self.source = source
         if self.source.images.shape[-1] != cfg.resolution or self.source.images.shape[-2] != cfg.resolution:
             raise ValueError(
                 f"stroke images are {tuple(self.source.images.shape[-2:])} but the robot writes "
@@ -125,6 +124,10 @@ class CalligraphyEnv(EnvBase):
         # servo noise is drawn where the joints are
         self._noise_rng = torch.Generator(device=self.device).manual_seed(seed + 1)
         return seed
+
+    def write(self, action: torch.Tensor, check: bool = True):
+        """The robot writes ``action`` with this env's servo noise stream (``RobotWriter.write``)."""
+        return self.writer.write(action, generator=self._noise_rng, check=check)
 
     def rng_state(self) -> dict:
         """Every random state the env draws from: state sampling, the servo noise, the camera's sensor
@@ -176,8 +179,7 @@ class CalligraphyEnv(EnvBase):
             if key not in tensordict.keys():
                 raise ValueError(f"step needs {key!r} in the tensordict: td = env.reset(); td['action'] = actions "
                                  f"({self.batch_size[0]}, {self.writer.config.action_size}) in [0, 1]; env.step(td)")
-        action = tensordict.get("action")
-        written = self.writer.write(action.to(self.device), generator=self._noise_rng)
+        written = self.write(tensordict.get("action").to(self.device))
         obs = tensordict.get("observation")
         done = torch.ones(self.batch_size[0], 1, dtype=torch.bool, device=self.device)
         return TensorDict(

@@ -4,6 +4,7 @@ from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
 from envs import CalligraphyEnv, ServoModel, WriterConfig
+from calligraphy.data import StrokeDataset
 from envs.env import StrokeSource
 
 
@@ -17,12 +18,17 @@ def test_check_env_specs(device):
     check_env_specs(env)
 
 
-def test_default_env_uses_builtin_data():
-    env = CalligraphyEnv()
+def test_env_takes_the_builtin_data_set_as_a_source():
+    env = CalligraphyEnv(source=StrokeDataset(split="train").as_source())
     assert env.class_names == ("横", "捺", "竖提", "撇", "横撇/横钩", "点")
     td = env.reset()
     assert td["observation"].shape == (64, 1, 32, 32)
     check_env_specs(env)
+
+
+def test_env_without_a_source_is_refused():
+    with pytest.raises(ValueError, match="source must be a StrokeSource"):
+        CalligraphyEnv()
 
 
 def test_single_step_writes_and_is_done(device):
@@ -106,4 +112,4 @@ def test_bad_input_is_named():
 
 def test_unknown_stroke_class_is_named():
     with pytest.raises(ValueError, match="unknown stroke class"):
-        StrokeSource.builtin(classes=("j", "xx"))
+        StrokeDataset(classes=("j", "xx"))

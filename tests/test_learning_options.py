@@ -80,7 +80,7 @@ def test_replay_rescore_runs_with_the_discriminator_reward(tmp_path):
     )
     trainer = Trainer(cfg, tmp_path)
     trainer.run(progress=False)
-    assert ("next", "written") in trainer.replay.sample().keys(include_nested=True)
+    assert ("next", "written") in trainer.replay[:].keys(include_nested=True)
     assert trainer.counts["critic"] == 6
 
 

@@ -239,17 +239,19 @@ def test_bad_input_is_one_error_line_and_writes_nothing(finished, tmp_path, caps
         os.utime(run / name, ns=(before[name][0], before[name][0]))
     assert snapshot(run) == before and not (tmp_path / "new").exists()
     # the env: no action, rand_step, batch_size=0, CUDA without CUDA
+    from calligraphy.data import StrokeDataset
     from envs import CalligraphyEnv
 
-    env = CalligraphyEnv(batch_size=2)
+    source = StrokeDataset(split="train", max_per_class=10).as_source()
+    env = CalligraphyEnv(batch_size=2, source=source)
     with pytest.raises(ValueError, match="step needs 'action'"):
         env.step(env.reset())
     assert env.rand_step()["next", "written"].shape == (2, 1, 32, 32)
     with pytest.raises(ValueError, match="batch_size must be an integer >= 1"):
-        CalligraphyEnv(batch_size=0)
+        CalligraphyEnv(batch_size=0, source=source)
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="sees no CUDA device"):
-            CalligraphyEnv(batch_size=2, device="cuda")
+            CalligraphyEnv(batch_size=2, device="cuda", source=source)
     # the data CLI: an empty class list is an error, not the defaults
     assert data_main(["stats", "--classes", ""]) == 2
     assert capsys.readouterr().err.startswith("error: no stroke classes given")

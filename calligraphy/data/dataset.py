@@ -207,6 +207,12 @@ class StrokeDataset(torch.utils.data.Dataset):
         hw = self._cached(_HALF_WIDTH_CACHE, key, compute)
         return torch.from_numpy(np.stack(hw)) if hw else torch.zeros(0, n)
 
+    def as_source(self):
+        """These strokes as the env's ``StrokeSource`` (what ``envs.CalligraphyEnv`` draws states from)."""
+        from envs.env import StrokeSource
+
+        return StrokeSource(self.images, self.labels, tuple(self.class_names))
+
     def fitted_waypoints(self, writer=None, config=None, device="cpu", cache=None) -> torch.Tensor:
         """(N, n, 3) float32 (u, v, z) in [0, 1]: the waypoints fitted to each image by gradient descent
         through the differentiable writer (``calligraphy.fit``), from the images alone; fitted once per

@@ -87,16 +87,16 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
             raise ValueError(f"unknown method {m!r}; expected one of {', '.join(STROKE_METHODS)}")
         if m != method and STROKE_METHODS[m].needs_run:
             raise ValueError(f"a ceiling is a method that needs no run ({', '.join(k for k, v in STROKE_METHODS.items() if not v.needs_run)}), not {m!r}")
-    test_fraction, seed, run_info, trainer = 0.2, 0, None, None
+    test_fraction, seed, run_info, policy = 0.2, 0, None, None
     writer = WriterConfig()
     if run_dir is not None:
         from ..factory import make_writer_config
         from ..write import load_run
 
-        trainer, run_path = load_run(run_dir, device)
-        writer = make_writer_config(trainer.cfg.robot)
-        test_fraction, seed = float(trainer.cfg.data.test_fraction), int(trainer.cfg.data.seed)  # the run's own split
-        run_info = {"run_dir": str(run_path.resolve()), "fingerprint": trainer.fingerprint, "classes": list(trainer.train_ds.classes)}
+        policy, run_path = load_run(run_dir, device)
+        writer = make_writer_config(policy.cfg.robot)
+        test_fraction, seed = float(policy.cfg.data.test_fraction), int(policy.cfg.data.seed)  # the run's own split
+        run_info = {"run_dir": str(run_path.resolve()), "fingerprint": policy.fingerprint, "classes": list(policy.classes)}
     elif STROKE_METHODS[method].needs_run:
         raise ValueError(f"method={method} needs a run folder")
     chars = split_characters(split, n, test_fraction, seed)
@@ -107,7 +107,7 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
         groups.append(idx[np.argsort(recs.stroke_index[idx], kind="stable")])
     strokes = DataStrokes(np.concatenate(groups))
     counts = [len(g) for g in groups]
-    ctx = MethodContext(writer, trainer, fallback, device=str(trainer.device) if trainer is not None else device)
+    ctx = MethodContext(writer, policy, fallback, device=str(policy.device) if policy is not None else device)
     plan = make_stroke_method(method, ctx).plan(strokes)
     scores = {method: _score(plan, writer, strokes, counts, resolutions, batch)}
     for m in ceilings:  # what the same robot reaches on the same characters without a policy

@@ -143,7 +143,7 @@ def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, dev
     if test_ds is not None:
         out["fidelity_oracle"] = oracle_fidelity(test_ds, writer_cfg, str(trainer.device))
         # .get: the run folders of earlier versions have no eval.fit (re-evaluated, they stay without the row)
-        if trainer.cfg.eval.get("fit", False) and writer_cfg.path == "fast":
+        if trainer.cfg.eval.fit and writer_cfg.path == "fast":
             fitted = test_ds.fitted_waypoints(writer_cfg, device=trainer.device).reshape(len(test_ds), -1)
             out["fidelity_fit"] = fidelity_from_actions(fitted, test_ds, writer_cfg, str(trainer.device))
         out["fidelity_iou"] = out["fidelity_end"]["all"]["iou"]

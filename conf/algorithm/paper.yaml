@@ -19,9 +19,9 @@ gan:
   class_mismatch_fraction: 0.0  # not in the paper (0: off): class-conditional D only, share of D's fakes that
                              # are real strokes of another class under the label (GAN-CLS), so D checks the class
 
-cuda_graph: auto         # not in the paper, speed only: on a GPU one actor-critic iteration is replayed as a
-                         # CUDA graph (calligraphy/graphed.py; same updates as the eager path); false: eager;
-                         # true: fail where a run cannot use one (camera path, servo noise, replay buffer)
+cuda_graph: auto         # not in the paper, speed only: on a GPU the actor-critic update (calligraphy/update.py)
+                         # runs as a CUDA graph, the same function as on the CPU; false: uncaptured;
+                         # true: fail where a run cannot use one (camera path, servo noise)
 
 actor_critic:
   max_iterations: 5000       # safety cap on top of the terminal threshold
@@ -34,7 +34,6 @@ actor_critic:
   discriminator_steps: 5     # ... the discriminator trains 5 iterations of Eq. 7
   mix_lambda: 0.05           # lambda of Eq. 7 (Table 1)
   logits_penalty: 0.0        # not in the paper: w * mean(actor logits^2), keeps the sigmoid off saturation
-  critic_warmup: 0           # not in the paper: first N iterations train the critic alone on uniform random actions
   invert_gradients: false    # not in the paper: Hausknecht & Stone's inverting gradients for the bounded actor (the
                              # sigmoid's derivative skipped, the push scaled by the room to the bound): no lock-up at saturation
   critic_steps: 1            # not in the paper: critic regression steps per critic update (replayed batches; needs replay_buffer)

@@ -1,0 +1,42 @@
+"""The policy artefact (calligraphy/policy.py): written with every checkpoint, loaded without training's state."""
+
+import shutil
+
+import pytest
+import torch
+
+from calligraphy.policy import POLICY, load_policy
+from calligraphy.runfolder import RunFolderError, load_trainer
+
+
+def test_policy_acts_as_the_trained_actor_without_building_training(tiny_run, monkeypatch):
+    trainer = load_trainer(tiny_run)
+    images, labels = trainer.train_ds.images[:8], trainer.train_ds.labels[:8]
+    expected = trainer.policy(images, labels)
+    import calligraphy.factory as factory
+
+    def refuse(*a, **k):
+        raise AssertionError("loading a policy built a data set, an env or the optimisers")
+
+    for name in ("make_dataset", "make_env", "make_optimizers", "make_replay_buffer"):
+        monkeypatch.setattr(factory, name, refuse)
+    policy = load_policy(tiny_run)
+    assert policy.classes == tuple(trainer.train_ds.classes) and policy.fingerprint == trainer.fingerprint
+    assert (policy.gan_iteration, policy.ac_iteration) == (trainer.gan_iteration, trainer.ac_iteration)
+    torch.testing.assert_close(policy(images, labels), expected, rtol=0, atol=0)
+
+
+def test_run_folder_without_policy_file_reads_the_checkpoint(tiny_run, tmp_path):
+    old = tmp_path / "old_run"
+    shutil.copytree(tiny_run, old, ignore=shutil.ignore_patterns(".lock"))
+    (old / POLICY).unlink()  # a run folder written before policy.pt existed
+    images = torch.zeros(2, 1, 32, 32)
+    torch.testing.assert_close(load_policy(old)(images, torch.zeros(2, dtype=torch.long)), load_policy(tiny_run)(images, torch.zeros(2, dtype=torch.long)))
+
+
+def test_unreadable_policy_file_is_named(tiny_run, tmp_path):
+    bad = tmp_path / "bad_run"
+    shutil.copytree(tiny_run, bad, ignore=shutil.ignore_patterns(".lock"))
+    (bad / POLICY).write_bytes(b"not a policy")
+    with pytest.raises(RunFolderError, match="policy.pt is corrupt or unreadable"):
+        load_policy(bad)

@@ -1,0 +1,167 @@
+"""The actor-critic update (calligraphy/update.py) makes Algorithm 1's updates, captured or not.
+
+On the CPU the update is compared with Algorithm 1's lines 12-17 written out op by op through the
+TorchRL env (``reference_iteration``), parameter by parameter, across OU resets, discriminator
+refreshes and both critic phases.  On CUDA the captured update (a CUDA graph) is compared with the
+same function run uncaptured (``algorithm.cuda_graph=false``), the replay buffer and its re-scoring
+included.
+"""
+
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from tensordict import TensorDict
+
+from calligraphy.checkpoint import CHECKPOINT
+from calligraphy.models import pair
+from calligraphy.trainer import NonFiniteLossError, Trainer
+
+ROOT = Path(__file__).resolve().parents[1]
+CUDA = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
+
+
+def config(experiment, device, *overrides):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        return compose(
+            "config",
+            overrides=[f"+experiment={experiment}", "budget=smoke", f"device={device}", "run.progress=false", "eval.at_end=false", "logger=none", *overrides],
+        )
+
+
+def reference_iteration(tr: Trainer) -> None:
+    """Lines 12-17 of Algorithm 1 through the TorchRL env and the losses, one operation at a time."""
+    ac = tr.cfg.algorithm.actor_critic
+    t = tr.ac_iteration + 1
+    state, labels = tr.states(tr.batch)
+    td = tr.env.reset(TensorDict({"observation": state, "label": labels}, batch_size=[tr.batch], device=tr.device))
+    with torch.no_grad():
+        tr.modules["actor"](td)
+        if tr.noise is not None:
+            tr.noise(td)
+    td = tr.env.step(td)
+    if tr.uses_discriminator:
+        written = td["next", "written"]
+        with torch.no_grad():
+            td["next", "reward"] = tr.nets["discriminator"](pair(state, written) if tr.paired else written, labels)
+    if t % ac.actor_every == 0:
+        tr.step("actor", tr.losses["actor"](td))
+    if t % ac.critic_every == 0:
+        out = tr.losses["critic"](td)
+        tr.step("critic", out)
+        tr.last_critic_loss = float(out["loss_critic"].detach())
+    if ac.discriminator_every and t % ac.discriminator_every == 0 and tr.uses_discriminator:
+        tr.refresh_discriminator()
+    tr.metrics["train/reward"] = float(td["next", "reward"].mean())
+    tr.ac_iteration = t
+
+
+def to_actor_critic(trainer) -> None:
+    torch.manual_seed(trainer.cfg.seed)  # the gradient penalty draws from torch's global generator
+    while trainer.gan_iteration < trainer.cfg.algorithm.gan.pretrain_iterations:
+        trainer.gan_iteration_step()
+    trainer.phase = "actor_critic"
+
+
+def assert_same_parameters(a: Trainer, b: Trainer, exact: bool) -> None:
+    for name, net in a.nets.items():
+        theirs = dict(b.nets[name].named_parameters())
+        for k, p in net.named_parameters():
+            if exact:  # the same kernels in the same order: the same numbers
+                torch.testing.assert_close(theirs[k], p, rtol=0, atol=1e-6, msg=lambda m: f"{name}.{k}: {m}")
+            else:
+                # CUDA picks other kernels inside a graph, so values differ by rounding, and a written pixel
+                # at the binarisation threshold can flip; the discriminator, refreshed on written images,
+                # then moves a few weights by ~1e-3 (measured on an H100: 13 of 33,280, at most 1.2e-3)
+                torch.testing.assert_close(theirs[k], p, rtol=1e-3, atol=5e-3, msg=lambda m: f"{name}.{k}: {m}")
+                assert ((theirs[k] - p).abs() > 1e-4).float().mean() < 1e-2, f"{name}.{k}: many weights differ"
+
+
+GAUSSIAN = ("algorithm.exploration.type=gaussian", "model.critic_arch=conv", "algorithm.actor_critic.invert_gradients=true", "algorithm.actor_critic.logits_penalty=0.01")
+SCHEDULE = ("algorithm.actor_critic.discriminator_every=5", "algorithm.exploration.reset_every=4")
+
+
+@pytest.mark.parametrize("experiment, extra", [("paper", ()), ("ablation_cosine_ddpg", ()), ("conditional_reward", ()), ("paper", GAUSSIAN)])
+def test_update_makes_algorithm_1s_updates(tmp_path, experiment, extra):
+    reference = Trainer(config(experiment, "cpu", *SCHEDULE, *extra), tmp_path / "reference")
+    trainer = Trainer(config(experiment, "cpu", *SCHEDULE, *extra), tmp_path / "update")
+    n = 11  # two OU resets, two discriminator refreshes, critic on even iterations
+    for tr, iteration in ((reference, reference_iteration), (trainer, Trainer.ac_iteration_step)):
+        to_actor_critic(tr)  # one after the other: the gradient penalty draws from torch's global generator
+        for _ in range(n):
+            iteration(tr)
+    assert trainer.counts == reference.counts and trainer.counts["actor"] == n and trainer.counts["critic"] == n // 2
+    assert_same_parameters(reference, trainer, exact=True)
+    for k in ("train/loss_actor", "train/loss_critic", "train/reward"):
+        assert trainer.metrics[k] == pytest.approx(reference.metrics[k], rel=1e-5, abs=1e-6), k
+    assert trainer.last_critic_loss == pytest.approx(reference.last_critic_loss, rel=1e-5, abs=1e-7)
+
+
+@CUDA
+@pytest.mark.parametrize("experiment, extra", [("paper", ()), ("conditional_reward", ()), ("paper", ("learner=stable_adversarial",)), ("paper", ("learner=class_aware",))])
+def test_captured_update_makes_the_uncaptured_updates(tmp_path, experiment, extra):
+    eager = Trainer(config(experiment, "cuda", "algorithm.cuda_graph=false", *SCHEDULE, *extra), tmp_path / "eager")
+    graphed = Trainer(config(experiment, "cuda", *SCHEDULE, *extra), tmp_path / "graphed")
+    for tr in (eager, graphed):
+        to_actor_critic(tr)
+        for _ in range(11):
+            tr.ac_iteration_step()
+    assert graphed.graph_note == "captured" and eager.graph_note == "algorithm.cuda_graph=false"
+    assert graphed.counts == eager.counts
+    assert_same_parameters(eager, graphed, exact=False)
+    for k in ("train/loss_actor", "train/loss_critic", "train/reward"):
+        assert graphed.metrics[k] == pytest.approx(eager.metrics[k], rel=1e-3, abs=1e-4), k
+
+
+def test_replayed_critic_steps_are_counted_and_resumed(tmp_path, device):
+    over = ("learner=stable_adversarial", "algorithm.replay_buffer.size=40", "algorithm.gan.pretrain_iterations=2")
+    trainer = Trainer(config("paper", device, *over), tmp_path)
+    to_actor_critic(trainer)
+    for _ in range(4):
+        trainer.ac_iteration_step()
+    assert trainer.counts["critic"] == 4 * 2 and len(trainer.replay) == 40  # 4 x 16 rows, the last 40 kept
+    assert ("next", "written") in trainer.replay[:].keys(include_nested=True)  # re-scored when read
+    again = Trainer(config("paper", device, *over), tmp_path / "b")
+    again.load_state_dict(trainer.state_dict())
+    assert again.replay.count == trainer.replay.count
+    assert torch.equal(again.replay[:]["action"], trainer.replay[:]["action"])
+
+
+def test_nan_guard_keeps_the_last_good_state(tmp_path, device):
+    trainer = Trainer(config("smoke", device), tmp_path)
+    real = trainer.losses["critic"].forward
+
+    def poisoned(td):
+        out = real(td)
+        out["loss_critic"] = out["loss_critic"] * float("nan")
+        return out
+
+    trainer.losses["critic"].forward = poisoned
+    with pytest.raises(NonFiniteLossError, match="critic loss became nan at actor_critic iteration 2"):
+        trainer.run(progress=False)
+    # nothing saved on the NaN: the checkpoint is the last one written before it (the phase change)
+    state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
+    assert state["phase"] == "actor_critic" and state["ac_iteration"] == 0 and state["counts"].get("critic", 0) == 0
+    assert all(torch.isfinite(v).all() for v in state["models"]["critic"].values())
+
+
+def test_update_reports_the_writer_errors(tmp_path):
+    """An action the checked writer would refuse still stops the run with the writer's own message."""
+    trainer = Trainer(config("smoke", "cpu"), tmp_path)
+    to_actor_critic(trainer)
+    trainer.ac_iteration_step()
+    bad = {**dict.fromkeys(("loss_actor", "loss_critic", "reward"), 0.0), "action_ok": 0.0, "unreachable": 0.0}
+    trainer.update.last_action = torch.full((trainer.batch, 18), 2.0)
+    trainer.update.__class__ = type("Refused", (trainer.update.__class__,), {"__call__": lambda self, actor, critic: bad})
+    with pytest.raises(ValueError, match=r"outside \[0, 1\]"):
+        trainer.ac_iteration_step()
+
+
+def test_cuda_graph_setting():
+    with pytest.raises(ValueError, match="cannot use a CUDA graph: CUDA graphs need a CUDA device"):
+        Trainer(config("smoke", "cpu", "algorithm.cuda_graph=true"), "unused")
+    with pytest.raises(ValueError, match="must be auto, true or false"):
+        Trainer(config("smoke", "cpu", "algorithm.cuda_graph=sometimes"), "unused")
+    trainer = Trainer(config("smoke", "cpu"), "unused")
+    assert trainer.updater().capture is False and trainer.graph_note == "CUDA graphs need a CUDA device"
