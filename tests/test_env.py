@@ -113,3 +113,18 @@ def test_bad_input_is_named():
 def test_unknown_stroke_class_is_named():
     with pytest.raises(ValueError, match="unknown stroke class"):
         StrokeDataset(classes=("j", "xx"))
+
+
+def test_layers_import_only_downwards():
+    """envs/ knows nothing of learning and losses/ nothing of the robot: the architecture's import rule."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    forbidden = {"envs": ("calligraphy", "losses"), "losses": ("calligraphy", "envs")}
+    for package, banned in forbidden.items():
+        for path in (root / package).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text())):
+                names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else []
+                for name in names:
+                    assert name.split(".")[0] not in banned, f"{path.relative_to(root)} imports {name}"
