@@ -60,7 +60,7 @@ class ChaoGANTrainer(Trainer):
         """Sample waypoints, write them, score them with D, a policy-gradient step, then D on real vs written."""
         chao = self.cfg.algorithm.chao
         policy = self.nets["actor"]
-        state, labels = self.sample_real(self.batch)
+        state, labels = self.sampler.sample_real(self.batch)
         td = self.env.reset(TensorDict({"observation": state, "label": labels}, batch_size=[self.batch], device=self.device))
         with torch.no_grad():
             index = gumbel_argmax(policy.logits(state, labels), policy.coordinate_bins)
@@ -71,7 +71,7 @@ class ChaoGANTrainer(Trainer):
         self.step("actor", self.losses["actor"](td))
         for _ in range(chao.d_steps):
             # the written strokes play the generator's part in Eq. 4, against real strokes of the same classes
-            d_td = TensorDict({"real": self.real_of_class(labels), "generated": written, "label": labels}, batch_size=[self.batch])
+            d_td = TensorDict({"real": self.sampler.real_of_class(labels), "generated": written, "label": labels}, batch_size=[self.batch])
             self.step("discriminator", self.losses["discriminator"](d_td))
         self.ac_iteration += 1
         self.metrics["train/reward"] = float(td["next", "reward"].mean())

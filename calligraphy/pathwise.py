@@ -181,26 +181,26 @@ class PathwiseTrainer(Trainer):
 
     def sample_states(self) -> TensorDict:
         if self.reward_kind != "fidelity":
-            state, labels = self.states(self.batch)
+            state, labels = self.sampler.states(self.batch)
             return TensorDict({"observation": state, "label": labels}, batch_size=[self.batch])
-        idx = self.sample_index(self.batch)
+        idx = self.sampler.sample_index(self.batch)
         p = self.cfg.algorithm.pathwise
         if p.augment or p.self_written_fraction > 0:
-            images = augment_strokes(self.real[idx], self.rng) if p.augment else self.real[idx]
+            images = augment_strokes(self.sampler.images[idx], self.sampler.rng) if p.augment else self.sampler.images[idx]
             k = int(round(p.self_written_fraction * self.batch))
             if k:  # the label of a self-written stroke is that of the data stroke it replaces (a random class)
-                images = torch.cat([self_written_states(self.env.writer, k, float(self.cfg.data.margin), self.rng, self.device), images[k:]])
-            return TensorDict({"observation": images, "label": self.real_labels[idx], **stroke_targets(images, self.device)}, batch_size=[self.batch])
-        td = {"observation": self.real[idx], "label": self.real_labels[idx], **{k: v[idx] for k, v in self.target_parts.items()}}
+                images = torch.cat([self_written_states(self.env.writer, k, float(self.cfg.data.margin), self.sampler.rng, self.device), images[k:]])
+            return TensorDict({"observation": images, "label": self.sampler.labels[idx], **stroke_targets(images, self.device)}, batch_size=[self.batch])
+        td = {"observation": self.sampler.images[idx], "label": self.sampler.labels[idx], **{k: v[idx] for k, v in self.target_parts.items()}}
         return TensorDict(td, batch_size=[self.batch])
 
     def train_discriminator(self, written: torch.Tensor, states: torch.Tensor, labels: torch.Tensor) -> None:
         """Eq. 7 on the robot's latest writing: real strokes against G(z) and what the actor wrote."""
         for _ in range(int(self.cfg.algorithm.pathwise.d_steps)):
-            real, real_labels = self.sample_real(self.batch)
+            real, real_labels = self.sampler.sample_real(self.batch)
             fake = pair(states, written) if self.paired else written
             td = TensorDict(
-                {"real": self.real_pairs(real), "generated": self.fakes(labels), "written": fake.detach(), "label": labels}, batch_size=[self.batch]
+                {"real": self.sampler.real_pairs(real), "generated": self.sampler.fakes(labels), "written": fake.detach(), "label": labels}, batch_size=[self.batch]
             )
             self.step("discriminator", self.losses["discriminator_mixed"](td))
 
@@ -244,8 +244,8 @@ class SupervisedTrainer(PathwiseTrainer):
         self.fitted = fitted.reshape(len(self.train_ds), -1).to(self.device)
 
     def ac_iteration_step(self) -> bool:
-        idx = self.sample_index(self.batch)
-        td = TensorDict({"observation": self.real[idx], "label": self.real_labels[idx], "target_action": self.fitted[idx]}, batch_size=[self.batch])
+        idx = self.sampler.sample_index(self.batch)
+        td = TensorDict({"observation": self.sampler.images[idx], "label": self.sampler.labels[idx], "target_action": self.fitted[idx]}, batch_size=[self.batch])
         out = self.losses["actor"](td)
         self.step("actor", out)
         self.ac_iteration += 1

@@ -20,6 +20,7 @@ from . import factory
 from .checkpoint import CHECKPOINT, fingerprint, save_atomic
 from .exploration import GaussianNoise, SharedOUNoise
 from .models import pair
+from .sampler import StateSampler
 from .stopping import TerminalThreshold
 
 
@@ -96,9 +97,12 @@ class Trainer:
             raise ValueError(f"unknown exploration {ex.type!r}; expected 'ou', 'gaussian' or 'none'")
         self.stop_rule = TerminalThreshold(**factory.plain(a.stop))
         self.replay = factory.make_replay_buffer(a, self.device)
-        self.real = self.train_ds.images.to(self.device)
-        self.real_labels = self.train_ds.labels.to(self.device)
-        self.rng = torch.Generator(device="cpu").manual_seed(cfg.seed)
+        g = a.gan
+        self.sampler = StateSampler(
+            self.train_ds.images, self.train_ds.labels, self.n_classes, self.nets.get("generator"), state=a.actor_critic.state,
+            paired=self.paired, class_mismatch_fraction=g.class_mismatch_fraction, mismatch_fraction=g.mismatch_fraction, seed=cfg.seed,
+            device=self.device,
+        )
         self.counts: Counter = Counter()
         self.phase, self.gan_iteration, self.ac_iteration = "gan", 0, 0
         self.stopped_by: str | None = None
@@ -158,34 +162,6 @@ class Trainer:
         """GAN pre-training only where its parts are used: G for the states, D for the reward."""
         return self.cfg.algorithm.actor_critic.state == "generator" or self.uses_discriminator
 
-    # ---- sampling ---------------------------------------------------------------------------
-    def sample_index(self, n: int) -> torch.Tensor:
-        return torch.randint(len(self.real), (n,), generator=self.rng).to(self.device)
-
-    def sample_real(self, n: int):
-        idx = self.sample_index(n)
-        return self.real[idx], self.real_labels[idx]
-
-    def real_of_class(self, labels: torch.Tensor) -> torch.Tensor:
-        """A random training image of each requested class."""
-        pick = torch.empty(len(labels), dtype=torch.long)
-        wanted, have = labels.cpu(), self.real_labels.cpu()
-        for k in wanted.unique():
-            pool, where = torch.nonzero(have == k).flatten(), wanted == k
-            pick[where] = pool[torch.randint(len(pool), (int(where.sum()),), generator=self.rng)]
-        return self.real[pick.to(self.device)]
-
-    def sample_labels(self, n: int) -> torch.Tensor:
-        # classes in the proportions of the training data, so every stroke type is trained
-        return self.real_labels[self.sample_index(n)]
-
-    def noise_batch(self, n: int) -> torch.Tensor:
-        return torch.randn(n, self.nets["generator"].noise_dim, generator=self.rng).to(self.device)
-
-    @torch.no_grad()
-    def generate(self, labels: torch.Tensor) -> torch.Tensor:
-        return self.nets["generator"](self.noise_batch(len(labels)), labels)
-
     @torch.no_grad()
     def policy(self, images: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
         """The trained actor, without exploration: images (N, 1, H, W) -> actions (N, 3i)."""
@@ -194,24 +170,6 @@ class Trainer:
     @torch.no_grad()
     def write(self, actions: torch.Tensor) -> torch.Tensor:
         return self.env.writer.write(actions).image
-
-    @torch.no_grad()
-    def states_for(self, labels: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """The method's states for these classes: data set images of them, or G(z) (z drawn from
-        ``generator`` when given, so an evaluation does not depend on the training stream)."""
-        if self.cfg.algorithm.actor_critic.state == "dataset":
-            return self.real_of_class(labels)
-        if generator is None:
-            return self.generate(labels)
-        z = torch.randn(len(labels), self.nets["generator"].noise_dim, generator=generator).to(self.device)
-        return self.nets["generator"](z, labels)
-
-    def states(self, n: int):
-        """The states the actor learns from: G(z) (the paper) or data set images (cosine ablation)."""
-        if self.cfg.algorithm.actor_critic.state == "dataset":
-            return self.sample_real(n)
-        labels = self.sample_labels(n)
-        return self.generate(labels), labels
 
     # ---- one optimiser step -----------------------------------------------------------------
     def step(self, name: str, out: TensorDict) -> None:
@@ -253,41 +211,15 @@ class Trainer:
             self.metrics[f"train/{name}_{k}" if not k.startswith("loss_") else f"train/{k}"] = v
 
     # ---- Algorithm 1, lines 2-10 ---------------------------------------------------------------
-    def fakes(self, labels: torch.Tensor) -> torch.Tensor:
-        """The discriminator's "generated" side: G(z), or for the paired D the pairs (G(z), G(z)) and,
-        for a fraction of the batch, mismatched real pairs (x, x') as in GAN-CLS (Reed et al. 2016), so D
-        learns that the written image must match the state, not only look like a stroke."""
-        g = self.generate(labels)
-        if not self.paired:
-            # not in the paper, off by default: a share of the fakes are real strokes of another class under
-            # this label (GAN-CLS's mismatched negatives for a class label), so D(x, label) must check the
-            # class, and the reward D(written, label) asks for a stroke of the class shown
-            k = int(round(self.cfg.algorithm.gan.class_mismatch_fraction * len(labels)))
-            if k and self.n_classes > 1:
-                shift = torch.randint(1, self.n_classes, (k,), generator=self.rng).to(labels.device)
-                g = g.clone()
-                g[:k] = self.real_of_class((labels[:k] + shift) % self.n_classes)
-            return g
-        fakes = pair(g, g)
-        k = int(round(self.cfg.algorithm.gan.mismatch_fraction * len(labels)))
-        if k:
-            state = self.real_of_class(labels[:k])
-            other, _ = self.sample_real(k)
-            fakes[:k] = pair(state, other)
-        return fakes
-
-    def real_pairs(self, real: torch.Tensor) -> torch.Tensor:
-        return pair(real, real) if self.paired else real
-
     def gan_iteration_step(self) -> None:
         g = self.cfg.algorithm.gan
         for _ in range(g.d_steps):
-            real, labels = self.sample_real(self.batch)
-            td = TensorDict({"real": self.real_pairs(real), "generated": self.fakes(labels), "label": labels}, batch_size=[self.batch])
+            real, labels = self.sampler.sample_real(self.batch)
+            td = TensorDict({"real": self.sampler.real_pairs(real), "generated": self.sampler.fakes(labels), "label": labels}, batch_size=[self.batch])
             self.step("discriminator", self.losses["discriminator"](td))
         for _ in range(g.g_steps):
-            labels = self.sample_labels(self.batch)
-            td = TensorDict({"noise": self.noise_batch(self.batch), "label": labels}, batch_size=[self.batch])
+            labels = self.sampler.sample_labels(self.batch)
+            td = TensorDict({"noise": self.sampler.noise_batch(self.batch), "label": labels}, batch_size=[self.batch])
             self.step("generator", self.losses["generator"](td))
         self.gan_iteration += 1
 
@@ -300,13 +232,13 @@ class Trainer:
         """Every 1,000 iterations: the discriminator trains 5 iterations of Eq. 7 on the robot's writing."""
         ac = self.cfg.algorithm.actor_critic
         for _ in range(ac.discriminator_steps):
-            real, labels = self.sample_real(self.batch)
-            state = self.generate(labels)
+            real, labels = self.sampler.sample_real(self.batch)
+            state = self.sampler.generate(labels)
             written = self.write(self.policy(state, labels))
             if self.paired:
                 written = pair(state, written)
             td = TensorDict(
-                {"real": self.real_pairs(real), "generated": self.fakes(labels), "written": written, "label": labels}, batch_size=[self.batch]
+                {"real": self.sampler.real_pairs(real), "generated": self.sampler.fakes(labels), "written": written, "label": labels}, batch_size=[self.batch]
             )
             self.step("discriminator", self.losses["discriminator_mixed"](td))
         self.counts["discriminator_refreshes"] += 1
@@ -451,7 +383,7 @@ class Trainer:
         from .show import grid_image, write_png
 
         labels = torch.arange(self.n_classes, device=self.device).repeat_interleave(per_class)
-        state = self.states_for(labels)
+        state = self.sampler.states_for(labels)
         rows = [state.round()]
         if self.phase != "gan":
             rows.append(self.write(self.policy(state, labels)))
@@ -464,7 +396,7 @@ class Trainer:
 
     # ---- checkpoints ---------------------------------------------------------------------------
     def state_dict(self) -> dict:
-        rng = {"data": self.rng.get_state(), "torch": torch.get_rng_state(), "env": self.env.rng_state()}
+        rng = {"data": self.sampler.rng.get_state(), "torch": torch.get_rng_state(), "env": self.env.rng_state()}
         if self.device.type == "cuda":
             rng["cuda"] = torch.cuda.get_rng_state(self.device)
         return {
@@ -507,7 +439,7 @@ class Trainer:
         self.actor_at_start = state.get("actor_at_start")
         if self.replay is not None and state.get("replay") is not None:
             self.replay.load_state_dict(state["replay"])
-        self.rng.set_state(state["rng"]["data"])
+        self.sampler.rng.set_state(state["rng"]["data"])
         torch.set_rng_state(state["rng"]["torch"])
         self.env.set_rng_state(state["rng"]["env"])
         if "cuda" in state["rng"] and self.device.type == "cuda":

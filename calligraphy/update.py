@@ -58,15 +58,15 @@ class ActorCriticUpdate:
         t = self.t
         d = {}
         if self.from_dataset:
-            idx = t.sample_index(t.batch)
-            d["index"], d["label"] = idx, t.real_labels[idx]
+            idx = t.sampler.sample_index(t.batch)
+            d["index"], d["label"] = idx, t.sampler.labels[idx]
         else:
-            d["label"] = t.sample_labels(t.batch)
-            d["z"] = t.noise_batch(t.batch)
+            d["label"] = t.sampler.sample_labels(t.batch)
+            d["z"] = t.sampler.noise_batch(t.batch)
         if t.noise is not None:
             d["noise"] = t.noise.draw((t.batch, t.action_dim), t.device).expand(t.batch, t.action_dim)
         if t.replay is not None:
-            slots, index = t.replay.plan(t.batch, self.critic_steps, t.rng)
+            slots, index = t.replay.plan(t.batch, self.critic_steps, t.sampler.rng)
             d["replay_slots"], d["replay_index"] = slots.to(t.device), index.to(t.device)
         return TensorDict(d, batch_size=[], device=t.device)
 
@@ -88,7 +88,7 @@ class ActorCriticUpdate:
     def states(self, td: TensorDict) -> torch.Tensor:
         t = self.t
         if self.from_dataset:
-            return t.real[td["index"]]
+            return t.sampler.images[td["index"]]
         return t.nets["generator"](td["z"], td["label"])
 
     def reward(self, state: torch.Tensor, written: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:

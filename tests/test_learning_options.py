@@ -49,9 +49,9 @@ def test_class_mismatch_fakes_are_real_strokes_of_another_class(tmp_path):
     """With class_mismatch_fraction f, the first f of D's fakes are training strokes of a class other
     than the label they are scored under; the rest stay G(z); at 0 the fakes are G(z) alone."""
     trainer = Trainer(config("algorithm.gan.class_mismatch_fraction=0.5"), tmp_path)
-    labels = trainer.sample_labels(16)
-    fakes = trainer.fakes(labels)
-    real, real_labels = trainer.real.flatten(1), trainer.real_labels
+    labels = trainer.sampler.sample_labels(16)
+    fakes = trainer.sampler.fakes(labels)
+    real, real_labels = trainer.sampler.images.flatten(1), trainer.sampler.labels
     for i in range(16):
         same = (real == fakes[i].flatten()).all(dim=1)
         if i < 8:
@@ -59,7 +59,7 @@ def test_class_mismatch_fakes_are_real_strokes_of_another_class(tmp_path):
         else:
             assert not same.any(), i  # a generated image, not a training stroke
     plain = Trainer(config(), tmp_path / "b")
-    assert not any(((plain.real.flatten(1) == f.flatten()).all(dim=1)).any() for f in plain.fakes(labels))
+    assert not any(((plain.sampler.images.flatten(1) == f.flatten()).all(dim=1)).any() for f in plain.sampler.fakes(labels))
 
 
 def test_options_run_and_count_critic_steps(tmp_path):

@@ -116,9 +116,9 @@ def test_tiny_supervised_run_clones_the_fitted_waypoints(tmp_path, monkeypatch):
     monkeypatch.setenv("CALLIGRAPHY_CACHE", str(tmp_path / "cache"))
     trainer = make_trainer(config("supervised", "algorithm.actor_critic.max_iterations=60", "algorithm.fit.steps=15"), tmp_path)
     assert list((tmp_path / "cache").glob("fitted_*.pt"))  # the fitted training split is cached
-    first = trainer.losses["actor"](TensorDict({"observation": trainer.real, "label": trainer.real_labels, "target_action": trainer.fitted}, batch_size=[len(trainer.real)]))
+    first = trainer.losses["actor"](TensorDict({"observation": trainer.sampler.images, "label": trainer.sampler.labels, "target_action": trainer.fitted}, batch_size=[len(trainer.sampler.images)]))
     trainer.run(progress=False)
-    last = trainer.losses["actor"](TensorDict({"observation": trainer.real, "label": trainer.real_labels, "target_action": trainer.fitted}, batch_size=[len(trainer.real)]))
+    last = trainer.losses["actor"](TensorDict({"observation": trainer.sampler.images, "label": trainer.sampler.labels, "target_action": trainer.fitted}, batch_size=[len(trainer.sampler.images)]))
     assert float(last["loss_actor"]) < 0.7 * float(first["loss_actor"])
 
 

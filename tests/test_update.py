@@ -34,7 +34,7 @@ def reference_iteration(tr: Trainer) -> None:
     """Lines 12-17 of Algorithm 1 through the TorchRL env and the losses, one operation at a time."""
     ac = tr.cfg.algorithm.actor_critic
     t = tr.ac_iteration + 1
-    state, labels = tr.states(tr.batch)
+    state, labels = tr.sampler.states(tr.batch)
     td = tr.env.reset(TensorDict({"observation": state, "label": labels}, batch_size=[tr.batch], device=tr.device))
     with torch.no_grad():
         tr.modules["actor"](td)

@@ -42,7 +42,7 @@ def written_strokes(trainer, actor, per_class: int, seed: int = 1234):
     images = []
     for chunk in labels.split(1024):
         chunk = chunk.to(trainer.device)
-        state = trainer.states_for(chunk, generator=gen)
+        state = trainer.sampler.states_for(chunk, generator=gen)
         images.append(trainer.write(actor(state, chunk)).cpu())
     return torch.cat(images), labels
 
