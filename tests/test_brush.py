@@ -26,7 +26,10 @@ def test_kernel_matches_torch_reference(device, shape):
 @pytest.mark.parametrize("resolution", [32, 64])
 def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
     """The tiled brush (the default) against the full loop over every capsule: the same soft ink to the
-    bit, so the same binarised pixels, and the same gradient.  65,536 strokes on a GPU, 256 on the CPU."""
+    bit, so the same binarised pixels, and the same gradient (to the bit on the CPU; on a GPU the adjoint's
+    atomic adds into a capsule's gradient run in the threads' order, which differs between the two loops,
+    so sums agree to float32 rounding: measured on an H100, relative differences up to 1e-6).  65,536
+    strokes on a GPU, 256 on the CPU."""
     from dataclasses import replace
 
     from calligraphy.bench import random_actions
@@ -45,7 +48,10 @@ def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
         assert torch.equal(tiled.ink, full.ink), tile
         assert torch.equal(tiled.image, full.image), tile
         grad = torch.autograd.grad(writer.write(small, check=False).ink.square().sum(), small)[0]
-        assert torch.equal(grad, full_grad), tile
+        if device == "cpu":
+            assert torch.equal(grad, full_grad), tile
+        else:
+            torch.testing.assert_close(grad, full_grad, rtol=1e-5, atol=1e-5 * float(full_grad.abs().max()), msg=lambda m: f"{tile}: {m}")
     assert full.image.sum() > 0.05 * full.image.numel()  # strokes that ink the page, not empty images
 
 
