@@ -36,7 +36,7 @@ class BrushConfig:
     edge_px: float = 1.0  # soft-edge width in output pixels
     # culling tiles, (width, height) in pixels; (0, 0): every pixel tests every capsule.  The ink is the
     # same either way; the best size depends on the device (BENCHMARKS.md, "The brush kernel").
-    tile_px: tuple = (8, 8)
+    tile_px: tuple = (4, 4)
 
     def __post_init__(self):
         if self.shape not in SHAPES:
