@@ -7,7 +7,6 @@ evaluation tools and write-a-stroke all assemble runs the same way.
 from __future__ import annotations
 
 import torch
-from omegaconf import DictConfig, OmegaConf
 from tensordict.nn import TensorDictModule
 
 from envs import CalligraphyEnv, RobotWriter, WriterConfig
@@ -15,11 +14,8 @@ from envs.env import StrokeSource
 from losses import DeterministicPolicyGradientLoss, RewardRegressionLoss, WGANDiscriminatorLoss, WGANGeneratorLoss
 
 from .data import StrokeDataset, load_image_folder
-from .models import Actor, ActorWithLogits, CategoricalWaypointPolicy, Critic, Discriminator, Generator, PairedGenerator, StructuredCritic
-
-
-def plain(cfg) -> dict:
-    return OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+from .models import ActorWithLogits, PairedGenerator
+from .networks import make_chao_networks, make_networks, plain  # noqa: F401 (make_* and plain: the factories' names)
 
 
 def make_device(name: str) -> torch.device:
@@ -65,40 +61,6 @@ def make_env(cfg, dataset, device: torch.device, batch_size: int, seed: int) -> 
 
 
 REWARDS = ("cosine", "discriminator", "iou", "paired_discriminator")
-
-
-def _common(m: dict, n_classes: int) -> dict:
-    return {"n_classes": n_classes if m["conditional"] else 0, "embed_dim": m["embed_dim"], "slope": m["leaky_slope"]}
-
-
-def make_networks(model_cfg, n_classes: int, action_dim: int, resolution: int, paired: bool = False) -> dict[str, torch.nn.Module]:
-    m = plain(model_cfg)
-    common = _common(m, n_classes)
-    generator = Generator(m["noise_dim"], tuple(m["generator_channels"]), resolution=resolution, **common)
-    discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, paired=paired, **common)
-    actor = Actor(discriminator.trunk, action_dim, m["actor_hidden"], train_trunk=m["actor_trains_trunk"], **common)
-    arch = m["critic_arch"]
-    if arch == "mlp":  # the paper's five FC layers on (image, action)
-        critic = Critic(resolution * resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], **common)
-    elif arch in ("conv", "action_embedding"):
-        critic = StructuredCritic(
-            resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], image="conv" if arch == "conv" else "flat",
-            channels=tuple(m["discriminator_channels"]), **common,
-        )
-    else:
-        raise ValueError(f"unknown model.critic_arch {arch!r}; expected mlp, action_embedding or conv")
-    return {"generator": generator, "discriminator": discriminator, "actor": actor, "critic": critic}
-
-
-def make_chao_networks(model_cfg, chao_cfg, n_classes: int, n_waypoints: int, resolution: int) -> dict[str, torch.nn.Module]:
-    """Chao et al.'s baseline: a WGAN discriminator (real vs written) and the categorical policy."""
-    m, c = plain(model_cfg), plain(chao_cfg)
-    common = _common(m, n_classes)
-    discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, **common)
-    policy = CategoricalWaypointPolicy(
-        resolution, n_waypoints, tuple(c["bins"]), tuple(m["discriminator_channels"]), m["actor_hidden"], **common
-    )
-    return {"discriminator": discriminator, "actor": policy}
 
 
 def as_modules(nets: dict, paired: bool = False) -> dict[str, TensorDictModule]:

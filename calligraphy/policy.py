@@ -21,12 +21,12 @@ from .runfolder import POLICY
 
 def make_actor(cfg, n_classes: int, paired: bool) -> torch.nn.Module:
     """The actor network of a run's config (weights untrained), as its trainer builds it."""
-    from . import factory
+    from .networks import make_chao_networks, make_networks
 
     if cfg.algorithm.name == "chao_gan":
-        return factory.make_chao_networks(cfg.model, cfg.algorithm.chao, n_classes, cfg.robot.n_waypoints, cfg.robot.resolution)["actor"]
+        return make_chao_networks(cfg.model, cfg.algorithm.chao, n_classes, cfg.robot.n_waypoints, cfg.robot.resolution)["actor"]
     action_dim = 3 * int(cfg.robot.n_waypoints)
-    return factory.make_networks(cfg.model, n_classes, action_dim, cfg.robot.resolution, paired=paired)["actor"]
+    return make_networks(cfg.model, n_classes, action_dim, cfg.robot.resolution, paired=paired)["actor"]
 
 
 class Policy:
@@ -77,14 +77,11 @@ class Policy:
 
 def load_policy(folder, device: str = "cpu") -> Policy:
     """The policy of a run folder (or its checkpoint.pt); a RunFolderError naming anything wrong."""
-    from .factory import make_device
     from .runfolder import CHECKPOINT, CONFIG, RunFolderError, check_run_folder, load_trainer
 
     folder = check_run_folder(folder, need=(CONFIG, CHECKPOINT))
-    try:
-        make_device(device)
-    except (ValueError, RuntimeError) as e:
-        raise RunFolderError(f"device: {e}") from None
+    if str(device).startswith("cuda") and not torch.cuda.is_available():
+        raise RunFolderError(f"device: device={device!r} asked for, but torch sees no CUDA device (use device=cpu)")
     if not (folder / POLICY).exists():  # a run folder written before policy.pt
         return Policy.from_trainer(load_trainer(folder, device))
     try:
