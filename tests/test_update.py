@@ -165,3 +165,26 @@ def test_cuda_graph_setting():
         Trainer(config("smoke", "cpu", "algorithm.cuda_graph=sometimes"), "unused")
     trainer = Trainer(config("smoke", "cpu"), "unused")
     assert trainer.updater().capture is False and trainer.graph_note == "CUDA graphs need a CUDA device"
+
+
+def test_resume_is_exact_with_servo_noise_on_the_camera_path(tmp_path):
+    """A run resumed from its state mid actor-critic ends with the parameters of the uninterrupted run,
+    with the camera's sensor noise and the servo noise drawing from their own generators."""
+    over = ("robot.path=camera", "robot.servo.noise_deg=0.5", "algorithm.batch_size=4", "data.max_per_class=10",
+            "algorithm.gan.pretrain_iterations=2", "algorithm.actor_critic.critic_every=1")
+    whole = Trainer(config("smoke", "cpu", *over), tmp_path / "whole")
+    to_actor_critic(whole)
+    for _ in range(4):
+        whole.ac_iteration_step()
+    part = Trainer(config("smoke", "cpu", *over), tmp_path / "part")
+    to_actor_critic(part)
+    for _ in range(2):
+        part.ac_iteration_step()
+    state = part.state_dict()
+    torch.manual_seed(12345)  # whatever ran in between: the state, not the process, decides what follows
+    resumed = Trainer(config("smoke", "cpu", *over), tmp_path / "resumed")
+    resumed.load_state_dict(state)
+    for _ in range(2):
+        resumed.ac_iteration_step()
+    assert resumed.graph_note == "CUDA graphs need a CUDA device" and whole.env.writer.camera is not None
+    assert_same_parameters(whole, resumed, exact=True)
