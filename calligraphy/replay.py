@@ -52,11 +52,12 @@ class ReplayRing:
         return {"storage": None if self.storage is None else self[:].cpu(), "count": self.count}
 
     def load_state_dict(self, state: dict) -> None:
-        if "_storage" in state:  # a checkpoint written with TorchRL's TensorDictReplayBuffer
-            storage = state["_storage"]
-            rows = TensorDict.from_dict(storage["_storage"]) if isinstance(storage["_storage"], dict) else storage["_storage"]
+        if "_storage" in state:  # a checkpoint written with TorchRL's TensorDictReplayBuffer (flat "next.reward" keys)
+            storage, writer = state["_storage"], state["_writer"]
+            flat = {k: v for k, v in storage["_storage"].items() if isinstance(v, torch.Tensor)}
             n = int(storage["_len"])
-            rows, count = rows[:n], n if n < self.size else int(state["_writer"]["_cursor"]) + self.size
+            rows = TensorDict(flat, batch_size=[len(next(iter(flat.values())))]).unflatten_keys(".")[:n]
+            count = int(writer.get("_write_count", n))
         else:
             rows, count = state["storage"], int(state["count"])
         if rows is None:

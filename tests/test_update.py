@@ -188,3 +188,23 @@ def test_resume_is_exact_with_servo_noise_on_the_camera_path(tmp_path):
         resumed.ac_iteration_step()
     assert resumed.graph_note == "CUDA graphs need a CUDA device" and whole.env.writer.camera is not None
     assert_same_parameters(whole, resumed, exact=True)
+
+
+def test_replay_ring_loads_a_torchrl_replay_buffer_checkpoint():
+    """Run folders from before the ring kept TorchRL's TensorDictReplayBuffer state: they resume."""
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+    from calligraphy.replay import ReplayRing
+
+    keys = ["observation", "label", "action", ("next", "reward")]
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4)
+    for i in range(3):  # 12 rows into 10 slots: the ring has wrapped
+        rb.extend(TensorDict({"observation": torch.full((4, 1, 2, 2), float(i)), "label": torch.arange(4) + 4 * i,
+                              "action": torch.rand(4, 3), ("next", "reward"): torch.rand(4, 1)}, batch_size=[4]))
+    ring = ReplayRing(10, keys, torch.device("cpu"))
+    ring.load_state_dict(rb.state_dict())
+    assert len(ring) == 10 and ring.count == 12
+    for key in keys:
+        assert torch.equal(ring[:][key], rb[:][key]), key
+    slots, _ = ring.plan(4, 1, torch.Generator().manual_seed(0))
+    assert slots.tolist() == [2, 3, 4, 5]  # the next write goes where TorchRL's cursor was
