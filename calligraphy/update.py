@@ -51,7 +51,8 @@ class ActorCriticUpdate:
         self.from_dataset = ac.state == "dataset"
         self.critic_steps = int(ac.critic_steps) if t.replay is not None else 1
         self.rescore = t.replay is not None and t.uses_discriminator and bool(t.cfg.algorithm.replay_buffer.rescore)
-        self._calls: dict[tuple[bool, bool], object] = {}
+        self._calls: dict[tuple[bool, bool], object] = {}  # one function (a CUDA graph when captured) per schedule
+        self.last_action: torch.Tensor | None = None  # the last iteration's actions, for the writer's error message
 
     # ---- the host's part: the random draws, in the eager order --------------------------------------
     def draws(self) -> TensorDict:
