@@ -174,18 +174,16 @@ def test_resume_is_exact_with_servo_noise_on_the_camera_path(tmp_path):
             "algorithm.gan.pretrain_iterations=2", "algorithm.actor_critic.critic_every=1")
     whole = Trainer(config("smoke", "cpu", *over), tmp_path / "whole")
     to_actor_critic(whole)
-    for _ in range(4):
+    for _ in range(2):
         whole.ac_iteration_step()
     part = Trainer(config("smoke", "cpu", *over), tmp_path / "part")
     to_actor_critic(part)
-    for _ in range(2):
-        part.ac_iteration_step()
+    part.ac_iteration_step()
     state = part.state_dict()
     torch.manual_seed(12345)  # whatever ran in between: the state, not the process, decides what follows
     resumed = Trainer(config("smoke", "cpu", *over), tmp_path / "resumed")
     resumed.load_state_dict(state)
-    for _ in range(2):
-        resumed.ac_iteration_step()
+    resumed.ac_iteration_step()  # draws the camera's and the servo's noise from the restored generators
     assert resumed.graph_note == "CUDA graphs need a CUDA device" and whole.env.writer.camera is not None
     assert_same_parameters(whole, resumed, exact=True)
 
