@@ -20,11 +20,14 @@ is saved, so the checkpoint on disk stays the last good state (``Trainer._nonfin
 
 from __future__ import annotations
 
+import warnings
+
 import torch
 from tensordict import TensorDict
 
 from .models import pair
 
+WARMUP = 2  # uncaptured calls before CudaGraphModule captures (it captures on the last of them)
 # the read-back vector, in this order
 STATS = (
     "loss_actor", "actor_pred_value", "loss_logits_penalty", "loss_critic", "critic_pred_value", "critic_target_value",
@@ -79,9 +82,19 @@ class ActorCriticUpdate:
             if self.capture:
                 from tensordict.nn import CudaGraphModule
 
-                fn = CudaGraphModule(fn, in_keys=[], out_keys=[], warmup=2, device=self.t.device)
+                fn = CudaGraphModule(fn, in_keys=[], out_keys=[], warmup=WARMUP, device=self.t.device)
             self._calls[key] = fn
-        out = self._calls[key](self.draws())
+        fn, draws = self._calls[key], self.draws()
+        capturing = self.capture and fn.counter == WARMUP - 1  # CudaGraphModule captures on this call
+        try:
+            out = fn(draws)
+        except RuntimeError as e:  # a capture the driver refuses: the same function still trains uncaptured
+            if not capturing or str(self.t.cfg.algorithm.cuda_graph).lower() == "true":
+                raise
+            warnings.warn(f"CUDA-graph capture failed, the actor-critic update runs uncaptured: {e}")
+            self.capture, self._calls = False, {}
+            self.t.graph_note = f"capture failed: {str(e)[:200]}"
+            out = self.body(draws, actor=actor, critic=critic)  # a failed capture ran nothing: the same draws
         self.last_action = out["action"]
         return dict(zip(STATS, out["stats"].tolist()))
 
