@@ -15,16 +15,7 @@ from losses import DeterministicPolicyGradientLoss, RewardRegressionLoss, WGANDi
 
 from .data import StrokeDataset, load_image_folder
 from .models import ActorWithLogits, PairedGenerator
-from .networks import make_chao_networks, make_networks, plain  # noqa: F401 (make_* and plain: the factories' names)
-
-
-def make_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    device = torch.device(name)
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise ValueError("device=cuda asked for, but torch sees no CUDA device (use device=cpu or device=auto)")
-    return device
+from .networks import make_chao_networks, make_device, make_networks, plain  # noqa: F401 (the factories' names)
 
 
 def make_dataset(data_cfg, split: str):

@@ -1,4 +1,4 @@
-"""The networks of a run's config (weights untrained): the paper's four, or Chao et al.'s two.
+"""The networks of a run's config (weights untrained): the paper's four, or Chao et al.'s two; the device.
 
 Apart from ``calligraphy.factory`` so that building a network needs torch and the model classes
 alone: ``calligraphy.policy`` rebuilds a trained actor with nothing of training imported.
@@ -10,6 +10,15 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from .models import Actor, CategoricalWaypointPolicy, Critic, Discriminator, Generator, StructuredCritic
+
+
+def make_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device=cuda asked for, but torch sees no CUDA device (use device=cpu or device=auto)")
+    return device
 
 
 def plain(cfg) -> dict:

@@ -77,13 +77,16 @@ class Policy:
 
 def load_policy(folder, device: str = "cpu") -> Policy:
     """The policy of a run folder (or its checkpoint.pt); a RunFolderError naming anything wrong."""
+    from .networks import make_device
     from .runfolder import CHECKPOINT, CONFIG, RunFolderError, check_run_folder, load_trainer
 
     folder = check_run_folder(folder, need=(CONFIG, CHECKPOINT))
-    if str(device).startswith("cuda") and not torch.cuda.is_available():
-        raise RunFolderError(f"device: device={device!r} asked for, but torch sees no CUDA device (use device=cpu)")
+    try:
+        device = make_device(str(device))
+    except (ValueError, RuntimeError) as e:
+        raise RunFolderError(f"device: {e}") from None
     if not (folder / POLICY).exists():  # a run folder written before policy.pt
-        return Policy.from_trainer(load_trainer(folder, device))
+        return Policy.from_trainer(load_trainer(folder, str(device)))
     try:
         state = torch.load(folder / POLICY, map_location="cpu", weights_only=True)
     except Exception as e:  # pickle, zip and torch errors all mean the same thing here
