@@ -85,7 +85,7 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     """Median milliseconds of each stage of a fast-path write, each run alone and synchronised: the tip
     path (spline, IK, Warp FK), the brush's inputs, its three kernels, and the binarisation."""
     from envs import warp_bridge
-    from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, stroke_inputs
+    from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
 
     device, c = actions.device, writer.config
@@ -106,7 +106,7 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     ranges, tile = _tile_ranges(k, caps, s, brush.tile_px, size)
 
     def brush_ink():
-        warp_bridge.launch(k.brush_ink, dim=(b, size, size), inputs=ink_inputs(k, caps, ranges, tile, bbox, edge, ink, no_arg), device=device)
+        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(ranges, tile), inputs=ink_inputs(k, caps, ranges, tile, bbox, edge, ink, no_arg), device=device)
 
     return {
         "tip_path": _median_ms(lambda: writer.tip_path(actions, None, False), device, repeats),
@@ -238,7 +238,7 @@ def bench_iterations(args) -> None:
             "p10_ms": round(times[len(times) // 10], 3),
             "p90_ms": round(times[(9 * len(times)) // 10], 3),
             "iterations": args.iterations,
-            "cuda_graph": trainer.graph_note if phase == "actor_critic" else None,  # "captured" or why not
+            "cuda_graph": trainer.graph_note if phase == "actor_critic" else trainer.gan_graph_note,  # "captured" or why not
         }
         print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 

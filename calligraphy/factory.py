@@ -73,9 +73,32 @@ def lipschitz_settings(algo_cfg) -> dict:
 
 def make_adam(algo_cfg, params, name: str, capturable: bool = False) -> torch.optim.Adam:
     """Adam for network ``name``: ``algorithm.<name>_lr`` when set, else ``algorithm.lr`` (Table 1).
-    ``capturable``: its step may run inside a CUDA graph (its step count lives on the device)."""
+    ``capturable``: its step may run inside a CUDA graph (its step count lives on the device).
+
+    On a GPU the step is torch's fused kernel (one launch for all of a network's tensors instead of a
+    dozen per-op launches; the same update up to float rounding); on the CPU it is the default
+    implementation, so CPU runs keep their numbers."""
     a = plain(algo_cfg)
-    return torch.optim.Adam(params, lr=a[f"{name}_lr"] or a["lr"], betas=tuple(a["adam_betas"]), capturable=capturable)
+    params = list(params)
+    fused = bool(params) and all(p.is_cuda for p in params)
+    return torch.optim.Adam(params, lr=a[f"{name}_lr"] or a["lr"], betas=tuple(a["adam_betas"]), capturable=capturable, fused=fused or None)
+
+
+IMPLEMENTATION = ("capturable", "fused", "foreach", "differentiable")  # how a step runs, not what it computes
+
+
+def load_optimizer(opt: torch.optim.Optimizer, state: dict) -> None:
+    """``opt.load_state_dict(state)`` that keeps ``opt``'s own implementation (capturable, fused): a
+    checkpoint written on another device or uncaptured must not switch a CUDA-graph step off, or on."""
+    own = [{k: g[k] for k in IMPLEMENTATION if k in g} for g in opt.param_groups]
+    opt.load_state_dict(state)
+    for group, impl in zip(opt.param_groups, own):
+        group.update(impl)
+        if group.get("capturable") or group.get("fused"):  # these steps keep their step count on the device
+            for p in group["params"]:
+                st = opt.state.get(p, {})
+                if torch.is_tensor(st.get("step")):
+                    st["step"] = st["step"].to(device=p.device, dtype=torch.float32)
 
 
 def make_losses(algo_cfg, modules: dict) -> dict:
@@ -103,16 +126,17 @@ def make_replay_buffer(algo_cfg, device: torch.device):
     return ReplayRing(int(rb["size"]), keys, device)
 
 
-def make_optimizers(algo_cfg, nets: dict, capturable: bool = False) -> dict[str, torch.optim.Optimizer]:
-    """``capturable``: the actor's and the critic's steps run inside the CUDA-graph iteration."""
+def make_optimizers(algo_cfg, nets: dict, capturable: bool = False, gan_capturable: bool = False) -> dict[str, torch.optim.Optimizer]:
+    """``capturable``: the actor's and the critic's steps run inside the CUDA-graph iteration;
+    ``gan_capturable``: the generator's and the discriminator's, inside the GAN iteration's graph."""
     actor = nets["actor"]
     # the actor's own layers; the shared convolutions belong to the discriminator's optimiser
     actor_params = [p for n, p in actor.named_parameters() if not n.startswith("trunk.")]
     if actor.train_trunk:
         actor_params += list(actor.trunk.parameters())
     return {
-        "generator": make_adam(algo_cfg, nets["generator"].parameters(), "generator"),
-        "discriminator": make_adam(algo_cfg, nets["discriminator"].parameters(), "discriminator"),
+        "generator": make_adam(algo_cfg, nets["generator"].parameters(), "generator", gan_capturable),
+        "discriminator": make_adam(algo_cfg, nets["discriminator"].parameters(), "discriminator", gan_capturable),
         "actor": make_adam(algo_cfg, actor_params, "actor", capturable),
         "critic": make_adam(algo_cfg, nets["critic"].parameters(), "critic", capturable),
     }

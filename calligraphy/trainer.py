@@ -111,6 +111,8 @@ class Trainer:
         self.history: list[dict] = []  # (phase, iteration, metrics) at every log point
         self.actor_at_start: dict | None = None  # the untrained actor, kept for the evaluation's "start"
         self.update = None  # the actor-critic update (calligraphy/update.py), built on first use
+        self.gan_update = None  # the GAN pre-training update (calligraphy/gan_update.py), built on first use
+        self.gan_graph_note: str | None = None  # "captured", or why the GAN iterations run uncaptured
         self.graph_note: str | None = None  # "captured", or why the actor-critic update runs uncaptured
         self.saved_at: str | None = None  # where the last checkpoint was written
         self.stop_requested = lambda: False  # set by the run: SIGINT/SIGTERM stop at the next iteration boundary
@@ -124,7 +126,8 @@ class Trainer:
         self.modules = factory.as_modules(self.nets, paired=self.paired)
         self.losses = factory.make_losses(a, self.modules)
         # capturable Adam where the actor-critic update will be a CUDA graph (its steps run inside it)
-        self.opt = factory.make_optimizers(a, self.nets, capturable=self.graphed_update and self.graph_unsupported() is None)
+        self.opt = factory.make_optimizers(a, self.nets, capturable=self.graphed_update and self.graph_unsupported() is None,
+                                           gan_capturable=self.gan_graph_unsupported() is None)
 
     def warm_start_actor(self, run_dir) -> None:
         """``actor_init=<run>``: the actor starts as that run's trained actor (e.g. a pathwise or
@@ -212,15 +215,20 @@ class Trainer:
 
     # ---- Algorithm 1, lines 2-10 ---------------------------------------------------------------
     def gan_iteration_step(self) -> None:
-        g = self.cfg.algorithm.gan
-        for _ in range(g.d_steps):
-            real, labels = self.sampler.sample_real(self.batch)
-            td = TensorDict({"real": self.sampler.real_pairs(real), "generated": self.sampler.fakes(labels), "label": labels}, batch_size=[self.batch])
-            self.step("discriminator", self.losses["discriminator"](td))
-        for _ in range(g.g_steps):
-            labels = self.sampler.sample_labels(self.batch)
-            td = TensorDict({"noise": self.sampler.noise_batch(self.batch), "label": labels}, batch_size=[self.batch])
-            self.step("generator", self.losses["generator"](td))
+        """One GAN pre-training iteration (calligraphy/gan_update.py: a CUDA graph on a GPU)."""
+        if self.gan_update is None:
+            from .gan_update import GANUpdate
+
+            why = self.gan_graph_unsupported()
+            self.gan_update = GANUpdate(self, capture=why is None)
+            self.gan_graph_note = why or "captured"
+        s = self.gan_update()
+        for name, steps, flag, keys in (("discriminator", self.gan_update.d_steps, "d_finite", self.gan_update.d_keys),
+                                        ("generator", self.gan_update.g_steps, "g_finite", self.gan_update.g_keys)):
+            if s[flag] < 1:
+                self._nonfinite(f"the {name} loss became {sum(s[k] for k in keys if k.startswith('loss_'))}")
+            for _ in range(steps):
+                self._record(name, {k: s[k] for k in keys})
         self.gan_iteration += 1
 
     # ---- Algorithm 1, lines 11-28 --------------------------------------------------------------
@@ -305,6 +313,13 @@ class Trainer:
             raise ValueError(f"algorithm.cuda_graph=true, but this run cannot use a CUDA graph: {why}")
         return why
 
+    def gan_graph_unsupported(self) -> str | None:
+        """Why the GAN iteration runs uncaptured (None: it is a CUDA graph)."""
+        from .gan_update import unsupported
+
+        self.graph_unsupported()  # validates algorithm.cuda_graph
+        return unsupported(self) if str(self.cfg.algorithm.cuda_graph).lower() != "false" else "algorithm.cuda_graph=false"
+
     # ---- the whole run -------------------------------------------------------------------------
     def run(self, progress: bool = True) -> dict:
         from tqdm.auto import tqdm
@@ -342,6 +357,7 @@ class Trainer:
             "ou_resets": int(self.noise.resets) if self.noise is not None else 0,
             "wall_s": round(time.perf_counter() - start, 2),
             "cuda_graph": self.graph_note,  # "captured", or why the actor-critic iterations ran eagerly
+            "gan_cuda_graph": self.gan_graph_note,  # the same for the GAN pre-training (None: no GAN iteration ran)
         }
 
     def where(self) -> str:
@@ -425,7 +441,7 @@ class Trainer:
             net.load_state_dict(state["models"][k])
         a = factory.plain(self.cfg.algorithm)
         for k, opt in self.opt.items():
-            opt.load_state_dict(state["optimizers"][k])
+            factory.load_optimizer(opt, state["optimizers"][k])
             for group in opt.param_groups:  # the config's rates, not the checkpoint's: resume=RUN algorithm.lr=... applies
                 group["lr"], group["betas"] = a[f"{k}_lr"] or a["lr"], tuple(a["adam_betas"])
         if self.noise is not None and state["noise"] is not None:

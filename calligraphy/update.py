@@ -20,14 +20,12 @@ is saved, so the checkpoint on disk stays the last good state (``Trainer._nonfin
 
 from __future__ import annotations
 
-import warnings
-
 import torch
 from tensordict import TensorDict
 
+from .capture import WARMUP, CapturedUpdate  # noqa: F401  (WARMUP: the capture's schedule, for tests)
 from .models import pair
 
-WARMUP = 2  # uncaptured calls before CudaGraphModule captures (it captures on the last of them)
 # the read-back vector, in this order
 STATS = (
     "loss_actor", "actor_pred_value", "loss_logits_penalty", "loss_critic", "critic_pred_value", "critic_target_value",
@@ -50,11 +48,11 @@ class ActorCriticUpdate:
     def __init__(self, trainer, capture: bool):
         t = self.t = trainer
         ac = t.cfg.algorithm.actor_critic
-        self.capture = capture
         self.from_dataset = ac.state == "dataset"
         self.critic_steps = int(ac.critic_steps) if t.replay is not None else 1
         self.rescore = t.replay is not None and t.uses_discriminator and bool(t.cfg.algorithm.replay_buffer.rescore)
-        self._calls: dict[tuple[bool, bool], object] = {}  # one function (a CUDA graph when captured) per schedule
+        strict = str(t.cfg.algorithm.cuda_graph).lower() == "true"
+        self.run = CapturedUpdate(self.body, capture, t.device, strict, on_refused=lambda note: setattr(t, "graph_note", note))
         self.last_action: torch.Tensor | None = None  # the last iteration's actions, for the writer's error message
 
     # ---- the host's part: the random draws, in the eager order --------------------------------------
@@ -76,27 +74,17 @@ class ActorCriticUpdate:
 
     def __call__(self, actor: bool, critic: bool) -> dict[str, float]:
         """One iteration: draw, run (captured or not), read back."""
-        key = (actor, critic)
-        if key not in self._calls:
-            fn = lambda td: self.body(td, actor=actor, critic=critic)  # noqa: E731
-            if self.capture:
-                from tensordict.nn import CudaGraphModule
-
-                fn = CudaGraphModule(fn, in_keys=[], out_keys=[], warmup=WARMUP, device=self.t.device)
-            self._calls[key] = fn
-        fn, draws = self._calls[key], self.draws()
-        capturing = self.capture and fn.counter == WARMUP - 1  # CudaGraphModule captures on this call
-        try:
-            out = fn(draws)
-        except RuntimeError as e:  # a capture the driver refuses: the same function still trains uncaptured
-            if not capturing or str(self.t.cfg.algorithm.cuda_graph).lower() == "true":
-                raise
-            warnings.warn(f"CUDA-graph capture failed, the actor-critic update runs uncaptured: {e}")
-            self.capture, self._calls = False, {}
-            self.t.graph_note = f"capture failed: {str(e)[:200]}"
-            out = self.body(draws, actor=actor, critic=critic)  # a failed capture ran nothing: the same draws
+        out = self.run(self.draws(), actor=actor, critic=critic)
         self.last_action = out["action"]
         return dict(zip(STATS, out["stats"].tolist()))
+
+    @property
+    def capture(self) -> bool:
+        return self.run.capture
+
+    @capture.setter
+    def capture(self, value: bool) -> None:
+        self.run.capture = value
 
     # ---- the device's part ---------------------------------------------------------------------------
     def states(self, td: TensorDict) -> torch.Tensor:

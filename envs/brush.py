@@ -105,10 +105,22 @@ def _tile_ranges(k, caps: torch.Tensor, samples: int, tile_px: tuple, size: int)
     warp_bridge.launch(
         k.brush_tiles,
         dim=(b, ny, nx),
-        inputs=[wrap(caps, k.capsule), samples - 1, tw, th, size, size, wrap(ranges, _vec4i())],
+        inputs=[capsule_boxes(k, caps), samples - 1, tw, th, size, size, wrap(ranges, _vec4i())],
         device=caps.device,
     )
     return ranges, (tw, th)
+
+
+def capsule_boxes(k, caps: torch.Tensor):
+    """The capsules' culling boxes (fields 10-13) as a strided Warp view of ``caps``, no copy: the loops
+    that cull read four numbers per capsule, not all of them."""
+    return warp_bridge.warp_module().from_torch(caps.detach()[..., 10:14], dtype=k.vec4)
+
+
+def ink_launch_dim(ranges: torch.Tensor, tile: tuple) -> tuple:
+    """``brush_ink``'s launch: (B, tiles, pixels of a tile), a tile's pixels on consecutive threads."""
+    b, ny, nx = ranges.shape[:3]
+    return (b, ny * nx, tile[0] * tile[1])
 
 
 def capsule_inputs(k, path: torch.Tensor, brush: BrushConfig, edge: float, caps: torch.Tensor) -> list:
@@ -121,7 +133,7 @@ def ink_inputs(k, caps, ranges, tile: tuple, bbox, edge: float, ink, arg) -> lis
     """``brush_ink``'s arguments: capsules, tile ranges and size (``_tile_ranges``), the stroke's box in;
     the ink (B, H, W) and, where shaped (B, H, W), each pixel's arg-min capsule out."""
     wrap = warp_bridge.as_warp
-    return [wrap(caps, k.capsule), wrap(ranges, _vec4i()), *tile, wrap(bbox), edge, wrap(ink), wrap(arg)]
+    return [wrap(caps, k.capsule), capsule_boxes(k, caps), wrap(ranges, _vec4i()), *tile, wrap(bbox), edge, wrap(ink), wrap(arg)]
 
 
 class _BrushInk(torch.autograd.Function):
@@ -141,7 +153,7 @@ class _BrushInk(torch.autograd.Function):
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
         inputs = ink_inputs(k, caps, ranges, tile, bbox, edge, ink, arg)
-        warp_bridge.launch(k.brush_ink, dim=(b, size, size), inputs=inputs, device=path.device)
+        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(ranges, tile), inputs=inputs, device=path.device)
         if grad:
             ctx.save_for_backward(path, caps, arg)
             ctx.brush, ctx.edge = brush, edge

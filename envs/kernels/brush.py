@@ -49,6 +49,7 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
     """The brush kernels and types for one scalar type (wp.float32 or wp.float64)."""
     vec2 = wp.types.vector(length=2, dtype=scalar)
     vec3 = wp.types.vector(length=3, dtype=scalar)
+    vec4 = wp.types.vector(length=4, dtype=scalar)
     capsule = wp.types.vector(length=CAPSULE_FIELDS, dtype=scalar)
 
     @wp.func
@@ -160,7 +161,7 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
 
     @wp.kernel(module="unique", enable_backward=False)  # a culling structure: it has no gradient
     def brush_tiles(
-        caps: wp.array2d(dtype=capsule),  # (B, K) from brush_capsules: S - 1 segments, then S tails
+        boxes: wp.array2d(dtype=vec4),  # (B, K) the capsules' culling boxes (fields 10-13, a strided view)
         n_segments: int,  # S - 1
         tile_w: int,  # tile size in pixels
         tile_h: int,
@@ -176,14 +177,14 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
         y0 = ty * tile_h
         lo = pixel_centre(x0, y0, width, height)
         hi = pixel_centre(wp.min(x0 + tile_w, width) - 1, wp.min(y0 + tile_h, height) - 1, width, height)
-        s_lo = int(caps.shape[1])
+        s_lo = int(boxes.shape[1])
         s_hi = int(-1)
-        t_lo = int(caps.shape[1])
+        t_lo = int(boxes.shape[1])
         t_hi = int(-1)
-        for k in range(caps.shape[1]):
-            c = caps[b, k]
+        for k in range(boxes.shape[1]):
+            c = boxes[b, k]  # x0, y0, x1, y1
             # the same comparisons as brush_ink's per-pixel test, against the tile's extreme centres
-            if c[10] <= hi[0] and c[12] >= lo[0] and c[11] <= hi[1] and c[13] >= lo[1]:
+            if c[0] <= hi[0] and c[2] >= lo[0] and c[1] <= hi[1] and c[3] >= lo[1]:
                 if k < n_segments:
                     s_lo = wp.min(s_lo, k)
                     s_hi = k
@@ -195,6 +196,7 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
     @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's (module docstring)
     def brush_ink(
         caps: wp.array2d(dtype=capsule),  # (B, K) from brush_capsules
+        boxes: wp.array2d(dtype=vec4),  # (B, K) their culling boxes (fields 10-13 of caps, a strided view)
         ranges: wp.array3d(dtype=wp.vec4i),  # (B, TY, TX) from brush_tiles
         tile_w: int,  # tile size in pixels (ranges' tiling)
         tile_h: int,
@@ -203,7 +205,17 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
         ink: wp.array3d(dtype=scalar),  # (B, H, W) out
         arg: wp.array3d(dtype=wp.int32),  # (B, H, W) out: the arg-min capsule in the soft band; shape (0, 0, 0): skip
     ):
-        b, y, x = wp.tid()
+        # launched over (B, tiles, pixels of a tile): consecutive threads are one tile's pixels, so a GPU
+        # warp covers a compact block of pixels that share one capsule range (row-major order would put
+        # a whole image row, several tiles with different ranges, into one warp)
+        b, t, i = wp.tid()
+        tiles_x = ranges.shape[2]
+        tx = t % tiles_x
+        ty = t / tiles_x
+        x = tx * tile_w + i % tile_w
+        y = ty * tile_h + i / tile_w
+        if x >= ink.shape[2] or y >= ink.shape[1]:
+            return  # a partial tile at the image's edge
         record = arg.shape[0] > 0
         p = pixel_centre(x, y, ink.shape[2], ink.shape[1])
         pad = scalar(0.5) * edge
@@ -212,7 +224,7 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
             if record:
                 arg[b, y, x] = NO_CAPSULE
             return
-        r = ranges[b, y / tile_h, x / tile_w]
+        r = ranges[b, ty, tx]
         d = scalar(1.0e9)
         best = int(NO_CAPSULE)
         # segments then tails, each in index order (the order of the full loop, so ties resolve alike)
@@ -224,9 +236,9 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
                 # d, so no later capsule can change this pixel
                 if d <= -pad:
                     break
-                c = caps[b, k]
-                if p[0] >= c[10] and p[0] <= c[12] and p[1] >= c[11] and p[1] <= c[13]:
-                    dk = capsule_distance(p, c)
+                box = boxes[b, k]  # four numbers: the whole capsule is read only for a pixel inside its box
+                if p[0] >= box[0] and p[0] <= box[2] and p[1] >= box[1] and p[1] <= box[3]:
+                    dk = capsule_distance(p, caps[b, k])
                     if dk < d:
                         d = dk
                         best = k
@@ -250,5 +262,5 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
             ink[b, y, x] = smooth_step(capsule_distance(p, caps[b, k]), edge)
 
     return SimpleNamespace(
-        scalar=scalar, vec3=vec3, capsule=capsule, brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at
+        scalar=scalar, vec3=vec3, vec4=vec4, capsule=capsule, brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at
     )

@@ -1,0 +1,84 @@
+"""The GAN pre-training update (calligraphy/gan_update.py) makes Algorithm 1's lines 2-10, captured or not.
+
+On the CPU it is compared, parameter by parameter, with the iteration written out one loss and one
+optimiser step at a time (``reference_gan_iteration``, the loop the update replaced), for the
+paper's conditional D, the paired D with its mismatched pairs, GAN-CLS's class mismatches and weight
+clipping.  On CUDA the captured update is compared with the same function run uncaptured.
+"""
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from calligraphy.trainer import NonFiniteLossError, Trainer
+from test_update import CUDA, assert_same_parameters, config
+
+
+def reference_gan_iteration(tr: Trainer) -> None:
+    """Lines 2-10 of Algorithm 1: D once, then G twice, each a loss, a backward and an Adam step."""
+    g = tr.cfg.algorithm.gan
+    for _ in range(g.d_steps):
+        real, labels = tr.sampler.sample_real(tr.batch)
+        td = TensorDict({"real": tr.sampler.real_pairs(real), "generated": tr.sampler.fakes(labels), "label": labels}, batch_size=[tr.batch])
+        tr.step("discriminator", tr.losses["discriminator"](td))
+    for _ in range(g.g_steps):
+        labels = tr.sampler.sample_labels(tr.batch)
+        td = TensorDict({"noise": tr.sampler.noise_batch(tr.batch), "label": labels}, batch_size=[tr.batch])
+        tr.step("generator", tr.losses["generator"](td))
+    tr.gan_iteration += 1
+
+
+CASES = [
+    ("paper", ()),
+    ("conditional_reward", ()),  # paired D: (G(z), G(z)) fakes and mismatched real pairs
+    ("paper", ("algorithm.gan.class_mismatch_fraction=0.25", "algorithm.gan.d_steps=2")),
+    ("paper", ("algorithm.gan.lipschitz=weight_clipping",)),
+]
+
+
+@pytest.mark.parametrize("experiment, extra", CASES)
+def test_gan_update_makes_algorithm_1s_gan_steps(tmp_path, experiment, extra):
+    reference = Trainer(config(experiment, "cpu", *extra), tmp_path / "reference")
+    trainer = Trainer(config(experiment, "cpu", *extra), tmp_path / "update")
+    for tr, iteration in ((reference, reference_gan_iteration), (trainer, Trainer.gan_iteration_step)):
+        torch.manual_seed(0)  # the gradient penalty draws from torch's generator
+        for _ in range(3):
+            iteration(tr)
+    assert trainer.gan_graph_note == "CUDA graphs need a CUDA device"
+    assert trainer.counts == reference.counts and trainer.counts["generator"] == 3 * trainer.cfg.algorithm.gan.g_steps
+    assert_same_parameters(reference, trainer, exact=True)
+    assert torch.equal(trainer.sampler.rng.get_state(), reference.sampler.rng.get_state())  # the same draws, no more
+    assert set(trainer.metrics) == set(reference.metrics)
+    for k, v in reference.metrics.items():
+        assert trainer.metrics[k] == pytest.approx(v, rel=1e-5, abs=1e-6), k
+
+
+def test_gan_nan_guard_names_the_network_and_the_iteration(tmp_path):
+    trainer = Trainer(config("smoke", "cpu"), tmp_path)
+    real = trainer.losses["generator"].forward
+
+    def poisoned(td):
+        out = real(td)
+        out["loss_generator"] = out["loss_generator"] * float("nan")
+        return out
+
+    trainer.gan_iteration_step()
+    trainer.losses["generator"].forward = poisoned
+    with pytest.raises(NonFiniteLossError, match="generator loss became nan at gan iteration 2"):
+        trainer.gan_iteration_step()
+
+
+@CUDA
+@pytest.mark.parametrize("experiment, extra", CASES)
+def test_captured_gan_update_makes_the_uncaptured_updates(tmp_path, experiment, extra):
+    eager = Trainer(config(experiment, "cuda", "algorithm.cuda_graph=false", *extra), tmp_path / "eager")
+    graphed = Trainer(config(experiment, "cuda", *extra), tmp_path / "graphed")
+    for tr in (eager, graphed):
+        torch.manual_seed(0)
+        for _ in range(6):
+            tr.gan_iteration_step()
+    assert graphed.gan_graph_note == "captured" and eager.gan_graph_note == "algorithm.cuda_graph=false"
+    assert graphed.counts == eager.counts
+    assert_same_parameters(eager, graphed, exact=False)
+    for k in ("train/loss_discriminator", "train/loss_generator"):
+        assert graphed.metrics[k] == pytest.approx(eager.metrics[k], rel=1e-3, abs=1e-4), k
