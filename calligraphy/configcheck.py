@@ -42,23 +42,42 @@ def _positive(cfg, key: str, allow_none: bool = False) -> None:
         raise ConfigError(f"{key} must be a number > 0{' or null' if allow_none else ''}, got {value!r}")
 
 
-def check_config(cfg) -> None:
-    """Raise ConfigError for the first value a run cannot use."""
+def check_schema(cfg) -> None:
+    """Every key of the typed groups (calligraphy/schema.py) is one of the schema's, with its type.  Hydra
+    checks each override as it composes, but lets ``+key=value`` add a key; a run never reads such a key,
+    so it is refused here rather than ignored."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from .schema import SCHEMAS
+
+    for group, schema in SCHEMAS.items():
+        try:
+            OmegaConf.merge(OmegaConf.structured(schema), OmegaConf.to_container(cfg[group], resolve=False))
+        except OmegaConfBaseException as e:
+            what = str(e).splitlines()[0]
+            key = getattr(e, "full_key", None)
+            raise ConfigError(f"{group}.{key}: {what}" if key else f"{group}: {what}") from None
+
+
+def check_config(cfg, schema: bool = True) -> None:
+    """Raise ConfigError for the first value a run cannot use.  ``schema=False`` (a resumed run's own
+    config, which may hold keys of the code of its time) skips ``check_schema``."""
+    if schema:
+        check_schema(cfg)
     _int(cfg, "seed", 0, 2**63 - 1)
     _int(cfg, "algorithm.batch_size", 1, MAX_BATCH)
     _int(cfg, "algorithm.actor_critic.max_iterations", 0)
-    if cfg.algorithm.get("gan") is not None and "pretrain_iterations" in cfg.algorithm.gan:
-        _int(cfg, "algorithm.gan.pretrain_iterations", 0)
+    _int(cfg, "algorithm.gan.pretrain_iterations", 0)
     _positive(cfg, "algorithm.lr")
     for net in ("actor", "critic", "generator", "discriminator"):
-        if f"{net}_lr" in cfg.algorithm:
-            _positive(cfg, f"algorithm.{net}_lr", allow_none=True)
+        _positive(cfg, f"algorithm.{net}_lr", allow_none=True)
     _int(cfg, "run.log_every", 1)
     _int(cfg, "run.checkpoint_every", 0)
     _int(cfg, "run.images_every", 0)
     _int(cfg, "eval.samples_per_class", 1, MAX_SAMPLES_PER_CLASS)
     _int(cfg, "robot.resolution", 8, MAX_RESOLUTION)
-    folder = cfg.data.get("folder")
+    folder = cfg.data.folder
     if folder:
         from pathlib import Path
 

@@ -119,7 +119,7 @@ def resolve_resume(cfg: DictConfig, overrides: list[str] | None = None):
     folder_cfg = OmegaConf.to_container(saved, resolve=True)
     changes = apply_overrides(saved, list(overrides or []))
     try:
-        check_config(saved)
+        check_config(saved, schema=False)
         state = load_checkpoint(folder / CHECKPOINT, expect_fingerprint=fingerprint(structure_of(saved)))
     except (ConfigError, CheckpointError) as e:
         raise RunError(f"resume: {e}") from None

@@ -94,7 +94,9 @@ def default_config(algorithm: str = "paper"):
 
     def group(name: str, option: str):
         raw = OmegaConf.load(conf / name / f"{option}.yaml")
-        parents = [group(name, d) for d in raw.pop("defaults", []) if isinstance(d, str) and d != "_self_"]
+        # "schema" is the typed schema (calligraphy/schema.py), not a file: an old run's config may hold keys
+        # since removed, and merges as it is
+        parents = [group(name, d) for d in raw.pop("defaults", []) if isinstance(d, str) and d not in ("_self_", "schema")]
         return OmegaConf.merge(*parents, raw)
 
     top = OmegaConf.load(conf / "config.yaml")

@@ -1,5 +1,6 @@
 from pathlib import Path
 
+import pytest
 from omegaconf import OmegaConf
 
 from envs import WriterConfig
@@ -10,7 +11,32 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_robot_yaml_matches_the_dataclass_defaults():
     """conf/robot/default.yaml documents every value; it must be the code's defaults, not drift from them."""
     values = OmegaConf.to_container(OmegaConf.load(ROOT / "conf/robot/default.yaml"), resolve=True)
+    assert values.pop("defaults") == ["schema", "_self_"]  # typed by the dataclass itself (calligraphy/schema.py)
     assert WriterConfig.from_dict(values) == WriterConfig()
+    schema = OmegaConf.to_container(OmegaConf.structured(WriterConfig))
+    assert OmegaConf.to_container(OmegaConf.merge(schema, values)) == schema | values  # no key left out or added
+
+
+def test_typed_configs_refuse_a_misspelt_key_or_a_wrong_type():
+    """The groups' schemas (calligraphy/schema.py): Hydra refuses the override when it composes."""
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import ConfigCompositionException
+
+    from calligraphy.configcheck import ConfigError, check_config
+
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        for bad in ("algorithm.batch_size=sixty", "algorithm.gan.d_step=2", "model.embed_dim=1.5", "robot.brush.r_min=wide",
+                    "data.max_per_class=many", "algorithm.replay_buffer.enabled=maybe"):
+            with pytest.raises(ConfigCompositionException):
+                compose("config", overrides=[bad])
+        for added in ("+algorithm.actor_critic.warmup=5", "+robot.brush.bristles=100"):  # Hydra lets "+" add a key ...
+            with pytest.raises(ConfigError, match=added.split("=")[0].lstrip("+").split(".", 1)[1].replace(".", r"\.")):
+                check_config(compose("config", overrides=[added]))  # ... the schema check before a run refuses it
+        cfg = compose("config", overrides=["+experiment=supervised", "algorithm.fit.steps=50"])
+        assert cfg.algorithm.fit.steps == 50 and cfg.algorithm.fit.lr == 0.05  # the rest from FitConfig, typed
+        assert compose("config").algorithm.pathwise is None  # only algorithm=pathwise has the section
+        with pytest.raises(ConfigCompositionException):  # an optional section is typed once an algorithm sets it
+            compose("config", overrides=["+experiment=pathwise", "algorithm.pathwise.d_steps=two"])
 
 
 def test_ci_runs_the_readme_commands():

@@ -1,4 +1,8 @@
 # Algorithm 1 with Table 1's values.  "Epoch" in the paper reads as one mini-batch iteration.
+defaults:
+  - schema      # the keys and their types (calligraphy/schema.py); the values and their readings are here
+  - _self_
+
 name: paper
 batch_size: 64           # Table 1
 lr: 0.001                # Table 1, Adam for all networks

@@ -1,4 +1,8 @@
 # The stroke data set (design.md section 2; paper section 4.1).
+defaults:
+  - schema      # the keys and their types (calligraphy/schema.py); the values and their readings are here
+  - _self_
+
 classes: [j, l, h, s, e, k]  # 横, 捺, 竖提, 撇, 横撇/横钩, 点: the six strokes of the paper's Fig. 7;
                              # any cnchar letters or Chinese names, or "all"
 max_per_class: 600           # the paper's scale (">500 per class, >3,500 in all"); null takes all

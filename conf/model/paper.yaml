@@ -3,6 +3,10 @@
 # FC layers) but no widths.  Reading: the widths below, chosen so the paper protocol runs in minutes
 # on a 2-core CPU (design.md 7: 64/128 channels and 1,024-wide layers cost 131 ms per actor-critic
 # iteration there); widen them for a GPU run, they are plain overrides (model.critic_hidden=1024).
+defaults:
+  - schema      # the keys and their types (calligraphy/schema.py); the values and their readings are here
+  - _self_
+
 noise_dim: 128                   # z (section 3.2)
 generator_channels: [64, 32]     # FC -> 64x8x8 -> ConvT 32x16x16 -> ConvT 1x32x32
 discriminator_channels: [32, 64] # Conv 32x16x16 -> Conv 64x8x8 (shared with the actor)

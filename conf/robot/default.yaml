@@ -1,5 +1,9 @@
 # The simulated robot writing module (paper section 3.4; design.md section 3).  Every value here is
 # a field of envs.WriterConfig; tests/test_config.py checks that this file and the dataclass agree.
+defaults:
+  - schema      # the keys and their types (calligraphy/schema.py); the values and their readings are here
+  - _self_
+
 n_waypoints: 6            # i in the paper: the actor outputs 3 * i = 18 numbers
 interpolation: catmull_rom  # reading: the paper does not say how the arm moves between waypoints;
                           # a Catmull-Rom spline passes through them smoothly ("linear": straight segments)
