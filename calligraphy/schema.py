@@ -7,7 +7,7 @@ holds the values and the comments that give their reading of the paper (one plac
 the schema holds the keys and their types, so Hydra refuses a misspelt key
 (``algorithm.lrr=...``) or a value of the wrong type (``algorithm.batch_size=sixty``) when it
 composes the config, before anything runs.  The robot's schema is the writer's own dataclass,
-``envs.WriterConfig``: the keys the env takes are the keys the config may hold.
+``envs.config.WriterConfig``: the keys the env takes are the keys the config may hold.
 
 Sections that only some algorithms have (``pathwise``, ``chao``, ``fit``) are optional: null unless
 that algorithm's YAML sets them, and typed when it does.
@@ -20,9 +20,9 @@ from typing import Any, List, Optional
 
 from omegaconf import MISSING
 
-from envs.writer import WriterConfig
+from envs.config import WriterConfig
 
-from .fit.optimise import FitConfig
+from .fit.config import FitConfig
 
 
 @dataclass

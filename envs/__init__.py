@@ -3,10 +3,7 @@
 Nothing here knows about learning: the env hands out stroke images and writes actions.
 """
 
-from .arm import Arm, ArmGeometry, BoardFrame, ServoModel, UnreachableWaypointError
-from .brush import BrushConfig
-from .camera import Camera, CameraConfig
-from .writer import RobotWriter, WriterConfig, Written
+from .config import ArmGeometry, BoardFrame, BrushConfig, CameraConfig, ServoModel, WriterConfig
 
 __all__ = [
     "Arm",
@@ -24,10 +21,16 @@ __all__ = [
 ]
 
 
-def __getattr__(name):
-    # the env pulls in torchrl; keep `import envs` light for users of the writer alone
-    if name == "CalligraphyEnv":
-        from .env import CalligraphyEnv
+# the settings (envs.config) load with `import envs`; the parts that do the work load on first use:
+# torch, Warp and OpenCV for the writer, TorchRL for the env.  A config can then be composed and
+# checked (calligraphy/schema.py) before any of them is imported.
+_LAZY = {"Arm": "arm", "UnreachableWaypointError": "arm", "Camera": "camera", "RobotWriter": "writer", "Written": "writer",
+         "CalligraphyEnv": "env"}
 
-        return CalligraphyEnv
-    raise AttributeError(name)
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

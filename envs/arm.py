@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import torch
 
 from . import warp_bridge
+from .config import ArmGeometry, BoardFrame, ServoModel  # noqa: F401  (the arm's settings, re-exported)
 from .kernels.fk import fk_kernel
 
 
@@ -23,75 +24,10 @@ class UnreachableWaypointError(ValueError):
     """A brush target outside the arm's reach or joint limits (``on_unreachable='error'``)."""
 
 
-@dataclass
-class ArmGeometry:
-    """Lengths in metres, angles in degrees (limits as [low, high] for j1, j2, j3)."""
-
-    shoulder_height: float = 0.10  # shoulder axis above the board
-    upper_arm: float = 0.135
-    forearm: float = 0.147
-    tool_offset: float = 0.06  # wrist to brush axis, radially
-    brush_length: float = 0.10  # wrist to the free brush tip, vertically
-    j1_limits: tuple[float, float] = (-90.0, 90.0)
-    j2_limits: tuple[float, float] = (-10.0, 90.0)  # shoulder elevation from the horizontal
-    j3_limits: tuple[float, float] = (-155.0, -5.0)  # elbow, relative to the upper arm (elbow up < 0)
-    j4: float = 0.0  # wrist, fixed while writing (section 3.4)
-    max_joint_speed_deg_s: float = 320.0  # j1..j3, the Dobot Magician's rated joint speed; trajectories keep under it
-
-    def __post_init__(self):
-        for name in ("j1_limits", "j2_limits", "j3_limits"):
-            low, high = getattr(self, name)
-            if not low < high:
-                raise ValueError(f"{name} must be (low, high) with low < high, got {(low, high)}")
-
-    def limits(self, device=None) -> torch.Tensor:
-        return _limits_tensor(tuple(self.j1_limits), tuple(self.j2_limits), tuple(self.j3_limits), torch.device(device or "cpu"))
-
-
-@dataclass
-class BoardFrame:
-    """Where the writing area lies in the arm's base frame.
-
-    Action (x, y) in [0, 1] are image coordinates of the area (x to the right, y down, as the camera
-    sees it); the camera looks down with image "up" pointing away from the robot (+X of the base).
-    z in [0, 1] is the press depth as a fraction of ``press_max`` below the board surface.
-    """
-
-    centre: tuple[float, float] = (0.22, 0.0)  # metres in the base frame
-    side: float = 0.06  # metres: the square writing area the camera crops
-    press_max: float = 0.02  # metres of press at z = 1
-
-    def __post_init__(self):
-        for name in ("side", "press_max"):
-            value = getattr(self, name)
-            if not value > 0:
-                raise ValueError(f"BoardFrame.{name} must be > 0 metres, got {value!r}")
-
-    def to_base(self, uvz: torch.Tensor) -> torch.Tensor:
-        u, v, z = uvz.unbind(-1)
-        x = self.centre[0] + (0.5 - v) * self.side
-        y = self.centre[1] - (u - 0.5) * self.side
-        return torch.stack([x, y, -z * self.press_max], dim=-1)
-
-    def from_base(self, xyz: torch.Tensor) -> torch.Tensor:
-        x, y, zz = xyz.unbind(-1)
-        v = 0.5 - (x - self.centre[0]) / self.side
-        u = 0.5 - (y - self.centre[1]) / self.side
-        return torch.stack([u, v, -zz / self.press_max], dim=-1)
-
-
 @functools.lru_cache(maxsize=32)
 def _limits_tensor(j1, j2, j3, device: torch.device) -> torch.Tensor:
     # made once per device: a host-to-device copy on every call would also break CUDA-graph capture
     return torch.tensor([j1, j2, j3], device=device).deg2rad()
-
-
-@dataclass
-class ServoModel:
-    """Joint-level imperfections of a hobby arm (both off by default)."""
-
-    noise_deg: float = 0.0  # Gaussian noise per commanded sample
-    backlash_deg: float = 0.0  # dead band: the joint stays until the command moves this far away
 
 
 def inverse_kinematics(xyz: torch.Tensor, geo: ArmGeometry) -> tuple[torch.Tensor, torch.Tensor]:

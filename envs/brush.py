@@ -8,56 +8,13 @@ torch broadcasting, used to test the kernels (and their gradient) and as the ben
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import torch
 
 from . import warp_bridge
+from .config import SHAPES, BrushConfig  # noqa: F401  (the brush's settings, re-exported)
 from .kernels.brush import CAPSULE_FIELDS, brush_kernels
 from .path import trailing_directions
-
-SHAPES = ("teardrop", "disc")
-
-
-@dataclass
-class BrushConfig:
-    """Width law and footprint, in units of the writing area's side (1 = the whole image).
-
-    radius = r_min + (r_max - r_min) * z, z the press depth in [0, 1]: linear in press as measured on
-    real brushes (width about 0.6 to 1.2 times the press depth).  ``r_min``/``r_max`` are calibrated
-    against the data set (``python -m calligraphy.oracle``); see conf/robot/default.yaml.
-    """
-
-    r_min: float = 0.012
-    r_max: float = 0.2
-    shape: str = "teardrop"
-    tail_length: float = 1.25  # tail length / radius (calibrated, conf/robot/default.yaml)
-    tail_tip: float = 0.0  # tail tip radius / radius
-    edge_px: float = 1.0  # soft-edge width in output pixels
-    # culling tiles, (width, height) in pixels; (0, 0): every pixel tests every capsule.  The ink is the
-    # same either way; the best size depends on the device (BENCHMARKS.md, "The brush kernel").
-    tile_px: tuple = (4, 4)
-
-    def __post_init__(self):
-        if self.shape not in SHAPES:
-            raise ValueError(f"unknown brush shape {self.shape!r}; expected one of {SHAPES}")
-        tile = (self.tile_px, self.tile_px) if isinstance(self.tile_px, int) else tuple(int(t) for t in self.tile_px)
-        if len(tile) != 2 or min(tile) < 0 or (0 in tile and tile != (0, 0)):
-            raise ValueError(f"brush tile_px must be (width, height) in pixels, both > 0, or (0, 0) for no tiles; got {self.tile_px!r}")
-        self.tile_px = tile
-        if not 0 <= self.r_min < self.r_max:
-            raise ValueError(f"brush needs 0 <= r_min < r_max, got r_min={self.r_min}, r_max={self.r_max}")
-
-    def radius(self, z: torch.Tensor) -> torch.Tensor:
-        return self.r_min + (self.r_max - self.r_min) * z
-
-    def press_for_radius(self, r: torch.Tensor) -> torch.Tensor:
-        """The inverse width law (oracle waypoints), clipped to the press range."""
-        return ((r - self.r_min) / (self.r_max - self.r_min)).clamp(0.0, 1.0)
-
-    @property
-    def tail(self) -> float:
-        return self.tail_length if self.shape == "teardrop" else 0.0
 
 
 def stroke_inputs(tip: torch.Tensor, brush: BrushConfig):

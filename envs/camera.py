@@ -9,29 +9,13 @@ to the discriminator's input size.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
 import torch
 
+from .config import CameraConfig
 from .preprocess import resize_binary
-
-
-@dataclass
-class CameraConfig:
-    board_resolution: int = 256  # pixels across the writing area in the board render
-    board_margin: float = 0.125  # blank board round the writing area, as a fraction of its side
-    project: bool = True  # render into a full camera frame (homography, light, noise)
-    frame_size: tuple[int, int] = (1920, 1080)  # width, height (the paper's camera)
-    # where the writing area's corners (top-left, top-right, bottom-right, bottom-left) land in the frame:
-    # a camera above the board, slightly tilted
-    area_corners: tuple = ((700.0, 260.0), (1230.0, 275.0), (1250.0, 820.0), (680.0, 800.0))
-    paper: float = 0.9  # paper brightness
-    ink: float = 0.1  # ink brightness
-    light_gradient: float = 0.25  # brightness falls off by this fraction across the frame
-    noise_std: float = 0.03  # Gaussian sensor noise (brightness units)
-    threshold: float = 0.5  # binarisation level (brightness), midway between ink and paper
 
 
 class Camera:

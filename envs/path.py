@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import torch
 
-INTERPOLATIONS = ("catmull_rom", "linear")
+from .config import INTERPOLATIONS
 
 
 def dense_path(waypoints: torch.Tensor, samples_per_segment: int = 8, interpolation: str = "catmull_rom") -> torch.Tensor:

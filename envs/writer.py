@@ -5,85 +5,17 @@ This is the simulated counterpart of the paper's section 3.4, usable without Tor
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, replace
 
 import torch
 
-from .arm import Arm, ArmGeometry, BoardFrame, ServoModel
-from .brush import BrushConfig, render, render_reference
-from .camera import Camera, CameraConfig
-from .path import INTERPOLATIONS, dense_path
+from .arm import Arm
+from .brush import render, render_reference
+from .camera import Camera
+from .config import RENDERER_NAMES, WriterConfig  # noqa: F401  (the writer's settings, re-exported)
+from .path import dense_path
 
-PATHS = ("fast", "camera")
-RENDERERS = {"warp": render, "torch": render_reference}
-
-
-@dataclass
-class WriterConfig:
-    n_waypoints: int = 6  # i in the paper: the action is 3 * i numbers
-    interpolation: str = "catmull_rom"  # or "linear" (straight segments)
-    samples_per_segment: int = 8  # dense path samples between consecutive waypoints
-    resolution: int = 32  # the discriminator's input size
-    path: str = "fast"  # "fast": render at `resolution`; "camera": board render -> frame -> OpenCV
-    binarize: bool = True  # the paper's camera module binarises; False returns the soft ink (fast path)
-    # gradients (actions.requires_grad): the binarised image is a step function, so they flow through the
-    # soft ink (Written.ink); True gives Written.image the soft ink's gradient too (straight-through)
-    straight_through: bool = False
-    renderer: str = "warp"  # "warp" (the kernel) or "torch" (the same ink field in plain torch, slower)
-    on_unreachable: str = "error"  # or "clamp" (clamp joints to their limits and flag the stroke)
-    geometry: ArmGeometry = field(default_factory=ArmGeometry)
-    board: BoardFrame = field(default_factory=BoardFrame)
-    servo: ServoModel = field(default_factory=ServoModel)
-    brush: BrushConfig = field(default_factory=BrushConfig)
-    camera: CameraConfig = field(default_factory=CameraConfig)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "WriterConfig":
-        """Build from plain nested dicts (a resolved Hydra config); unknown keys are errors."""
-        d = dict(d)
-        parts = {"geometry": ArmGeometry, "board": BoardFrame, "servo": ServoModel, "brush": BrushConfig, "camera": CameraConfig}
-        for key, kind in parts.items():
-            if key in d:
-                d[key] = _dataclass_from(kind, d[key], key)
-        return _dataclass_from(cls, d, "robot")
-
-    def __post_init__(self):
-        if self.path not in PATHS:
-            raise ValueError(f"unknown writing path {self.path!r}; expected one of {PATHS}")
-        if self.interpolation not in INTERPOLATIONS:
-            raise ValueError(f"unknown interpolation {self.interpolation!r}; expected one of {INTERPOLATIONS}")
-        if self.renderer not in RENDERERS:
-            raise ValueError(f"unknown renderer {self.renderer!r}; expected one of {tuple(RENDERERS)}")
-        if self.n_waypoints < 2:
-            raise ValueError("n_waypoints must be at least 2")
-
-    def output_settings(self) -> dict:
-        """Every setting that can change what is written: the config as a dict without the ones that only
-        change speed (the brush's culling tiles), for cache keys of results derived from the writing."""
-        from dataclasses import asdict
-
-        d = asdict(self)
-        d["brush"].pop("tile_px")
-        return d
-
-    @property
-    def action_size(self) -> int:
-        return 3 * self.n_waypoints
-
-
-def _dataclass_from(kind, values, where: str):
-    if isinstance(values, kind):
-        return values
-    known = {f.name: f for f in fields(kind)}
-    unknown = sorted(set(values) - set(known))
-    if unknown:
-        raise ValueError(f"unknown {where} setting(s) {unknown}; known: {sorted(known)}")
-    # YAML gives lists where the dataclasses hold tuples
-    return kind(**{k: tuple(map(_tuplify, v)) if isinstance(v, (list, tuple)) else v for k, v in values.items()})
-
-
-def _tuplify(v):
-    return tuple(v) if isinstance(v, (list, tuple)) else v
+RENDERERS = dict(zip(RENDERER_NAMES, (render, render_reference)))
 
 
 def check_action(action: torch.Tensor, n_waypoints: int) -> None:

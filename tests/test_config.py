@@ -56,3 +56,22 @@ def test_run_folder_names_pass_back_as_overrides():
     folder = f"multirun/table2/2026-12-13_10-00-00/3_paper_{name}"
     (override,) = OverridesParser.create().parse_overrides([f"resume={folder}"])
     assert override.value() == folder
+
+
+def test_a_config_is_composed_and_checked_before_torch_loads():
+    """train.py refuses a bad value at once: the schemas (envs.config, calligraphy/fit/config.py) and
+    the checks load without torch, Warp or OpenCV."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from hydra import compose, initialize_config_dir\n"
+        "from calligraphy.configcheck import ConfigError, check_schema\n"
+        f"with initialize_config_dir(config_dir={str(ROOT / 'conf')!r}, version_base='1.3'):\n"
+        "    check_schema(compose('config', overrides=['+experiment=supervised']))\n"
+        "heavy = sorted(m for m in ('torch', 'warp', 'cv2', 'torchrl') if m in sys.modules)\n"
+        "assert not heavy, heavy\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr[-2000:]
