@@ -9,7 +9,6 @@ to the discriminator's input size.
 
 from __future__ import annotations
 
-
 import cv2
 import numpy as np
 import torch
