@@ -1,22 +1,25 @@
 """Algorithm 1 of the paper: GAN pre-training, then the single-step actor-critic with the robot.
 
-One ``Trainer`` holds the run's state (networks, optimisers, the OU process, the stop rule, counters
-and random generators), so a checkpoint is the whole of it and a killed run resumes exactly.
+A ``Trainer`` is the learner: it builds the networks, losses and optimisers, and makes one iteration
+of each phase (``gan_iteration_step``: calligraphy/gan_update.py; ``ac_iteration_step``:
+calligraphy/update.py) from the states its sampler draws (calligraphy/sampler.py).  The loop that
+schedules the iterations, logs and checkpoints is calligraphy/loop.py; the run's state, all in one
+checkpoint so that a killed run resumes exactly, is calligraphy/run_state.py.  A new learner is a
+subclass that overrides ``build_networks`` and ``ac_iteration_step`` (calligraphy/pathwise.py).
 """
 
 from __future__ import annotations
 
 import math
-import time
 from collections import Counter
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 from tensordict import TensorDict
 
-from . import factory
-from .checkpoint import CHECKPOINT, fingerprint, save_atomic
+from . import factory, loop, run_state
+from .loop import TrainingInterrupted  # noqa: F401  (re-exported: callers catch it from here)
+from .checkpoint import CHECKPOINT, fingerprint
 from .exploration import GaussianNoise, SharedOUNoise
 from .models import pair
 from .sampler import StateSampler
@@ -26,10 +29,6 @@ from .stopping import TerminalThreshold
 class NonFiniteLossError(RuntimeError):
     """A loss or the actions became NaN or infinite; the run stopped before any parameter moved on them,
     and its checkpoint (written before the bad step) is its last good state."""
-
-
-class TrainingInterrupted(Exception):
-    """SIGINT/SIGTERM asked the run to stop: it stopped at an iteration boundary, its checkpoint saved."""
 
 
 # the settings a NaN is usually cured by: every one a key of conf/algorithm/*.yaml
@@ -319,155 +318,21 @@ class Trainer:
         self.graph_unsupported()  # validates algorithm.cuda_graph
         return unsupported(self) if str(self.cfg.algorithm.cuda_graph).lower() != "false" else "algorithm.cuda_graph=false"
 
-    # ---- the whole run -------------------------------------------------------------------------
+    # ---- the whole run (calligraphy/loop.py) and its state (calligraphy/run_state.py) ---------
     def run(self, progress: bool = True) -> dict:
-        from tqdm.auto import tqdm
-
-        a = self.cfg.algorithm
-        p, cap = int(a.gan.pretrain_iterations) if self.needs_gan else 0, int(a.actor_critic.max_iterations)
-        bar = tqdm(total=p + cap, initial=self.gan_iteration + self.ac_iteration, disable=not progress, dynamic_ncols=True)
-        start, last = time.perf_counter(), time.perf_counter()
-        try:
-            while self.phase == "gan":
-                self._maybe_interrupt()
-                if self.gan_iteration >= p:
-                    self.phase = "actor_critic"
-                    self.actor_at_start = {k: v.detach().clone() for k, v in self.nets["actor"].state_dict().items()}
-                    self.save()
-                    break
-                self.gan_iteration_step()
-                last = self._after_iteration(self.gan_iteration, bar, last)
-            while self.phase == "actor_critic":
-                self._maybe_interrupt()
-                if self.ac_iteration >= cap:
-                    self.phase, self.stopped_by = "done", "max_iterations"
-                    break
-                if self.ac_iteration_step():
-                    self.phase, self.stopped_by = "done", "terminal_threshold"
-                last = self._after_iteration(self.ac_iteration, bar, last)
-        finally:
-            bar.close()
-        self.save()
-        return {
-            "stopped_by": self.stopped_by,
-            "gan_iterations": self.gan_iteration,
-            "ac_iterations": self.ac_iteration,
-            "counts": dict(self.counts),
-            "ou_resets": int(self.noise.resets) if self.noise is not None else 0,
-            "wall_s": round(time.perf_counter() - start, 2),
-            "cuda_graph": self.graph_note,  # "captured", or why the actor-critic iterations ran eagerly
-            "gan_cuda_graph": self.gan_graph_note,  # the same for the GAN pre-training (None: no GAN iteration ran)
-        }
+        return loop.run(self, progress)
 
     def where(self) -> str:
-        if self.phase == "gan":
-            return f"gan iteration {self.gan_iteration}"
-        return f"actor-critic iteration {self.ac_iteration}" + (" (done)" if self.phase == "done" else "")
+        return loop.where(self)
 
-    def _maybe_interrupt(self) -> None:
-        """At an iteration boundary: a stop asked by SIGINT/SIGTERM saves the checkpoint and ends the run."""
-        if self.stop_requested():
-            self.save()
-            raise TrainingInterrupted(self.where())
-
-    def _after_iteration(self, it: int, bar, last: float) -> float:
-        run = self.cfg.run
-        bar.update(1)
-        if it % run.log_every == 0:
-            if self.device.type == "cuda":
-                torch.cuda.synchronize(self.device)
-            now = time.perf_counter()
-            self.metrics["time/iteration_ms"] = 1000 * (now - last) / run.log_every
-            last = now
-            step = self.gan_iteration + self.ac_iteration
-            self.history.append({"phase": self.phase, "iteration": it, **self.metrics})
-            if self.logger is not None:
-                for k, v in self.metrics.items():
-                    self.logger.log_scalar(k, v, step=step)
-            shown = {k.split("/")[-1]: f"{v:.3g}" for k, v in self.metrics.items() if k in _SHOWN}
-            bar.set_description(self.phase.replace("actor_critic", "actor-critic"))
-            bar.set_postfix(shown, refresh=False)
-        if run.images_every and it % run.images_every == 0:
-            self.save_images(f"{self.phase}_{it:06d}")
-        if run.checkpoint_every and it % run.checkpoint_every == 0:
-            self.save()
-        return last
-
-    @torch.no_grad()
     def save_images(self, tag: str, per_class: int = 8) -> Path:
-        from .show import grid_image, write_png
+        return loop.save_images(self, tag, per_class)
 
-        labels = torch.arange(self.n_classes, device=self.device).repeat_interleave(per_class)
-        state = self.sampler.states_for(labels)
-        rows = [state.round()]
-        if self.phase != "gan":
-            rows.append(self.write(self.policy(state, labels)))
-        grid = [torch.stack(r.split(per_class)) for r in rows]  # (rows, classes, per_class, 1, H, W)
-        lines = [torch.cat([g[c] for g in grid]) for c in range(self.n_classes)]  # per class: states then writes
-        path = write_png(self.run_dir / "images" / f"{tag}.png", grid_image(lines))
-        if self.logger is not None and hasattr(self.logger, "log_image"):
-            self.logger.log_image(tag, path)
-        return path
-
-    # ---- checkpoints ---------------------------------------------------------------------------
     def state_dict(self) -> dict:
-        rng = {"data": self.sampler.rng.get_state(), "torch": torch.get_rng_state(), "env": self.env.rng_state()}
-        if self.device.type == "cuda":
-            rng["cuda"] = torch.cuda.get_rng_state(self.device)
-        return {
-            "fingerprint": self.fingerprint,
-            "data_fingerprint": self.data_fingerprint,
-            "config": OmegaConf.to_container(self.cfg, resolve=True),
-            "phase": self.phase,
-            "gan_iteration": self.gan_iteration,
-            "ac_iteration": self.ac_iteration,
-            "stopped_by": self.stopped_by,
-            "last_critic_loss": self.last_critic_loss,
-            "models": {k: v.state_dict() for k, v in self.nets.items()},
-            "optimizers": {k: v.state_dict() for k, v in self.opt.items()},
-            "noise": None if self.noise is None else {"buffers": self.noise.state_dict(), **self.noise.state_dict_extra()},
-            "stop_rule": self.stop_rule.state_dict(),
-            "counts": dict(self.counts),
-            "rng": rng,
-            "history": self.history,
-            "metrics": dict(self.metrics),  # the last value of each, logged again at every log point
-            "actor_at_start": self.actor_at_start,
-            "replay": None if self.replay is None else self.replay.state_dict(),
-        }
+        return run_state.state_of(self)
 
     def load_state_dict(self, state: dict) -> None:
-        for k, net in self.nets.items():
-            net.load_state_dict(state["models"][k])
-        a = factory.plain(self.cfg.algorithm)
-        for k, opt in self.opt.items():
-            factory.load_optimizer(opt, state["optimizers"][k])
-            for group in opt.param_groups:  # the config's rates, not the checkpoint's: resume=RUN algorithm.lr=... applies
-                group["lr"], group["betas"] = a[f"{k}_lr"] or a["lr"], tuple(a["adam_betas"])
-        if self.noise is not None and state["noise"] is not None:
-            self.noise.load_state_dict(state["noise"]["buffers"])
-            self.noise.load_state_dict_extra(state["noise"])
-        self.stop_rule.load_state_dict(state["stop_rule"])
-        self.phase, self.gan_iteration, self.ac_iteration = state["phase"], state["gan_iteration"], state["ac_iteration"]
-        self.stopped_by, self.last_critic_loss = state["stopped_by"], state["last_critic_loss"]
-        self.counts, self.history = Counter(state["counts"]), list(state["history"])
-        self.metrics = dict(state.get("metrics", {}))
-        self.actor_at_start = state.get("actor_at_start")
-        if self.replay is not None and state.get("replay") is not None:
-            self.replay.load_state_dict(state["replay"])
-        self.sampler.rng.set_state(state["rng"]["data"])
-        torch.set_rng_state(state["rng"]["torch"])
-        self.env.set_rng_state(state["rng"]["env"])
-        if "cuda" in state["rng"] and self.device.type == "cuda":
-            torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
-        self.saved_at = self.where()
+        run_state.restore(self, state)
 
     def save(self) -> Path:
-        from .policy import POLICY, Policy
-
-        path = save_atomic(self.state_dict(), self.run_dir / CHECKPOINT)
-        Policy.save(self, self.run_dir / POLICY)  # the actor alone, for write.py and a real arm (calligraphy/policy.py)
-        self.saved_at = self.where()
-        return path
-
-
-_SHOWN = {"train/loss_discriminator", "train/loss_generator", "train/loss_actor", "train/loss_critic", "train/reward"}
+        return run_state.save(self)

@@ -26,7 +26,7 @@ from omegaconf import OmegaConf
 from calligraphy.checkpoint import CHECKPOINT
 from calligraphy.run import RunError, RunInterrupted, train
 from calligraphy.runfolder import read_status, state_of
-from calligraphy.trainer import NAN_HINT, Trainer
+from calligraphy.trainer import NAN_HINT
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ["+experiment=smoke", "device=cpu", "run.progress=false", "run.images_every=0"]
@@ -150,7 +150,9 @@ def test_sigint_checkpoints_and_an_unfinished_run_is_stated_everywhere(finished,
     from calligraphy.eval.__main__ import main as eval_main
     from calligraphy.report import ReportError, build_report
 
-    original = Trainer._after_iteration
+    import calligraphy.loop as loop
+
+    original = loop.after_iteration
 
     def ctrl_c(self, it, bar, last):
         out = original(self, it, bar, last)
@@ -158,7 +160,7 @@ def test_sigint_checkpoints_and_an_unfinished_run_is_stated_everywhere(finished,
             os.kill(os.getpid(), signal.SIGINT)  # the real signal, through the run's handler
         return out
 
-    monkeypatch.setattr(Trainer, "_after_iteration", ctrl_c)
+    monkeypatch.setattr(loop, "after_iteration", ctrl_c)
     run = tmp_path / "run"
     with pytest.raises(RunInterrupted, match="SIGINT: the run stopped at actor-critic iteration 13"):
         train(config(), run)  # the config of `finished`, the same run uninterrupted
@@ -349,7 +351,9 @@ def _attempt(run_dir: str, resume: bool, phase: str, at: int) -> None:
     """In a fresh process: train (or resume) the chaos run and SIGKILL itself at (phase, iteration)."""
     import calligraphy.eval.run as evaluation
 
-    original = Trainer._after_iteration
+    import calligraphy.loop as loop
+
+    original = loop.after_iteration
 
     def dying(self, it, bar, last):
         out = original(self, it, bar, last)
@@ -357,7 +361,7 @@ def _attempt(run_dir: str, resume: bool, phase: str, at: int) -> None:
             os.kill(os.getpid(), signal.SIGKILL)
         return out
 
-    Trainer._after_iteration = dying
+    loop.after_iteration = dying
     if phase == "evaluation":
         evaluation.fidelity = lambda *a, **k: os.kill(os.getpid(), signal.SIGKILL)
     cfg = config(*CHAOS, *([f"resume={run_dir}"] if resume else []))
