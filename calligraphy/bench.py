@@ -243,6 +243,39 @@ def bench_iterations(args) -> None:
         print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
 
+def bench_fid(args) -> None:
+    """The FID of two random feature sets of each size: ours (the low-rank trace where a set has no more
+    samples than dimensions) against torchmetrics' eigenvalues of the d x d S1 S2, and their difference."""
+    import statistics
+    import time
+
+    from torchmetrics.image.fid import FrechetInceptionDistance
+
+    from .eval.metrics import Precomputed, fid_from_features
+
+    def torchmetrics_fid(a, b):
+        metric = FrechetInceptionDistance(feature=Precomputed(a.shape[1]))
+        metric.set_dtype(torch.float64)
+        metric.update(a, real=True)
+        metric.update(b, real=False)
+        return float(metric.compute())
+
+    gen = torch.Generator().manual_seed(0)
+    for n in (int(v) for v in args.n.split(",")):
+        a = torch.randn(n, args.dim, generator=gen, dtype=torch.float64)
+        b = torch.randn(n, args.dim, generator=gen, dtype=torch.float64) * 1.1 + 0.05
+        row = {"bench": "fid", "machine": describe(torch.device("cpu")), "n": n, "dim": args.dim}
+        for name, fn in (("ours", fid_from_features), ("torchmetrics", torchmetrics_fid)):
+            times = []
+            for _ in range(args.repeats):
+                t0 = time.perf_counter()
+                row[f"fid_{name}"] = fn(a, b)
+                times.append(1000 * (time.perf_counter() - t0))
+            row[f"{name}_ms"] = round(statistics.median(times), 2)
+        row["relative_difference"] = abs(row["fid_ours"] - row["fid_torchmetrics"]) / row["fid_torchmetrics"]
+        print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+
+
 @one_line_errors
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m calligraphy.bench", description=__doc__)
@@ -267,6 +300,11 @@ def main(argv=None) -> None:
     it.add_argument("--warmup", type=int, default=20)
     it.add_argument("--json", action="store_true")
     it.add_argument("overrides", nargs="*", help="Hydra overrides, as for train.py")
+    fid = sub.add_parser("fid", help="the FID's own time on feature sets of the evaluation's sizes")
+    fid.add_argument("--n", default="120,600", help="comma list of samples per set")
+    fid.add_argument("--dim", type=int, default=2048, help="feature dimensions (Inception: 2048; stroke features: 128)")
+    fid.add_argument("--repeats", type=int, default=3)
+    fid.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     if args.what == "writing":
         bench_writing(args)
@@ -274,6 +312,8 @@ def main(argv=None) -> None:
         bench_brush(args)
     elif args.what == "iteration":
         bench_iterations(args)
+    elif args.what == "fid":
+        bench_fid(args)
 
 
 if __name__ == "__main__":
