@@ -25,8 +25,18 @@ class CapturedUpdate:
                  on_refused: Callable[[str], None]):
         """``body(draws, **schedule)``; ``strict`` (``algorithm.cuda_graph=true``): a refused capture is an
         error; ``on_refused(message)`` records why the update now runs uncaptured."""
-        self.body, self.capture, self.device, self.strict, self.on_refused = body, capture, device, strict, on_refused
+        self.body, self.device, self.strict, self.on_refused = body, device, strict, on_refused
+        self._capture = capture
         self._calls: dict[tuple, object] = {}  # one function (a CUDA graph when captured) per schedule
+
+    @property
+    def capture(self) -> bool:
+        return self._capture
+
+    @capture.setter
+    def capture(self, value: bool) -> None:
+        if value != self._capture:
+            self._capture, self._calls = value, {}  # the functions made the other way go
 
     def __call__(self, draws: TensorDict, **schedule) -> TensorDict:
         key = tuple(sorted(schedule.items()))
@@ -45,6 +55,6 @@ class CapturedUpdate:
             if not capturing or self.strict:
                 raise
             warnings.warn(f"CUDA-graph capture failed, the update runs uncaptured: {e}")
-            self.capture, self._calls = False, {}
+            self.capture = False
             self.on_refused(f"capture failed: {str(e)[:200]}")
             return self.body(draws, **schedule)  # a failed capture ran nothing: the same draws

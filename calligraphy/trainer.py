@@ -214,13 +214,7 @@ class Trainer:
     # ---- Algorithm 1, lines 2-10 ---------------------------------------------------------------
     def gan_iteration_step(self) -> None:
         """One GAN pre-training iteration (calligraphy/gan_update.py: a CUDA graph on a GPU)."""
-        if self.gan_update is None:
-            from .gan_update import GANUpdate
-
-            why = self.gan_graph_unsupported()
-            self.gan_update = GANUpdate(self, capture=why is None)
-            self.gan_graph_note = why or "captured"
-        s = self.gan_update()
+        s = self.gan_updater()()
         for name, steps, flag, keys in (("discriminator", self.gan_update.d_steps, "d_finite", self.gan_update.d_keys),
                                         ("generator", self.gan_update.g_steps, "g_finite", self.gan_update.g_keys)):
             if s[flag] < 1:
@@ -310,6 +304,16 @@ class Trainer:
         if why is not None and mode == "true":
             raise ValueError(f"algorithm.cuda_graph=true, but this run cannot use a CUDA graph: {why}")
         return why
+
+    def gan_updater(self):
+        """The GAN pre-training update: a CUDA graph where ``algorithm.cuda_graph`` and the device allow it."""
+        if self.gan_update is None:
+            from .gan_update import GANUpdate
+
+            why = self.gan_graph_unsupported()
+            self.gan_update = GANUpdate(self, capture=why is None)
+            self.gan_graph_note = why or "captured"
+        return self.gan_update
 
     def gan_graph_unsupported(self) -> str | None:
         """Why the GAN iteration runs uncaptured (None: it is a CUDA graph)."""

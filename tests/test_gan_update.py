@@ -68,6 +68,35 @@ def test_gan_nan_guard_names_the_network_and_the_iteration(tmp_path):
         trainer.gan_iteration_step()
 
 
+def test_a_refused_gan_capture_falls_back_to_the_uncaptured_update(tmp_path, monkeypatch):
+    """A capture the driver refuses (a fake capture on the CPU) warns, and the same draws run uncaptured."""
+    import tensordict.nn
+
+    from calligraphy import capture
+
+    class RefusedCapture:  # CudaGraphModule's counting, with a capture that fails
+        def __init__(self, fn, **kwargs):
+            self.fn, self.counter = fn, 0
+
+        def __call__(self, td):
+            if self.counter == capture.WARMUP - 1:
+                raise RuntimeError("operation not permitted when stream is capturing")
+            self.counter += 1
+            return self.fn(td)
+
+    monkeypatch.setattr(tensordict.nn, "CudaGraphModule", RefusedCapture)
+    plain = Trainer(config("paper", "cpu"), tmp_path / "plain")
+    refused = Trainer(config("paper", "cpu"), tmp_path / "refused")
+    refused.gan_updater().run.capture = True  # as on a GPU
+    with pytest.warns(UserWarning, match="capture failed"):
+        for tr in (plain, refused):
+            torch.manual_seed(0)
+            for _ in range(4):
+                tr.gan_iteration_step()
+    assert refused.gan_graph_note.startswith("capture failed") and not refused.gan_update.capture
+    assert_same_parameters(plain, refused, exact=True)
+
+
 @CUDA
 @pytest.mark.parametrize("experiment, extra", CASES)
 def test_captured_gan_update_makes_the_uncaptured_updates(tmp_path, experiment, extra):
