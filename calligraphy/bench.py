@@ -83,7 +83,8 @@ def _median_ms(fn, device, repeats: int) -> float:
 
 def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -> dict:
     """Median milliseconds of each stage of a fast-path write, each run alone and synchronised: the tip
-    path (spline, IK, Warp FK), the brush's inputs, its three kernels, and the binarisation."""
+    path (spline, then IK and FK: one Warp kernel on a GPU, ``tip_path_ops`` the same op by op), the
+    brush's inputs, its three kernels, and the binarisation."""
     from envs import warp_bridge
     from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
@@ -108,8 +109,18 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     def brush_ink():
         warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(ranges, tile), inputs=ink_inputs(k, caps, ranges, tile, bbox, edge, ink, no_arg), device=device)
 
+    import envs.arm as arm
+
+    def ops_tip_path():  # the op-by-op arm path, which the fused kernel replaces on a GPU
+        arm.FUSED_ON_GPU = False
+        try:
+            writer.tip_path(actions, None, False)
+        finally:
+            arm.FUSED_ON_GPU = True
+
     return {
         "tip_path": _median_ms(lambda: writer.tip_path(actions, None, False), device, repeats),
+        "tip_path_ops": _median_ms(ops_tip_path, device, repeats),
         "brush_inputs": _median_ms(lambda: stroke_inputs(tip, brush), device, repeats),
         "brush_capsules": _median_ms(capsules, device, repeats),
         "brush_tiles": _median_ms(lambda: _tile_ranges(k, caps, s, brush.tile_px, size), device, repeats),

@@ -17,7 +17,13 @@ import torch
 
 from . import warp_bridge
 from .config import ArmGeometry, BoardFrame, ServoModel  # noqa: F401  (the arm's settings, re-exported)
+from .kernels.arm_path import arm_path_kernel
 from .kernels.fk import fk_kernel
+
+
+# the ideal arm's path as one Warp kernel on a GPU (Arm.fused); False: the op-by-op path everywhere
+# (python -m calligraphy.bench brush times both)
+FUSED_ON_GPU = True
 
 
 class UnreachableWaypointError(ValueError):
@@ -93,6 +99,61 @@ def _fk_launch(joints: torch.Tensor, geo: ArmGeometry, tips: torch.Tensor, adj: 
     warp_bridge.launch(kernel, dim=joints.shape[:2], inputs=[wrap(joints, vec3), *lengths, wrap(tips, vec3)], device=joints.device, adj_inputs=adj_inputs)
 
 
+def _arm_path_constants(geo: ArmGeometry, board: BoardFrame, device: torch.device, dtype: torch.dtype) -> tuple:
+    lengths = (geo.shoulder_height, geo.upper_arm, geo.forearm, geo.tool_offset, geo.brush_length)
+    frame = (board.centre[0], board.centre[1], board.side, board.press_max)
+    return _constants(tuple(map(float, lengths)), tuple(map(float, frame)), (*geo.j1_limits, *geo.j2_limits, *geo.j3_limits), device, dtype)
+
+
+@functools.lru_cache(maxsize=32)
+def _constants(lengths: tuple, frame: tuple, limits_deg: tuple, device: torch.device, dtype: torch.dtype) -> tuple:
+    # made once per arm, device and dtype: a host-to-device copy on every write would break CUDA-graph capture
+    limits = torch.tensor(limits_deg, dtype=torch.float32).deg2rad()  # the radians clamp_joints compares with
+    return (torch.tensor(lengths, dtype=dtype, device=device), torch.tensor(frame, dtype=dtype, device=device),
+            limits.to(device=device, dtype=dtype))
+
+
+def _arm_path_launch(uvz, geo, board, tips, bad, adj=None) -> None:
+    kernel = arm_path_kernel(warp_bridge.scalar_type(uvz.dtype))
+    wp = warp_bridge.warp_module()
+    vec3 = wp.types.vector(length=3, dtype=warp_bridge.scalar_type(uvz.dtype))
+    wrap = warp_bridge.as_warp
+    consts = [wrap(c) for c in _arm_path_constants(geo, board, uvz.device, uvz.dtype)]
+    inputs = [wrap(uvz, vec3), *consts, wrap(tips, vec3), wrap(bad)]
+    adj_inputs = None if adj is None else [wrap(adj[0], vec3), None, None, None, wrap(adj[1], vec3), None]
+    warp_bridge.launch(kernel, dim=uvz.shape[:2], inputs=inputs, device=uvz.device, adj_inputs=adj_inputs)
+
+
+class _ArmPath(torch.autograd.Function):
+    """Board targets (B, S, 3) -> (tips (B, S, 3), bad (B, S) int32) through the fused kernel."""
+
+    @staticmethod
+    def forward(ctx, uvz, geo: ArmGeometry, board: BoardFrame):
+        tips = torch.empty_like(uvz)
+        bad = torch.empty(uvz.shape[:2], dtype=torch.int32, device=uvz.device)
+        _arm_path_launch(uvz, geo, board, tips, bad)
+        ctx.save_for_backward(uvz)
+        ctx.geo, ctx.board = geo, board
+        ctx.mark_non_differentiable(bad)
+        return tips, bad
+
+    @staticmethod
+    def backward(ctx, grad_tips, _grad_bad):
+        (uvz,) = ctx.saved_tensors
+        grad = torch.zeros_like(uvz)
+        scratch = (torch.empty_like(uvz), torch.empty(uvz.shape[:2], dtype=torch.int32, device=uvz.device))
+        _arm_path_launch(uvz, ctx.geo, ctx.board, *scratch, adj=(grad, grad_tips.to(uvz.dtype).contiguous()))
+        return grad, None, None
+
+
+def arm_path_warp(uvz: torch.Tensor, geo: ArmGeometry, board: BoardFrame) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, S, 3) board targets -> the tip's path (B, S, 3) and the per-sample "out of reach" mask (B, S) of
+    an ideal arm (no servo noise or backlash), in one Warp kernel (``envs.kernels.arm_path``); the same as
+    ``inverse_kinematics`` -> ``clamp_joints`` -> ``forward_kinematics_warp`` (differentiable)."""
+    tips, bad = _ArmPath.apply(warp_bridge.kernel_dtype(uvz), geo, board)
+    return tips, bad.bool()
+
+
 class _ForwardKinematics(torch.autograd.Function):
     @staticmethod
     def forward(ctx, joints, geo: ArmGeometry):
@@ -148,8 +209,18 @@ class Arm:
             joints = clamp_joints(joints, self.geometry)
         return joints, bad.any(dim=-1)
 
+    def fused(self, uvz: torch.Tensor) -> bool:
+        """Does ``tip_path`` take the one-kernel path (``arm_path_warp``)?  On a GPU, for an ideal arm: there
+        it replaces some forty small kernels.  The CPU keeps the op-by-op path (and its numbers)."""
+        return FUSED_ON_GPU and uvz.is_cuda and self.servo.noise_deg == 0 and self.servo.backlash_deg == 0
+
     def tip_path(self, uvz: torch.Tensor, generator: torch.Generator | None = None, samples_per_waypoint: int = 1, check: bool = True):
         """(B, S, 3) board targets -> (B, S, 3) the brush tip's real path (u, v, z) and the clamp flag."""
+        if self.fused(uvz):
+            tips, bad = arm_path_warp(uvz, self.geometry, self.board)
+            if check and self.on_unreachable == "error" and bool(bad.any()):
+                self.joints_for(uvz, samples_per_waypoint, check)  # raises the error that names the waypoint
+            return tips, bad.any(dim=-1)
         joints, flagged = self.joints_for(uvz, samples_per_waypoint, check)
         joints = apply_servos(joints, self.servo, generator)
         tips = forward_kinematics_warp(joints, self.geometry)

@@ -119,3 +119,32 @@ def test_fk_kernel_gradcheck():
         device="cpu",
     )
     assert ok
+
+
+@pytest.mark.parametrize("device", ["cpu", pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device"))])
+def test_fused_arm_path_is_the_op_by_op_path(device):
+    """envs.kernels.arm_path (the GPU's one-kernel arm) against IK -> clamp -> Warp FK op by op: the same
+    tip path to float32 rounding, the same out-of-reach samples (some targets here are out of reach),
+    and the same gradient (float64: to 1e-10)."""
+    from envs.arm import arm_path_warp, forward_kinematics_warp, inverse_kinematics
+    from envs.path import dense_path
+
+    arm = Arm(on_unreachable="clamp")
+    gen = torch.Generator().manual_seed(0)
+    waypoints = torch.rand(256, 6, 3, generator=gen)
+    waypoints[..., :2] = waypoints[..., :2] * 8 - 3.5  # far beyond the board: about 40% of the samples out of reach
+    targets = dense_path(waypoints, 8).to(device)
+    joints, _ = arm.joints_for(targets, 8, check=False)
+    ops = arm.board.from_base(forward_kinematics_warp(joints, arm.geometry))
+    _, reachable = inverse_kinematics(arm.board.to_base(targets), arm.geometry)
+    tips, bad = arm_path_warp(targets, arm.geometry, arm.board)
+    assert 0.05 < bad.float().mean() < 0.95 and torch.equal(bad, ~reachable)
+    torch.testing.assert_close(tips[~bad], ops[~bad], rtol=0, atol=2e-5)
+    # a clamped (stretched) arm sits where acos is steep (c3 near -1 or 1): float32 rounding grows there
+    torch.testing.assert_close(tips, ops, rtol=0, atol=1e-3)
+    x = targets.double().requires_grad_(True)
+    y = targets.double().requires_grad_(True)
+    w = torch.randn(tips.shape, generator=gen, dtype=torch.float64).to(device)
+    (arm_path_warp(x, arm.geometry, arm.board)[0] * w).sum().backward()
+    (arm.board.from_base(forward_kinematics_warp(arm.joints_for(y, 8, check=False)[0], arm.geometry)) * w).sum().backward()
+    torch.testing.assert_close(x.grad, y.grad, rtol=0, atol=1e-10)
