@@ -180,7 +180,11 @@ def test_submitit_local_runs_the_smoke_sweep(tmp_path):
 def test_every_experiment_runs_at_the_smoke_budget(tmp_path):
     shipped = {p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")}
     assert shipped == EXPERIMENTS, f"missing: {sorted(EXPERIMENTS - shipped)}, unlisted: {sorted(shipped - EXPERIMENTS)}"
-    multirun("-m", "+experiment=glob(*)", "budget=smoke", f"hydra.sweep.dir={tmp_path}")
+    # the smoke budget cut to a few iterations of each phase: this test is about every experiment composing,
+    # building and training to a finished run folder (test_training.py runs a whole smoke run)
+    few = ["algorithm.gan.pretrain_iterations=3", "algorithm.actor_critic.max_iterations=6",
+           "algorithm.actor_critic.discriminator_every=3", "algorithm.stop.min_iterations=4"]
+    multirun("-m", "+experiment=glob(*)", "budget=smoke", *few, f"hydra.sweep.dir={tmp_path}")
     folders = run_folders(tmp_path)
     assert sorted(folders) == list(range(len(shipped)))
     assert {experiment_and_seed(d)[0] for d in folders.values()} == shipped
