@@ -294,3 +294,20 @@ def test_no_target_parameters_declared_or_created():
     for loss in cases.values():
         assert not [a for a in type(loss).__annotations__ if a.startswith("target_")]
         assert not [name for name, _ in loss.named_parameters() if "target" in name]
+
+
+def test_unconditional_wgan_losses_read_no_label():
+    """conditional=False: the losses neither need nor pass a label (a D and a G that read none)."""
+    torch.manual_seed(0)
+    g = Generator(16, (8, 4), n_classes=0, embed_dim=4)
+    d = Discriminator((4, 8), 16, n_classes=0, embed_dim=4)
+    dm, gm = TensorDictModule(d, ["image"], ["score"]), TensorDictModule(g, ["noise"], ["generated"])
+    d_loss = WGANDiscriminatorLoss(dm, conditional=False)
+    g_loss = WGANGeneratorLoss(gm, dm, conditional=False)
+    assert "label" not in d_loss.in_keys and "label" not in g_loss.in_keys
+    td = data().exclude("label")
+    backward(d_loss(td))
+    assert all(has_grad(d)) and not any(has_grad(g))
+    d.zero_grad(set_to_none=True)
+    backward(g_loss(td))
+    assert any(has_grad(g)) and not any(has_grad(d))

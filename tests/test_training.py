@@ -151,3 +151,38 @@ def test_replay_buffer_option_feeds_the_critic_and_is_checkpointed(tmp_path):
     again.load_state_dict(state)
     assert len(again.replay) == 200
     assert torch.equal(again.replay[:5]["action"], trainer.replay[:5]["action"])
+
+
+def test_every_network_can_have_its_own_learning_rate(tmp_path):
+    """algorithm.<net>_lr (null: algorithm.lr, the paper's one rate): the NaN hint's remedy, per network."""
+    rates = {"actor": 1e-4, "critic": 5e-4, "generator": 2e-4, "discriminator": 3e-4}
+    trainer = Trainer(config(*(f"algorithm.{k}_lr={v}" for k, v in rates.items())), tmp_path / "own")
+    assert {k: opt.param_groups[0]["lr"] for k, opt in trainer.opt.items()} == rates
+    default = Trainer(config("algorithm.lr=0.002"), tmp_path / "one")
+    assert {opt.param_groups[0]["lr"] for opt in default.opt.values()} == {0.002}
+
+
+def test_ou_noise_one_process_per_stroke_when_not_shared(tmp_path):
+    """exploration.shared=false (not the paper's reading): each batch position has its own OU process."""
+    ou = SharedOUNoise(18, theta=0.15, sigma=0.2, reset_every=1000, seed=0, batch_size=64)
+    from tensordict import TensorDict
+
+    td = TensorDict({"action": torch.full((64, 18), 0.5)}, [64])
+    ou(td)
+    noise = td["action"] - 0.5
+    assert noise.std(dim=0).min() > 0.05  # the strokes of a batch move apart
+    trainer = Trainer(config("algorithm.exploration.shared=false"), tmp_path)
+    trainer.phase = "actor_critic"
+    trainer.ac_iteration_step()
+    assert trainer.noise.state.shape == (trainer.batch, trainer.action_dim)
+    assert trainer.noise.state.std(dim=0).min() > 0
+
+
+def test_an_unconditional_model_trains(tmp_path):
+    """model.conditional=false: no label embedding in any network (one model for whatever it is shown)."""
+    trainer = Trainer(config("model.conditional=false"), tmp_path)
+    assert not any("embed" in name for net in trainer.nets.values() for name, _ in net.named_parameters())
+    trainer.gan_iteration_step()
+    trainer.phase = "actor_critic"
+    trainer.ac_iteration_step()
+    assert math.isfinite(trainer.metrics["train/loss_actor"]) and math.isfinite(trainer.metrics["train/loss_discriminator"])
