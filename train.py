@@ -28,8 +28,8 @@ def main(cfg: DictConfig) -> dict:
     made = run_dir.is_dir() and not any(run_dir.iterdir())  # Hydra made it for this job, before main()
     try:
         # a busy folder or a bad value is refused at once, before torch is imported
-        refuse_if_in_use(Path(str(cfg.resume)) if cfg.get("resume") else run_dir)
-        if cfg.get("resume") is None:
+        refuse_if_in_use(Path(str(cfg.resume)) if cfg.resume else run_dir)
+        if cfg.resume is None:
             check_config(cfg)
         from calligraphy.run import RunError, RunInterrupted, train
 

@@ -83,7 +83,7 @@ def check_config(cfg, schema: bool = True) -> None:
 
         if not Path(str(folder)).is_dir():
             raise ConfigError(f"data.folder={folder}: no such folder (one sub-folder of images per stroke class)")
-    fraction = cfg.run.get("gpu_memory_fraction")
+    fraction = cfg.run.gpu_memory_fraction
     number = isinstance(fraction, (int, float)) and not isinstance(fraction, bool)
     if fraction not in (None, "auto") and not (number and 0 < fraction <= 1):
         raise ConfigError(f"run.gpu_memory_fraction must be a number in (0, 1], auto or null, got {fraction!r}")
@@ -92,7 +92,7 @@ def check_config(cfg, schema: bool = True) -> None:
             raise ConfigError(f"{key} must be true or false, got {cfg[key]!r}")
     from .factory import make_device  # torch: last, so the checks above answer before it loads
 
-    device = cfg.get("device")
+    device = cfg.device
     try:
         make_device(str(device))
     except (ValueError, RuntimeError) as e:

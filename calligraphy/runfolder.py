@@ -111,7 +111,7 @@ def upgraded(cfg):
     value the code of the run's time behaved as): one config shape for old and new run folders."""
     from omegaconf import OmegaConf
 
-    name = cfg.algorithm.get("name", "paper")
+    name = cfg.algorithm.get("name", "paper")  # a run folder from before algorithm.name existed
     conf = Path(__file__).resolve().parents[1] / "conf" / "algorithm"
     defaults = default_config(name if (conf / f"{name}.yaml").exists() else "paper")
     merged = OmegaConf.merge(defaults, cfg)
