@@ -11,7 +11,7 @@ import torch
 from tensordict import TensorDict
 
 from calligraphy.trainer import NonFiniteLossError, Trainer
-from test_update import CUDA, assert_same_parameters, config
+from test_update import CUDA, RefusedCapture, assert_same_parameters, config
 
 
 def reference_gan_iteration(tr: Trainer) -> None:
@@ -71,18 +71,6 @@ def test_gan_nan_guard_names_the_network_and_the_iteration(tmp_path):
 def test_a_refused_gan_capture_falls_back_to_the_uncaptured_update(tmp_path, monkeypatch):
     """A capture the driver refuses (a fake capture on the CPU) warns, and the same draws run uncaptured."""
     import tensordict.nn
-
-    from calligraphy import capture
-
-    class RefusedCapture:  # CudaGraphModule's counting, with a capture that fails
-        def __init__(self, fn, **kwargs):
-            self.fn, self.counter = fn, 0
-
-        def __call__(self, td):
-            if self.counter == capture.WARMUP - 1:
-                raise RuntimeError("operation not permitted when stream is capturing")
-            self.counter += 1
-            return self.fn(td)
 
     monkeypatch.setattr(tensordict.nn, "CudaGraphModule", RefusedCapture)
     plain = Trainer(config("paper", "cpu"), tmp_path / "plain")

@@ -208,22 +208,25 @@ def test_replay_ring_loads_a_torchrl_replay_buffer_checkpoint():
     assert slots.tolist() == [2, 3, 4, 5]  # the next write goes where TorchRL's cursor was
 
 
+class RefusedCapture:
+    """tensordict's CudaGraphModule as the updates see it (its call counter), with a capture that fails."""
+
+    def __init__(self, fn, **kwargs):
+        self.fn, self.counter = fn, 0
+
+    def __call__(self, td):
+        from calligraphy.capture import WARMUP
+
+        if self.counter == WARMUP - 1:
+            raise RuntimeError("operation not permitted when stream is capturing")
+        self.counter += 1
+        return self.fn(td)
+
+
 def test_a_refused_capture_falls_back_to_the_uncaptured_update(tmp_path, monkeypatch):
     """``algorithm.cuda_graph=auto``: a capture the driver refuses warns, and the same draws run
     uncaptured, so the run makes the updates of one that never tried (a fake capture on the CPU)."""
     import tensordict.nn
-
-    from calligraphy import update as update_module
-
-    class RefusedCapture:  # CudaGraphModule's counting, with a capture that fails
-        def __init__(self, fn, **kwargs):
-            self.fn, self.counter = fn, 0
-
-        def __call__(self, td):
-            if self.counter == update_module.WARMUP - 1:
-                raise RuntimeError("operation not permitted when stream is capturing")
-            self.counter += 1
-            return self.fn(td)
 
     monkeypatch.setattr(tensordict.nn, "CudaGraphModule", RefusedCapture)
     plain = Trainer(config("smoke", "cpu"), tmp_path / "plain")
