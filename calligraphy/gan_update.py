@@ -38,8 +38,7 @@ class GANUpdate:
         penalty = t.losses["discriminator"].lipschitz == "gradient_penalty"
         self.d_keys = tuple(k for k in D_STATS if penalty or k != "loss_gradient_penalty")  # the losses' own outputs
         self.g_keys = G_STATS
-        strict = str(t.cfg.algorithm.cuda_graph).lower() == "true"
-        self.run = CapturedUpdate(self.body, capture, t.device, strict, on_refused=lambda note: setattr(t, "gan_graph_note", note))
+        self.run = CapturedUpdate(self.body, capture, t.device, t.cuda_graph_mode == "true", on_refused=lambda note: setattr(t, "gan_graph_note", note))
 
     @property
     def capture(self) -> bool:

@@ -17,6 +17,7 @@ import torch
 class TrainingInterrupted(Exception):
     """SIGINT/SIGTERM asked the run to stop: it stopped at an iteration boundary, its checkpoint saved."""
 
+
 SHOWN = {"train/loss_discriminator", "train/loss_generator", "train/loss_actor", "train/loss_critic", "train/reward"}
 
 
@@ -59,16 +60,19 @@ def run(t, progress: bool = True) -> dict:
         "gan_cuda_graph": t.gan_graph_note,  # the same for the GAN pre-training (None: no GAN iteration ran)
     }
 
+
 def where(t) -> str:
     if t.phase == "gan":
         return f"gan iteration {t.gan_iteration}"
     return f"actor-critic iteration {t.ac_iteration}" + (" (done)" if t.phase == "done" else "")
+
 
 def maybe_interrupt(t) -> None:
     """At an iteration boundary: a stop asked by SIGINT/SIGTERM saves the checkpoint and ends the run."""
     if t.stop_requested():
         t.save()
         raise TrainingInterrupted(t.where())
+
 
 def after_iteration(t, it: int, bar, last: float) -> float:
     run = t.cfg.run
@@ -93,7 +97,9 @@ def after_iteration(t, it: int, bar, last: float) -> float:
         t.save()
     return last
 
+
 @torch.no_grad()
+
 def save_images(t, tag: str, per_class: int = 8) -> Path:
     from .show import grid_image, write_png
 

@@ -41,6 +41,7 @@ def state_of(t) -> dict:
         "replay": None if t.replay is None else t.replay.state_dict(),
     }
 
+
 def restore(t, state: dict) -> None:
     """Trainer ``t`` as ``state_of`` saw it (its networks and optimisers already built)."""
     for k, net in t.nets.items():
@@ -67,6 +68,7 @@ def restore(t, state: dict) -> None:
     if "cuda" in state["rng"] and t.device.type == "cuda":
         torch.cuda.set_rng_state(state["rng"]["cuda"], t.device)
     t.saved_at = t.where()
+
 
 def save(t) -> Path:
     """The checkpoint, written atomically, and the policy artefact beside it."""

@@ -293,13 +293,19 @@ class Trainer:
             self.graph_note = why or "captured"
         return self.update
 
+    @property
+    def cuda_graph_mode(self) -> str:
+        """``algorithm.cuda_graph`` as "auto", "true" or "false" (anything else is refused)."""
+        mode = str(self.cfg.algorithm.cuda_graph).lower()
+        if mode not in ("auto", "true", "false"):
+            raise ValueError(f"algorithm.cuda_graph must be auto, true or false, got {mode!r}")
+        return mode
+
     def graph_unsupported(self) -> str | None:
         """Why the actor-critic iteration runs uncaptured (None: it is a CUDA graph)."""
         from .update import unsupported
 
-        mode = str(self.cfg.algorithm.cuda_graph).lower()
-        if mode not in ("auto", "true", "false"):
-            raise ValueError(f"algorithm.cuda_graph must be auto, true or false, got {mode!r}")
+        mode = self.cuda_graph_mode
         why = unsupported(self) if mode != "false" else "algorithm.cuda_graph=false"
         if why is not None and mode == "true":
             raise ValueError(f"algorithm.cuda_graph=true, but this run cannot use a CUDA graph: {why}")
@@ -319,8 +325,7 @@ class Trainer:
         """Why the GAN iteration runs uncaptured (None: it is a CUDA graph)."""
         from .gan_update import unsupported
 
-        self.graph_unsupported()  # validates algorithm.cuda_graph
-        return unsupported(self) if str(self.cfg.algorithm.cuda_graph).lower() != "false" else "algorithm.cuda_graph=false"
+        return unsupported(self) if self.cuda_graph_mode != "false" else "algorithm.cuda_graph=false"
 
     # ---- the whole run (calligraphy/loop.py) and its state (calligraphy/run_state.py) ---------
     def run(self, progress: bool = True) -> dict:

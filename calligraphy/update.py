@@ -51,8 +51,7 @@ class ActorCriticUpdate:
         self.from_dataset = ac.state == "dataset"
         self.critic_steps = int(ac.critic_steps) if t.replay is not None else 1
         self.rescore = t.replay is not None and t.uses_discriminator and bool(t.cfg.algorithm.replay_buffer.rescore)
-        strict = str(t.cfg.algorithm.cuda_graph).lower() == "true"
-        self.run = CapturedUpdate(self.body, capture, t.device, strict, on_refused=lambda note: setattr(t, "graph_note", note))
+        self.run = CapturedUpdate(self.body, capture, t.device, t.cuda_graph_mode == "true", on_refused=lambda note: setattr(t, "graph_note", note))
         self.last_action: torch.Tensor | None = None  # the last iteration's actions, for the writer's error message
 
     # ---- the host's part: the random draws, in the eager order --------------------------------------

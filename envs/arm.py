@@ -108,9 +108,9 @@ def _arm_path_constants(geo: ArmGeometry, board: BoardFrame, device: torch.devic
 @functools.lru_cache(maxsize=32)
 def _constants(lengths: tuple, frame: tuple, limits_deg: tuple, device: torch.device, dtype: torch.dtype) -> tuple:
     # made once per arm, device and dtype: a host-to-device copy on every write would break CUDA-graph capture
-    limits = torch.tensor(limits_deg, dtype=torch.float32).deg2rad()  # the radians clamp_joints compares with
+    limits = _limits_tensor(*(tuple(limits_deg[i : i + 2]) for i in (0, 2, 4)), device)  # the radians clamp_joints compares with
     return (torch.tensor(lengths, dtype=dtype, device=device), torch.tensor(frame, dtype=dtype, device=device),
-            limits.to(device=device, dtype=dtype))
+            limits.to(dtype).flatten())
 
 
 def _arm_path_launch(uvz, geo, board, tips, bad, adj=None) -> None:

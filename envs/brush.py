@@ -8,7 +8,6 @@ torch broadcasting, used to test the kernels (and their gradient) and as the ben
 
 from __future__ import annotations
 
-
 import torch
 
 from . import warp_bridge
