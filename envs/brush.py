@@ -12,7 +12,7 @@ import torch
 
 from . import warp_bridge
 from .config import SHAPES, BrushConfig  # noqa: F401  (the brush's settings, re-exported)
-from .kernels.brush import CAPSULE_FIELDS, brush_kernels
+from .kernels.brush import CAPSULE_FIELDS, PIXEL_GROUP, brush_kernels
 from .path import trailing_directions
 
 
@@ -74,9 +74,10 @@ def capsule_boxes(k, caps: torch.Tensor):
 
 
 def ink_launch_dim(ranges: torch.Tensor, tile: tuple) -> tuple:
-    """``brush_ink``'s launch: (B, tiles, pixels of a tile), a tile's pixels on consecutive threads."""
+    """``brush_ink``'s launch: (B, tiles, groups of a tile), a group being ``PIXEL_GROUP`` pixels of one
+    tile row and a tile's groups on consecutive threads."""
     b, ny, nx = ranges.shape[:3]
-    return (b, ny * nx, tile[0] * tile[1])
+    return (b, ny * nx, tile[1] * -(-tile[0] // PIXEL_GROUP))
 
 
 def capsule_inputs(k, path: torch.Tensor, brush: BrushConfig, edge: float, caps: torch.Tensor) -> list:

@@ -15,6 +15,8 @@ ranges of the segments and of the tails whose box reaches it, so that ``brush_in
 multiply-adds with one square root per capsule near the pixel, visits only those.  The culling is
 exact: a skipped capsule would have failed the per-pixel box test (same comparisons, same order), so
 the ink is bit for bit that of the full loop (``BrushConfig.tile_px = (0, 0)`` runs the full loop).
+A ``brush_ink`` thread inks ``PIXEL_GROUP`` pixels of a tile row: a capsule near them is read once
+for the group, and each pixel still meets the capsules in the same order with the same arithmetic.
 
 The gradient (``envs.brush.render`` when the path requires grad).  A pixel's distance is the minimum
 over capsules, found by a loop that stops early; neither a data-dependent loop nor its early exit
@@ -42,6 +44,7 @@ import warp as wp
 # soft edge; an empty box, x0 > x1, for a capsule that leaves no ink).
 CAPSULE_FIELDS = 14
 NO_CAPSULE = -1  # brush_ink's arg-min for a pixel whose ink is flat (0 or 1)
+PIXEL_GROUP = 4  # pixels of one tile row that one brush_ink thread inks (vec4 registers)
 
 
 @functools.cache
@@ -205,47 +208,67 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
         ink: wp.array3d(dtype=scalar),  # (B, H, W) out
         arg: wp.array3d(dtype=wp.int32),  # (B, H, W) out: the arg-min capsule in the soft band; shape (0, 0, 0): skip
     ):
-        # launched over (B, tiles, pixels of a tile): consecutive threads are one tile's pixels, so a GPU
-        # warp covers a compact block of pixels that share one capsule range (row-major order would put
-        # a whole image row, several tiles with different ranges, into one warp)
+        # Launched over (B, tiles, groups of a tile): a thread inks PIXEL_GROUP consecutive pixels of one
+        # tile row, so that a capsule's box and fields are read once for the group and its vertical box
+        # test is shared (on the CPU this is a third faster than a thread per pixel); consecutive threads
+        # are one tile's groups, so a GPU warp covers a compact block that shares one capsule range.
+        # Each pixel meets the same capsules in the same order with the same arithmetic as a loop of
+        # its own, so the ink and the arg-min are those of the full loop, bit for bit.
         b, t, i = wp.tid()
         tiles_x = ranges.shape[2]
         tx = t % tiles_x
         ty = t / tiles_x
-        x = tx * tile_w + i % tile_w
-        y = ty * tile_h + i / tile_w
-        if x >= ink.shape[2] or y >= ink.shape[1]:
+        groups_x = (tile_w + PIXEL_GROUP - 1) / PIXEL_GROUP
+        gx = (i % groups_x) * PIXEL_GROUP  # the group's first column within its tile
+        x0 = tx * tile_w + gx
+        y = ty * tile_h + i / groups_x
+        if x0 >= ink.shape[2] or y >= ink.shape[1]:
             return  # a partial tile at the image's edge
         record = arg.shape[0] > 0
-        p = pixel_centre(x, y, ink.shape[2], ink.shape[1])
+        py = pixel_centre(x0, y, ink.shape[2], ink.shape[1])[1]
         pad = scalar(0.5) * edge
-        if p[0] < bbox[b, 0] - pad or p[0] > bbox[b, 2] + pad or p[1] < bbox[b, 1] - pad or p[1] > bbox[b, 3] + pad:
-            ink[b, y, x] = scalar(0.0)
-            if record:
-                arg[b, y, x] = NO_CAPSULE
-            return
-        r = ranges[b, ty, tx]
-        d = scalar(1.0e9)
-        best = int(NO_CAPSULE)
-        # segments then tails, each in index order (the order of the full loop, so ties resolve alike)
-        for part in range(2):
-            first = r[2 * part]
-            last = r[2 * part + 1]
-            for k in range(first, last + 1):
-                # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min can only lower
-                # d, so no later capsule can change this pixel
-                if d <= -pad:
-                    break
-                box = boxes[b, k]  # four numbers: the whole capsule is read only for a pixel inside its box
-                if p[0] >= box[0] and p[0] <= box[2] and p[1] >= box[1] and p[1] <= box[3]:
-                    dk = capsule_distance(p, caps[b, k])
-                    if dk < d:
-                        d = dk
-                        best = k
-        ink[b, y, x] = smooth_step(d, edge)
-        if record:
-            # only the soft band has a gradient: outside it the smooth step is clamped flat
-            arg[b, y, x] = wp.where(d > -pad and d < pad, best, NO_CAPSULE)
+        px = vec4()
+        live = wp.vec4i()  # 1: a pixel of this group inside the stroke's box, still to be inked
+        n_live = int(0)
+        row_in = py >= bbox[b, 1] - pad and py <= bbox[b, 3] + pad
+        for j in range(PIXEL_GROUP):
+            px[j] = pixel_centre(x0 + j, y, ink.shape[2], ink.shape[1])[0]
+            ok = gx + j < tile_w and x0 + j < ink.shape[2]  # a narrow tile's or the image's last group is partial
+            if ok and row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad:
+                live[j] = 1
+                n_live += 1
+        d = vec4(scalar(1.0e9), scalar(1.0e9), scalar(1.0e9), scalar(1.0e9))
+        best = wp.vec4i(NO_CAPSULE, NO_CAPSULE, NO_CAPSULE, NO_CAPSULE)
+        if n_live > 0:
+            r = ranges[b, ty, tx]
+            # segments then tails, each in index order (the order of the full loop, so ties resolve alike)
+            for part in range(2):
+                first = r[2 * part]
+                last = r[2 * part + 1]
+                for k in range(first, last + 1):
+                    if n_live == 0:
+                        break
+                    box = boxes[b, k]  # four numbers: the whole capsule is read only for a pixel inside its box
+                    if py >= box[1] and py <= box[3] and px[0] <= box[2] and px[PIXEL_GROUP - 1] >= box[0]:
+                        c = caps[b, k]
+                        for j in range(PIXEL_GROUP):
+                            if live[j] == 1 and px[j] >= box[0] and px[j] <= box[2]:
+                                dk = capsule_distance(vec2(px[j], py), c)
+                                if dk < d[j]:
+                                    d[j] = dk
+                                    best[j] = k
+                                # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min
+                                # can only lower d, so no later capsule can change this pixel
+                                if d[j] <= -pad:
+                                    live[j] = 0
+                                    n_live -= 1
+        for j in range(PIXEL_GROUP):
+            if gx + j < tile_w and x0 + j < ink.shape[2]:
+                inside = row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad
+                ink[b, y, x0 + j] = wp.where(inside, smooth_step(d[j], edge), scalar(0.0))
+                if record:
+                    # only the soft band has a gradient: outside it the smooth step is clamped flat
+                    arg[b, y, x0 + j] = wp.where(inside and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
 
     @wp.kernel(module="unique")
     def brush_ink_at(
