@@ -9,7 +9,9 @@ reward (Eq. 5-6).  Rewards (``algorithm.pathwise.reward``):
   the actor a step up D's score of what it writes, as a WGAN generator steps;
 * ``pair``: the paired discriminator D(state, written) of ``conditional_reward``, trained the same way;
 * ``fidelity``: how close the written stroke is to the state (soft IoU and chamfer terms, the
-  fitter's own loss, ``calligraphy.fit.objective``); no discriminator.
+  fitter's own loss, ``calligraphy.fit.objective``); no discriminator, unless
+  ``discriminator_weight`` > 0 adds that weight of D(written | label) to it (D then trains on the
+  robot's writing as for ``discriminator``): the paper's reward kept from collapsing by the stroke shown.
 
 ``supervised``: behaviour cloning, the actor regressed on the fitted waypoints of the training split
 (``StrokeDataset.fitted_waypoints``): a reference that uses labels the paper's method never has.
@@ -125,6 +127,18 @@ class FidelityReward(nn.Module):
         return -fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, self.chamfer_weight)
 
 
+class FidelityAndScore(nn.Module):
+    """The fidelity reward plus ``weight`` x D(written | label): the stroke shown keeps ink on the page
+    and the shape, D asks that it look like a real stroke of its class."""
+
+    def __init__(self, fidelity: FidelityReward, discriminator: nn.Module, weight: float):
+        super().__init__()
+        self.fidelity, self.discriminator, self.weight = fidelity, discriminator, weight
+
+    def forward(self, ink, tip, target, distance, skel_pts, skel_mask, written, label):
+        return self.fidelity(ink, tip, target, distance, skel_pts, skel_mask) + self.weight * self.discriminator(written, label).reshape(-1)
+
+
 class PairedScore(nn.Module):
     """D(state, written | label) for the paired discriminator."""
 
@@ -154,7 +168,12 @@ class PathwiseTrainer(Trainer):
 
     @property
     def uses_discriminator(self) -> bool:
-        return self.reward_kind in ("discriminator", "pair")
+        return self.reward_kind in ("discriminator", "pair") or self.discriminator_weight > 0
+
+    @property
+    def discriminator_weight(self) -> float:
+        """The weight of D's score beside the fidelity reward (0 for the other rewards: D is their reward)."""
+        return float(self.cfg.algorithm.pathwise.discriminator_weight) if self.reward_kind == "fidelity" else 0.0
 
     def build_networks(self) -> None:
         super().build_networks()
@@ -165,7 +184,12 @@ class PathwiseTrainer(Trainer):
         writer = TensorDictModule(WriterModule(self.env.writer, bool(p.straight_through)), in_keys=["action"], out_keys=["written", "ink", "tip"])
         if self.reward_kind == "fidelity":
             self.fidelity_reward = FidelityReward()
-            reward = TensorDictModule(self.fidelity_reward, in_keys=["ink", "tip", "observation", "target_distance", "skeleton_points", "skeleton_mask"], out_keys=["reward"])
+            fidelity_keys = ["ink", "tip", "observation", "target_distance", "skeleton_points", "skeleton_mask"]
+            if self.discriminator_weight > 0:
+                both = FidelityAndScore(self.fidelity_reward, self.nets["discriminator"], self.discriminator_weight)
+                reward = TensorDictModule(both, in_keys=[*fidelity_keys, "written", "label"], out_keys=["reward"])
+            else:
+                reward = TensorDictModule(self.fidelity_reward, in_keys=fidelity_keys, out_keys=["reward"])
             self._targets()
         elif self.paired:
             reward = TensorDictModule(PairedScore(self.nets["discriminator"]), in_keys=["written", "observation", "label"], out_keys=["reward"])

@@ -87,6 +87,7 @@ class PathwiseConfig:
     chamfer_until: float = MISSING
     augment: bool = MISSING
     self_written_fraction: float = MISSING
+    discriminator_weight: float = MISSING
 
 
 @dataclass

@@ -112,6 +112,21 @@ def test_tiny_pathwise_discriminator_run_trains_d_on_the_writing(tmp_path):
     assert trainer.metrics["train/loss_discriminator"] == trainer.metrics["train/loss_discriminator"]  # finite
 
 
+def test_tiny_fidelity_and_discriminator_run_trains_both(tmp_path):
+    """pathwise_fidelity_adversarial: the reward is the fidelity plus w x D's score, and D trains on the writing."""
+    trainer = make_trainer(config("pathwise_fidelity_adversarial", "algorithm.gan.pretrain_iterations=3", "algorithm.actor_critic.max_iterations=4"), tmp_path)
+    reward = trainer.losses["actor"].reward_network.module
+    assert type(reward).__name__ == "FidelityAndScore" and reward.weight == 0.02
+    td = trainer.sample_states()
+    fid = trainer.losses["actor"](td)["reward"]
+    reward.weight = 0.0  # the same batch with D's weight off is the fidelity reward alone
+    assert trainer.losses["actor"](td)["reward"] != fid
+    reward.weight = 0.02
+    summary = trainer.run(progress=False)
+    assert summary["counts"]["actor"] == 4 and summary["counts"]["discriminator"] == 3 + 4
+    assert trainer.metrics["train/reward"] == trainer.metrics["train/reward"]  # finite
+
+
 def test_tiny_supervised_run_clones_the_fitted_waypoints(tmp_path, monkeypatch):
     monkeypatch.setenv("CALLIGRAPHY_CACHE", str(tmp_path / "cache"))
     trainer = make_trainer(config("supervised", "algorithm.actor_critic.max_iterations=60", "algorithm.fit.steps=15"), tmp_path)

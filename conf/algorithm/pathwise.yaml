@@ -21,6 +21,8 @@ pathwise:
                            # shift, thinner or thicker: calligraphy/pathwise.py augment_strokes), for strokes of other hands
   self_written_fraction: 0.0  # fidelity: share of each batch's states that are the robot's own writing of smooth
                            # random strokes, cropped as the data are (any stroke can be a state: the reward needs no label)
+  discriminator_weight: 0.0  # fidelity: add this weight x D(written | label) to the reward (0: fidelity alone); > 0 trains
+                           # D on the robot's writing (d_steps) as the discriminator reward does (not in the paper)
 actor_critic:
   max_iterations: 2000     # the only stop: Eq. 8-10 watch a critic loss this learner does not have
 exploration:
