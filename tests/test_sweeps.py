@@ -21,7 +21,7 @@ FAST = ["run.progress=false", "eval.at_end=false", "run.images_every=0", "logger
 # every experiment the project ships; a missing or an unlisted conf/experiment/*.yaml fails the glob test
 EXPERIMENTS = {
     "paper", "smoke", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward",
-    "pathwise", "pathwise_pair", "pathwise_fidelity", "pathwise_fidelity_mixed", "best", "supervised",
+    "pathwise", "pathwise_pair", "pathwise_fidelity", "pathwise_fidelity_mixed", "pathwise_fidelity_adversarial", "best", "supervised",
 }
 SWEEPS = {
     "table2": ({"paper", "ablation_nonoise", "ablation_cosine_ddpg"}, {0, 1, 2}),
