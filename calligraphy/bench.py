@@ -162,6 +162,78 @@ def bench_brush(args) -> None:
             print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
 
+def _kernels_at(rev: str):
+    """``envs/kernels/brush.py`` as committed at ``rev`` (``git show``), or the file ``rev`` names (a
+    copy, where there is no git checkout), loaded as a module of its own."""
+    import importlib.util
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    if Path(rev).is_file():
+        text = Path(rev).read_text()
+    else:
+        try:
+            text = subprocess.run(["git", "show", f"{rev}:envs/kernels/brush.py"], cwd=root, check=True, capture_output=True, text=True).stdout
+        except (OSError, subprocess.CalledProcessError) as e:
+            raise SystemExit(f"--rev {rev}: not a file, and git in {root} cannot show envs/kernels/brush.py at that commit ({e})")
+    path = Path(tempfile.mkdtemp()) / "brush_at_rev.py"
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location("brush_at_rev", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def bench_ink_against(args) -> None:
+    """``brush_ink`` of the working tree against the one committed at ``--rev``, in one process on the
+    same capsules and tile ranges: the same ink and arg-min (bit for bit), and each one's median time."""
+    import warp as wp
+
+    from envs import warp_bridge
+    from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, ink_launch_dim, stroke_inputs
+    from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
+
+    device = torch.device(args.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise SystemExit("--device cuda asked for, but torch sees no CUDA device")
+    warp_bridge.warp_module()
+    old_module = _kernels_at(args.rev)
+    new, old = brush_kernels(wp.float32), old_module.brush_kernels(wp.float32)
+    base = WriterConfig()
+    actions = random_actions(args.batch, base.n_waypoints, device)
+    tip, _ = RobotWriter(base).tip_path(actions, None, False)
+    brush, size = base.brush, base.resolution
+    path, bbox = stroke_inputs(tip, brush)
+    b, s = path.shape[:2]
+    edge = float(brush.edge_px / size)
+    caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=device, dtype=path.dtype)
+    warp_bridge.launch(new.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(new, path, brush, edge, caps), device=device)
+    no_arg = torch.empty((0, 0, 0), device=device, dtype=torch.int32)
+    for tile in _tiles(args.tiles):
+        ranges, tl = _tile_ranges(new, caps, s, tile, size)
+        bn, ny, nx = ranges.shape[:3]
+        # the kernel before pixel groups was launched a thread per pixel; after, as ink_launch_dim says
+        old_dim = (bn, ny * nx, tl[0] * tl[1]) if not hasattr(old_module, "PIXEL_GROUP") else ink_launch_dim(ranges, tl)
+        ink = {k: torch.empty((b, size, size), device=device) for k in ("old", "new")}
+        arg = {k: torch.empty((b, size, size), device=device, dtype=torch.int32) for k in ("old", "new")}
+
+        def launch(which, with_arg):
+            k, dim = (old, old_dim) if which == "old" else (new, ink_launch_dim(ranges, tl))
+            out_arg = arg[which] if with_arg else no_arg
+            warp_bridge.launch(k.brush_ink, dim=dim, inputs=ink_inputs(k, caps, ranges, tl, bbox, edge, ink[which], out_arg), device=device)
+
+        times = {f"{w}_ms": _median_ms(lambda w=w: launch(w, False), device, args.repeats) for w in ("old", "new")}
+        for w in ("old", "new"):
+            launch(w, True)
+        _sync(device)
+        row = {"bench": "ink_against", "device": str(device), "machine": describe(device), "batch": args.batch, "tile_px": list(tile), "rev": args.rev, **{k: round(v, 3) for k, v in times.items()},
+               "same_ink": bool(torch.equal(ink["old"], ink["new"])), "same_image": bool(torch.equal(ink["old"] >= 0.5, ink["new"] >= 0.5)),
+               "max_ink_difference": float((ink["old"] - ink["new"]).abs().max()), "same_arg_min": bool(torch.equal(arg["old"], arg["new"]))}
+        print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+
+
 def random_actions(batch: int, n_waypoints: int, device, seed: int = 0) -> torch.Tensor:
     g = torch.Generator().manual_seed(seed)
     return torch.rand(batch, 3 * n_waypoints, generator=g).to(device)
@@ -305,6 +377,13 @@ def main(argv=None) -> None:
     br.add_argument("--tiles", default="0x0,8x8,4x4,32x1,32x2,32x4,16x4", help="comma list of WxH tiles (0x0: no tiles)")
     br.add_argument("--min-seconds", type=float, default=2.0)
     br.add_argument("--json", action="store_true")
+    ia = sub.add_parser("ink-against", help="brush_ink against an earlier commit's: same ink, and both times")
+    ia.add_argument("--rev", required=True, help="the commit whose envs/kernels/brush.py to load (git show), or a copy of that file")
+    ia.add_argument("--device", default="cpu")
+    ia.add_argument("--batch", type=int, default=4096)
+    ia.add_argument("--tiles", default="4x4,8x8,0x0", help="comma list of WxH tiles (0x0: no tiles)")
+    ia.add_argument("--repeats", type=int, default=20)
+    ia.add_argument("--json", action="store_true")
     it = sub.add_parser("iteration", help="median time of one GAN and one actor-critic iteration")
     it.add_argument("--device", default="cpu")
     it.add_argument("--iterations", type=int, default=200)
@@ -321,6 +400,8 @@ def main(argv=None) -> None:
         bench_writing(args)
     elif args.what == "brush":
         bench_brush(args)
+    elif args.what == "ink-against":
+        bench_ink_against(args)
     elif args.what == "iteration":
         bench_iterations(args)
     elif args.what == "fid":
