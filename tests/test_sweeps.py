@@ -18,6 +18,10 @@ from calligraphy.checkpoint import CHECKPOINT
 ROOT = Path(__file__).resolve().parents[1]
 # the cheapest runs: no evaluation, no images, no logger, no progress bar, the CPU
 FAST = ["run.progress=false", "eval.at_end=false", "run.images_every=0", "logger=none", "device=cpu"]
+# the smoke budget cut to a few iterations of each phase, for the tests of the sweeps' machinery (launchers,
+# every experiment): test_training.py runs a whole smoke run
+FEW = ["algorithm.gan.pretrain_iterations=3", "algorithm.actor_critic.max_iterations=6",
+       "algorithm.actor_critic.discriminator_every=3", "algorithm.stop.min_iterations=4"]
 # every experiment the project ships; a missing or an unlisted conf/experiment/*.yaml fails the glob test
 EXPERIMENTS = {
     "paper", "smoke", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward",
@@ -116,7 +120,7 @@ def test_every_learner_runs_with_every_reward(tmp_path):
 
 def test_one_gpu_launcher_runs_the_smoke_sweep(tmp_path):
     """hydra/launcher=one_gpu (conf/hydra/launcher/): joblib's processes, several runs at a time."""
-    multirun("+sweep=smoke", "hydra/launcher=one_gpu", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={tmp_path}")
+    multirun("+sweep=smoke", "hydra/launcher=one_gpu", "hydra.launcher.n_jobs=2", *FEW, f"hydra.sweep.dir={tmp_path}")
     folders = run_folders(tmp_path)
     assert sorted(folders) == [0, 1]
     assert {experiment_and_seed(d) for d in folders.values()} == {("smoke", 0), ("smoke", 1)}
@@ -169,7 +173,7 @@ def test_slurm_launcher_config_resolves_as_a_cluster_gets_it():
 def test_submitit_local_runs_the_smoke_sweep(tmp_path):
     multirun(
         "+sweep=smoke", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
-        "hydra.launcher.cpus_per_task=1", f"hydra.sweep.dir={tmp_path}",
+        "hydra.launcher.cpus_per_task=1", *FEW, f"hydra.sweep.dir={tmp_path}",
     )
     folders = run_folders(tmp_path)  # the run folders sit next to submitit's own .submitit/
     assert sorted(folders) == [0, 1]
@@ -180,11 +184,8 @@ def test_submitit_local_runs_the_smoke_sweep(tmp_path):
 def test_every_experiment_runs_at_the_smoke_budget(tmp_path):
     shipped = {p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")}
     assert shipped == EXPERIMENTS, f"missing: {sorted(EXPERIMENTS - shipped)}, unlisted: {sorted(shipped - EXPERIMENTS)}"
-    # the smoke budget cut to a few iterations of each phase: this test is about every experiment composing,
-    # building and training to a finished run folder (test_training.py runs a whole smoke run)
-    few = ["algorithm.gan.pretrain_iterations=3", "algorithm.actor_critic.max_iterations=6",
-           "algorithm.actor_critic.discriminator_every=3", "algorithm.stop.min_iterations=4"]
-    multirun("-m", "+experiment=glob(*)", "budget=smoke", *few, f"hydra.sweep.dir={tmp_path}")
+    # this test is about every experiment composing, building and training to a finished run folder
+    multirun("-m", "+experiment=glob(*)", "budget=smoke", *FEW, f"hydra.sweep.dir={tmp_path}")
     folders = run_folders(tmp_path)
     assert sorted(folders) == list(range(len(shipped)))
     assert {experiment_and_seed(d)[0] for d in folders.values()} == shipped
