@@ -49,7 +49,9 @@ class ReplayRing:
         return self.storage[index]
 
     def state_dict(self) -> dict:
-        return {"storage": None if self.storage is None else self[:].cpu(), "count": self.count}
+        # the rows written so far, copied out of the ring: a view would make torch.save write the whole
+        # preallocated ring (50,000 rows for learner=stable) however few rows it holds
+        return {"storage": None if self.storage is None else self[:].clone().cpu(), "count": self.count}
 
     def load_state_dict(self, state: dict) -> None:
         if "_storage" in state:  # a checkpoint written with TorchRL's TensorDictReplayBuffer (flat "next.reward" keys)

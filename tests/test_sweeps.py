@@ -96,7 +96,7 @@ def test_sweep_expands_to_its_jobs(sweep):
 
 def test_every_learner_runs_with_every_reward(tmp_path):
     """The learner settings (conf/learner/) compose with each reward, and each reward and each learner
-    trains at the smoke budget (three runs cover them: a run costs seconds, a composition nothing)."""
+    trains, a few iterations of each phase (three runs cover them: a run costs seconds, a composition nothing)."""
     rewards, learners = ("smoke", "ablation_cosine_ddpg", "conditional_reward"), ("stable", "stable_adversarial")
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         for experiment in rewards:
@@ -109,7 +109,7 @@ def test_every_learner_runs_with_every_reward(tmp_path):
     from calligraphy.run import train
 
     for n, (experiment, learner) in enumerate([("smoke", "stable_adversarial"), ("conditional_reward", "stable_adversarial"), ("ablation_cosine_ddpg", "stable")]):
-        overrides = [f"+experiment={experiment}", f"learner={learner}", "budget=smoke", *FAST]
+        overrides = [f"+experiment={experiment}", f"learner={learner}", "budget=smoke", *FEW, *FAST]
         with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
             cfg = compose("config", overrides=overrides)
         summary = train(cfg, tmp_path / str(n), overrides=overrides)

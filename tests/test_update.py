@@ -208,6 +208,21 @@ def test_replay_ring_loads_a_torchrl_replay_buffer_checkpoint():
     assert slots.tolist() == [2, 3, 4, 5]  # the next write goes where TorchRL's cursor was
 
 
+def test_replay_ring_checkpoint_holds_only_the_rows_written(tmp_path):
+    """A ring of 10,000 rows with 8 written saves 8 rows, and loads them back into a ring of its size."""
+    from calligraphy.replay import ReplayRing
+
+    ring = ReplayRing(10_000, ["observation", "label"], torch.device("cpu"))
+    slots, _ = ring.plan(8, 1, torch.Generator().manual_seed(0))
+    rows = TensorDict({"observation": torch.rand(8, 1, 32, 32), "label": torch.arange(8)}, batch_size=[8])
+    ring.write(slots, rows)
+    torch.save(ring.state_dict(), tmp_path / "ring.pt")
+    assert (tmp_path / "ring.pt").stat().st_size < 100 * 8 * 32 * 32 * 4 / 10  # 8 rows, not 10,000 (41 MB)
+    again = ReplayRing(10_000, ["observation", "label"], torch.device("cpu"))
+    again.load_state_dict(torch.load(tmp_path / "ring.pt", weights_only=False))
+    assert len(again) == 8 and again.count == 8 and torch.equal(again[:]["observation"], rows["observation"])
+
+
 class RefusedCapture:
     """tensordict's CudaGraphModule as the updates see it (its call counter), with a capture that fails."""
 
