@@ -202,6 +202,15 @@ def _cap_gpu_memory(cfg: DictConfig) -> None:
         torch.cuda.set_per_process_memory_fraction(float(fraction), device)
 
 
+def _flush_denormals(cfg: DictConfig) -> None:
+    """``run.flush_denormal``: denormal floats compute as zero on the CPU (x86 FTZ/DAZ, ARM FZ)."""
+    if cfg.run.flush_denormal:
+        import torch
+
+        if not torch.set_flush_denormal(True):
+            raise RunError("run.flush_denormal=true: this CPU cannot flush denormal floats (torch.set_flush_denormal refused)")
+
+
 def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) -> dict:
     """Train into ``run_dir`` (or, with ``resume=``, continue that run in its own folder)."""
     run_dir = Path(run_dir)
@@ -223,6 +232,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
                 f"afresh with overwrite=true (its files move to {run_dir}/previous/<time>/), or choose another folder"
             )
     _cap_gpu_memory(cfg)
+    _flush_denormals(cfg)
     trainer = _build(cfg, run_dir)  # in memory: data, env, networks
     if state is not None:
         stored = state.get("data_fingerprint")

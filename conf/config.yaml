@@ -26,6 +26,9 @@ run:
   progress: true         # a progress bar with phase, iteration and the main metrics
   gpu_memory_fraction: auto  # a cap on this run's share of the GPU's memory, in (0, 1]; auto: 0.95 / n_jobs
                          # when several joblib runs share the GPU (hydra/launcher=one_gpu), else none; null: none
+  flush_denormal: false  # true: on the CPU, floats below 1.2e-38 compute as 0 (torch.set_flush_denormal). A trained
+                         # GAN holds a few thousand such values, which slow its CPU iteration by a fifth (BENCHMARKS.md);
+                         # false by default since it changes a CPU run's numbers (no effect on CUDA, which flushes in its kernels' own way)
 
 eval:
   at_end: true           # evaluate the trained actor when training ends (eval.json in the run folder)

@@ -186,3 +186,28 @@ def test_an_unconditional_model_trains(tmp_path):
     trainer.phase = "actor_critic"
     trainer.ac_iteration_step()
     assert math.isfinite(trainer.metrics["train/loss_actor"]) and math.isfinite(trainer.metrics["train/loss_discriminator"])
+
+
+def test_flush_denormal_option_flushes_on_the_cpu_and_is_off_by_default():
+    """run.flush_denormal=true: a denormal float (below 1.2e-38) computes as 0; the default keeps it."""
+    from omegaconf import OmegaConf
+
+    from calligraphy.run import _flush_denormals
+
+    tiny = torch.tensor([1e-39])
+    assert compose_default_run().flush_denormal is False
+    _flush_denormals(OmegaConf.create({"run": {"flush_denormal": False}}))
+    assert float(tiny * 1.0) > 0
+    try:
+        _flush_denormals(OmegaConf.create({"run": {"flush_denormal": True}}))
+        assert float(tiny * 1.0) == 0.0
+    finally:
+        torch.set_flush_denormal(False)
+    assert float(tiny * 1.0) > 0
+
+
+def compose_default_run():
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        return compose("config").run
