@@ -214,8 +214,8 @@ def bench_ink_against(args) -> None:
     for tile in _tiles(args.tiles):
         ranges, tl = _tile_ranges(new, caps, s, tile, size)
         bn, ny, nx = ranges.shape[:3]
-        # the kernel before pixel groups was launched a thread per pixel; after, as ink_launch_dim says
-        old_dim = (bn, ny * nx, tl[0] * tl[1]) if not hasattr(old_module, "PIXEL_GROUP") else ink_launch_dim(ranges, tl)
+        # each kernel launched with its own module's pixels per thread (one, before PIXEL_GROUP existed)
+        old_dim = (bn, ny * nx, tl[1] * -(-tl[0] // getattr(old_module, "PIXEL_GROUP", 1)))
         ink = {k: torch.empty((b, size, size), device=device) for k in ("old", "new")}
         arg = {k: torch.empty((b, size, size), device=device, dtype=torch.int32) for k in ("old", "new")}
 

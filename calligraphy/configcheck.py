@@ -87,9 +87,12 @@ def check_config(cfg, schema: bool = True) -> None:
     number = isinstance(fraction, (int, float)) and not isinstance(fraction, bool)
     if fraction not in (None, "auto") and not (number and 0 < fraction <= 1):
         raise ConfigError(f"run.gpu_memory_fraction must be a number in (0, 1], auto or null, got {fraction!r}")
-    for key in ("overwrite",):
-        if key in cfg and not isinstance(cfg[key], bool):
-            raise ConfigError(f"{key} must be true or false, got {cfg[key]!r}")
+    from omegaconf import OmegaConf
+
+    for key in ("overwrite", "run.flush_denormal"):
+        value = OmegaConf.select(cfg, key, default=False)
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} must be true or false, got {value!r}")
     from .factory import make_device  # torch: last, so the checks above answer before it loads
 
     device = cfg.device

@@ -99,7 +99,6 @@ def after_iteration(t, it: int, bar, last: float) -> float:
 
 
 @torch.no_grad()
-
 def save_images(t, tag: str, per_class: int = 8) -> Path:
     from .show import grid_image, write_png
 

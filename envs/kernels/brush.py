@@ -228,15 +228,16 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
         py = pixel_centre(x0, y, ink.shape[2], ink.shape[1])[1]
         pad = scalar(0.5) * edge
         px = vec4()
-        live = wp.vec4i()  # 1: a pixel of this group inside the stroke's box, still to be inked
+        inside = wp.vec4i()  # 1: a pixel of this group inside the stroke's box (elsewhere the ink is 0)
         n_live = int(0)
         row_in = py >= bbox[b, 1] - pad and py <= bbox[b, 3] + pad
         for j in range(PIXEL_GROUP):
             px[j] = pixel_centre(x0 + j, y, ink.shape[2], ink.shape[1])[0]
             ok = gx + j < tile_w and x0 + j < ink.shape[2]  # a narrow tile's or the image's last group is partial
             if ok and row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad:
-                live[j] = 1
+                inside[j] = 1
                 n_live += 1
+        live = wp.vec4i(inside)  # still to be inked: inside, and its ink not yet saturated (a copy)
         d = vec4(scalar(1.0e9), scalar(1.0e9), scalar(1.0e9), scalar(1.0e9))
         best = wp.vec4i(NO_CAPSULE, NO_CAPSULE, NO_CAPSULE, NO_CAPSULE)
         if n_live > 0:
@@ -264,11 +265,10 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
                                     n_live -= 1
         for j in range(PIXEL_GROUP):
             if gx + j < tile_w and x0 + j < ink.shape[2]:
-                inside = row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad
-                ink[b, y, x0 + j] = wp.where(inside, smooth_step(d[j], edge), scalar(0.0))
+                ink[b, y, x0 + j] = wp.where(inside[j] == 1, smooth_step(d[j], edge), scalar(0.0))
                 if record:
                     # only the soft band has a gradient: outside it the smooth step is clamped flat
-                    arg[b, y, x0 + j] = wp.where(inside and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
+                    arg[b, y, x0 + j] = wp.where(inside[j] == 1 and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
 
     @wp.kernel(module="unique")
     def brush_ink_at(
