@@ -193,13 +193,21 @@ def _cap_gpu_memory(cfg: DictConfig) -> None:
     fraction = gpu_share(cfg.run.gpu_memory_fraction, launcher)
     if fraction is None:
         return
-    import torch
-
     from .factory import make_device
 
-    device = make_device(str(cfg.device))
-    if device.type == "cuda":
-        torch.cuda.set_per_process_memory_fraction(float(fraction), device)
+    cap_gpu_memory(float(fraction), make_device(str(cfg.device)))
+
+
+def cap_gpu_memory(fraction: float, device) -> None:
+    """Cap this process's CUDA allocator at ``fraction`` of ``device``'s memory (nothing on the CPU).
+    torch wants the card's index: ``device=cuda`` and ``device=auto`` name no index, so the current card's
+    is used, the one the run's tensors go to."""
+    import torch
+
+    if device.type != "cuda":
+        return
+    index = device.index if device.index is not None else torch.cuda.current_device()
+    torch.cuda.set_per_process_memory_fraction(fraction, index)
 
 
 def _flush_denormals(cfg: DictConfig) -> None:

@@ -125,7 +125,7 @@ def test_fk_kernel_gradcheck():
 def test_fused_arm_path_is_the_op_by_op_path(device):
     """envs.kernels.arm_path (the GPU's one-kernel arm) against IK -> clamp -> Warp FK op by op: the same
     tip path to float32 rounding, the same out-of-reach samples (some targets here are out of reach),
-    and the same gradient (float64: to 1e-10)."""
+    and the same gradient (float64: to 1e-10 absolute or relative)."""
     from envs.arm import arm_path_warp, forward_kinematics_warp, inverse_kinematics
     from envs.path import dense_path
 
@@ -147,4 +147,6 @@ def test_fused_arm_path_is_the_op_by_op_path(device):
     w = torch.randn(tips.shape, generator=gen, dtype=torch.float64).to(device)
     (arm_path_warp(x, arm.geometry, arm.board)[0] * w).sum().backward()
     (arm.board.from_base(forward_kinematics_warp(arm.joints_for(y, 8, check=False)[0], arm.geometry)) * w).sum().backward()
-    torch.testing.assert_close(x.grad, y.grad, rtol=0, atol=1e-10)
+    # relative as well: near a stretched arm the gradient reaches the hundreds, where CUDA's float64 (FMA
+    # contraction) differs from the op-by-op path by 1.2e-9 absolute, 8e-12 relative (H100)
+    torch.testing.assert_close(x.grad, y.grad, rtol=1e-10, atol=1e-10)

@@ -142,6 +142,24 @@ def test_runs_sharing_one_gpu_cap_their_memory():
     assert gpu_share(cfg.run.gpu_memory_fraction, cfg.hydra.launcher) == 0.19
 
 
+def test_memory_cap_names_the_card_when_the_device_names_none(monkeypatch):
+    """device=cuda (and auto) carry no index, and torch's set_per_process_memory_fraction refuses a device
+    without one: the cap goes to the current card's index. The stand-in checks its device argument exactly
+    as torch does (torch.cuda._utils._get_device_index), so it fails where the real call would."""
+    import torch
+    from torch.cuda._utils import _get_device_index
+
+    from calligraphy.run import cap_gpu_memory
+
+    caps = []
+    monkeypatch.setattr(torch.cuda, "current_device", lambda: 0)
+    monkeypatch.setattr(torch.cuda, "set_per_process_memory_fraction", lambda f, d=None: caps.append((f, _get_device_index(d))))
+    cap_gpu_memory(0.19, torch.device("cuda"))
+    cap_gpu_memory(0.3, torch.device("cuda", 1))
+    cap_gpu_memory(0.5, torch.device("cpu"))
+    assert caps == [(0.19, 0), (0.3, 1)]
+
+
 def test_slurm_launcher_config_resolves_as_a_cluster_gets_it():
     """The command of README's "Sweeps and launchers" for a Slurm cluster: one GPU per job, the partition
     and the time limit reach submitit's executor parameters, and every job of the sweep is in the array."""
