@@ -7,6 +7,7 @@ are checked here, never in unit tests (BENCHMARKS.md records the results with th
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import sys
 import time
@@ -86,15 +87,15 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     path (spline, then IK and FK: one Warp kernel on a GPU, ``tip_path_ops`` the same op by op), the
     brush's inputs, its three kernels, and the binarisation."""
     from envs import warp_bridge
-    from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, ink_launch_dim, stroke_inputs
-    from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
+    from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, ink_kernels, ink_launch_dim, stroke_inputs
+    from envs.kernels.brush import CAPSULE_FIELDS
 
     device, c = actions.device, writer.config
     size, brush = c.resolution, c.brush
     tip, _ = writer.tip_path(actions, None, False)
     path, bbox = stroke_inputs(tip, brush)
     b, s = path.shape[:2]
-    k = brush_kernels(warp_bridge.scalar_type(path.dtype))
+    k = ink_kernels(path.dtype, device)
     edge = float(brush.edge_px / size)
     caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=device, dtype=path.dtype)
     ink = torch.empty((b, size, size), device=device, dtype=path.dtype)
@@ -104,10 +105,10 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
         warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=device)
 
     capsules()
-    ranges, tile = _tile_ranges(k, caps, s, brush.tile_px, size)
+    tiles = _tile_ranges(k, caps, s, brush.tile_px, size)
 
     def brush_ink():
-        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(ranges, tile), inputs=ink_inputs(k, caps, ranges, tile, bbox, edge, ink, no_arg), device=device)
+        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=ink_inputs(k, caps, tiles, bbox, edge, ink, no_arg), device=device)
 
     import envs.arm as arm
 
@@ -192,7 +193,7 @@ def bench_ink_against(args) -> None:
     import warp as wp
 
     from envs import warp_bridge
-    from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, ink_launch_dim, stroke_inputs
+    from envs.brush import PIXEL_GROUP, _tile_ranges, capsule_boxes, capsule_inputs, ink_inputs, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
 
     device = torch.device(args.device)
@@ -200,7 +201,12 @@ def bench_ink_against(args) -> None:
         raise SystemExit("--device cuda asked for, but torch sees no CUDA device")
     warp_bridge.warp_module()
     old_module = _kernels_at(args.rev)
-    new, old = brush_kernels(wp.float32), old_module.brush_kernels(wp.float32)
+    new = brush_kernels(wp.float32, args.group or PIXEL_GROUP[device.type])
+    # an earlier module's own pixels per thread (one before PIXEL_GROUP existed, its default since)
+    takes_group = "group" in inspect.signature(old_module.brush_kernels).parameters
+    old = old_module.brush_kernels(wp.float32, args.old_group) if takes_group and args.old_group else old_module.brush_kernels(wp.float32)
+    old_group = getattr(old, "group", getattr(old_module, "PIXEL_GROUP", 1))
+    old_lists = "lists" in [a.label for a in old.brush_ink.adj.args]  # before the tile lists: the ranges alone
     base = WriterConfig()
     actions = random_actions(args.batch, base.n_waypoints, device)
     tip, _ = RobotWriter(base).tip_path(actions, None, False)
@@ -212,23 +218,29 @@ def bench_ink_against(args) -> None:
     warp_bridge.launch(new.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(new, path, brush, edge, caps), device=device)
     no_arg = torch.empty((0, 0, 0), device=device, dtype=torch.int32)
     for tile in _tiles(args.tiles):
-        ranges, tl = _tile_ranges(new, caps, s, tile, size)
-        bn, ny, nx = ranges.shape[:3]
-        # each kernel launched with its own module's pixels per thread (one, before PIXEL_GROUP existed)
-        old_dim = (bn, ny * nx, tl[1] * -(-tl[0] // getattr(old_module, "PIXEL_GROUP", 1)))
+        tiles = _tile_ranges(new, caps, s, tile, size)
+        bn, ny, nx = tiles.ranges.shape[:3]
+        tw, th = tiles.size
+        old_dim = (bn, ny * nx, th * -(-tw // old_group))
         ink = {k: torch.empty((b, size, size), device=device) for k in ("old", "new")}
         arg = {k: torch.empty((b, size, size), device=device, dtype=torch.int32) for k in ("old", "new")}
 
+        def inputs_of(which, out_arg):
+            if which == "new" or old_lists:
+                return ink_inputs(new if which == "new" else old, caps, tiles, bbox, edge, ink[which], out_arg)
+            wrap = warp_bridge.as_warp
+            return [wrap(caps, old.capsule), capsule_boxes(old, caps), wrap(tiles.ranges, wp.vec4i), tw, th, wrap(bbox), edge, wrap(ink[which]), wrap(out_arg)]
+
         def launch(which, with_arg):
-            k, dim = (old, old_dim) if which == "old" else (new, ink_launch_dim(ranges, tl))
+            k, dim = (old, old_dim) if which == "old" else (new, ink_launch_dim(new, tiles))
             out_arg = arg[which] if with_arg else no_arg
-            warp_bridge.launch(k.brush_ink, dim=dim, inputs=ink_inputs(k, caps, ranges, tl, bbox, edge, ink[which], out_arg), device=device)
+            warp_bridge.launch(k.brush_ink, dim=dim, inputs=inputs_of(which, out_arg), device=device)
 
         times = {f"{w}_ms": _median_ms(lambda w=w: launch(w, False), device, args.repeats) for w in ("old", "new")}
         for w in ("old", "new"):
             launch(w, True)
         _sync(device)
-        row = {"bench": "ink_against", "device": str(device), "machine": describe(device), "batch": args.batch, "tile_px": list(tile), "rev": args.rev, **{k: round(v, 3) for k, v in times.items()},
+        row = {"bench": "ink_against", "device": str(device), "machine": describe(device), "batch": args.batch, "tile_px": list(tile), "rev": args.rev, "group": new.group, "old_group": old_group, **{k: round(v, 3) for k, v in times.items()},
                "same_ink": bool(torch.equal(ink["old"], ink["new"])), "same_image": bool(torch.equal(ink["old"] >= 0.5, ink["new"] >= 0.5)),
                "max_ink_difference": float((ink["old"] - ink["new"]).abs().max()), "same_arg_min": bool(torch.equal(arg["old"], arg["new"]))}
         print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
@@ -383,6 +395,8 @@ def main(argv=None) -> None:
     ia.add_argument("--batch", type=int, default=4096)
     ia.add_argument("--tiles", default="4x4,8x8,0x0", help="comma list of WxH tiles (0x0: no tiles)")
     ia.add_argument("--repeats", type=int, default=20)
+    ia.add_argument("--group", type=int, default=0, help="pixels per brush_ink thread of the working tree's kernel (0: the device's)")
+    ia.add_argument("--old-group", type=int, default=0, help="the same for the earlier kernel, where it takes one (0: its default)")
     ia.add_argument("--json", action="store_true")
     it = sub.add_parser("iteration", help="median time of one GAN and one actor-critic iteration")
     it.add_argument("--device", default="cpu")

@@ -8,11 +8,13 @@ torch broadcasting, used to test the kernels (and their gradient) and as the ben
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import torch
 
 from . import warp_bridge
 from .config import SHAPES, BrushConfig  # noqa: F401  (the brush's settings, re-exported)
-from .kernels.brush import CAPSULE_FIELDS, PIXEL_GROUP, brush_kernels
+from .kernels.brush import CAPSULE_FIELDS, TILE_LIST, brush_kernels
 from .path import trailing_directions
 
 
@@ -47,24 +49,51 @@ def _vec4i():
     return warp_bridge.warp_module().vec4i
 
 
-def _tile_ranges(k, caps: torch.Tensor, samples: int, tile_px: tuple, size: int):
-    """Per tile of ``tile_px`` (width, height) pixels, the segment and tail index ranges ``brush_ink``
-    visits (kernels' docstring), and the tile size; (0, 0): one tile, every capsule."""
-    b = caps.shape[0]
+PIXEL_GROUP = {"cpu": 4, "cuda": 1}  # pixels per brush_ink thread: four share a capsule's reads on a CPU; a GPU
+# is faster with one (H100: 5.3 against 5.8 ms at batch 65,536, BENCHMARKS.md), fewer registers per thread
+
+
+def ink_kernels(dtype: torch.dtype, device: torch.device):
+    """The brush kernels for tensors of ``dtype`` on ``device`` (``brush_ink``'s pixel group is the device's)."""
+    return brush_kernels(warp_bridge.scalar_type(dtype), PIXEL_GROUP[torch.device(device).type])
+
+
+class Tiles(NamedTuple):
+    """``brush_tiles``' culling: per tile, its capsule index ranges, its list of capsules and their count
+    (kernels' docstring), and the tile size in pixels."""
+
+    ranges: torch.Tensor  # (B, TY, TX, 4) int32
+    lists: torch.Tensor  # (B, TY * TX, TILE_LIST) int16; (B, 1, 0) for the full loop
+    counts: torch.Tensor  # (B, TY, TX) int32
+    size: tuple  # (width, height)
+
+
+def _tile_ranges(k, caps: torch.Tensor, samples: int, tile_px: tuple, size: int) -> Tiles:
+    """Per tile of ``tile_px`` (width, height) pixels, the capsules ``brush_ink`` visits; (0, 0): one
+    tile, every capsule (the full loop)."""
+    b, dev = caps.shape[0], caps.device
     tw, th = (min(t, size) for t in tile_px)
     if tw == 0 or (tw, th) == (size, size):
-        full = torch.tensor([0, samples - 2, samples - 1, 2 * samples - 2], dtype=torch.int32, device=caps.device)
-        return full.expand(b, 1, 1, 4).contiguous(), (size, size)
+        full = torch.tensor([0, samples - 2, samples - 1, 2 * samples - 2], dtype=torch.int32, device=dev)
+        no_list = torch.empty((b, 1, 0), dtype=torch.int16, device=dev)
+        return Tiles(full.expand(b, 1, 1, 4).contiguous(), no_list, torch.zeros((b, 1, 1), dtype=torch.int32, device=dev), (size, size))
+    if 2 * samples - 1 > torch.iinfo(torch.int16).max:
+        raise ValueError(f"the brush's tile lists index capsules as int16: {2 * samples - 1} capsules (2 x {samples} path samples - 1) are too many")
     nx, ny = -(-size // tw), -(-size // th)
-    ranges = torch.empty((b, ny, nx, 4), dtype=torch.int32, device=caps.device)
+    tiles = Tiles(
+        torch.empty((b, ny, nx, 4), dtype=torch.int32, device=dev),
+        torch.empty((b, ny * nx, TILE_LIST), dtype=torch.int16, device=dev),
+        torch.empty((b, ny, nx), dtype=torch.int32, device=dev),
+        (tw, th),
+    )
     wrap = warp_bridge.as_warp
     warp_bridge.launch(
         k.brush_tiles,
         dim=(b, ny, nx),
-        inputs=[capsule_boxes(k, caps), samples - 1, tw, th, size, size, wrap(ranges, _vec4i())],
-        device=caps.device,
+        inputs=[capsule_boxes(k, caps), samples - 1, tw, th, size, size, wrap(tiles.ranges, _vec4i()), wrap(tiles.lists), wrap(tiles.counts)],
+        device=dev,
     )
-    return ranges, (tw, th)
+    return tiles
 
 
 def capsule_boxes(k, caps: torch.Tensor):
@@ -73,11 +102,12 @@ def capsule_boxes(k, caps: torch.Tensor):
     return warp_bridge.warp_module().from_torch(caps.detach()[..., 10:14], dtype=k.vec4)
 
 
-def ink_launch_dim(ranges: torch.Tensor, tile: tuple) -> tuple:
-    """``brush_ink``'s launch: (B, tiles, groups of a tile), a group being ``PIXEL_GROUP`` pixels of one
+def ink_launch_dim(k, tiles: Tiles) -> tuple:
+    """``brush_ink``'s launch: (B, tiles, groups of a tile), a group being ``k.group`` pixels of one
     tile row and a tile's groups on consecutive threads."""
-    b, ny, nx = ranges.shape[:3]
-    return (b, ny * nx, tile[1] * -(-tile[0] // PIXEL_GROUP))
+    b, ny, nx = tiles.ranges.shape[:3]
+    tw, th = tiles.size
+    return (b, ny * nx, th * -(-tw // k.group))
 
 
 def capsule_inputs(k, path: torch.Tensor, brush: BrushConfig, edge: float, caps: torch.Tensor) -> list:
@@ -86,11 +116,12 @@ def capsule_inputs(k, path: torch.Tensor, brush: BrushConfig, edge: float, caps:
     return [wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps, k.capsule)]
 
 
-def ink_inputs(k, caps, ranges, tile: tuple, bbox, edge: float, ink, arg) -> list:
-    """``brush_ink``'s arguments: capsules, tile ranges and size (``_tile_ranges``), the stroke's box in;
+def ink_inputs(k, caps, tiles: Tiles, bbox, edge: float, ink, arg) -> list:
+    """``brush_ink``'s arguments: capsules, their culling (``_tile_ranges``), the stroke's box in;
     the ink (B, H, W) and, where shaped (B, H, W), each pixel's arg-min capsule out."""
     wrap = warp_bridge.as_warp
-    return [wrap(caps, k.capsule), capsule_boxes(k, caps), wrap(ranges, _vec4i()), *tile, wrap(bbox), edge, wrap(ink), wrap(arg)]
+    culling = [wrap(tiles.ranges, _vec4i()), wrap(tiles.lists), wrap(tiles.counts), *tiles.size]
+    return [wrap(caps, k.capsule), capsule_boxes(k, caps), *culling, wrap(bbox), edge, wrap(ink), wrap(arg)]
 
 
 class _BrushInk(torch.autograd.Function):
@@ -102,15 +133,15 @@ class _BrushInk(torch.autograd.Function):
         ink = torch.empty((b, size, size), device=path.device, dtype=path.dtype)
         if b == 0:
             return ink
-        k = brush_kernels(warp_bridge.scalar_type(path.dtype))
+        k = ink_kernels(path.dtype, path.device)
         edge = float(brush.edge_px / size)
         caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
         warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=path.device)
-        ranges, tile = _tile_ranges(k, caps, s, brush.tile_px, size)
+        tiles = _tile_ranges(k, caps, s, brush.tile_px, size)
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
-        inputs = ink_inputs(k, caps, ranges, tile, bbox, edge, ink, arg)
-        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(ranges, tile), inputs=inputs, device=path.device)
+        inputs = ink_inputs(k, caps, tiles, bbox, edge, ink, arg)
+        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=inputs, device=path.device)
         if grad:
             ctx.save_for_backward(path, caps, arg)
             ctx.brush, ctx.edge = brush, edge
@@ -120,7 +151,7 @@ class _BrushInk(torch.autograd.Function):
     def backward(ctx, grad_ink):
         path, caps, arg = ctx.saved_tensors
         brush, edge = ctx.brush, ctx.edge
-        k = brush_kernels(warp_bridge.scalar_type(path.dtype))
+        k = ink_kernels(path.dtype, path.device)
         wrap = warp_bridge.as_warp
         b, s = path.shape[:2]
         grad_ink = grad_ink.to(path.dtype).contiguous()

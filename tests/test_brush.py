@@ -55,6 +55,47 @@ def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
     assert full.image.sum() > 0.05 * full.image.numel()  # strokes that ink the page, not empty images
 
 
+@pytest.mark.parametrize("tile", [(4, 4), (8, 8), (5, 3)])
+def test_tile_lists_hold_exactly_the_capsules_that_reach_the_tile(tile):
+    """brush_tiles' list of a tile: every capsule whose culling box reaches one of the tile's pixel
+    centres, in index order, none else; its count; and, for a tile more capsules reach than a list
+    holds, the count that sends brush_ink to the ranges (both cases occur on these strokes)."""
+    from envs import warp_bridge
+    from envs.brush import _tile_ranges, capsule_inputs, ink_kernels, stroke_inputs
+    from envs.kernels.brush import CAPSULE_FIELDS, TILE_LIST
+
+    from calligraphy.bench import random_actions
+
+    base = WriterConfig()
+    tip, _ = RobotWriter(base).tip_path(random_actions(64, base.n_waypoints, "cpu", seed=5), None, False)
+    path, _ = stroke_inputs(tip, base.brush)
+    b, s = path.shape[:2]
+    size = base.resolution
+    k = ink_kernels(path.dtype, path.device)
+    caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS))
+    warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, base.brush, base.brush.edge_px / size, caps), device=path.device)
+    tiles = _tile_ranges(k, caps, s, tile, size)
+    ny, nx = tiles.counts.shape[1:]
+    box = caps[..., 10:14]
+    centre = lambda i: (i + 0.5) / size  # noqa: E731  (pixel centres, as the kernels place them)
+    listed = overflow = 0
+    for ty in range(ny):
+        for tx in range(nx):
+            lo_x, lo_y = centre(tx * tile[0]), centre(ty * tile[1])
+            hi_x, hi_y = centre(min(tx * tile[0] + tile[0], size) - 1), centre(min(ty * tile[1] + tile[1], size) - 1)
+            reach = (box[..., 0] <= hi_x) & (box[..., 2] >= lo_x) & (box[..., 1] <= hi_y) & (box[..., 3] >= lo_y)
+            counts = tiles.counts[:, ty, tx]
+            assert torch.equal(counts, reach.sum(1).int())
+            for i in range(b):
+                n = int(counts[i])
+                if n <= TILE_LIST:
+                    listed += n > 0
+                    assert tiles.lists[i, ty * nx + tx, :n].long().tolist() == reach[i].nonzero().flatten().tolist()
+                else:
+                    overflow += 1
+    assert listed > 0 and overflow > 0
+
+
 def test_width_linear_in_press():
     """A horizontal stroke at constant press: the inked width grows linearly with z."""
     brush = BrushConfig(shape="disc", r_min=0.02, r_max=0.2)

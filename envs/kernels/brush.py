@@ -10,13 +10,17 @@ gradient; ``ink >= 0.5`` is exactly ``distance <= 0`` (the binarised paper path)
 Why three forward kernels: every pixel of a stroke meets the same 2S - 1 capsules, so what depends on
 the capsule alone (its axis, 1 / |axis|^2, the hull's cone, a culling box) is computed once per
 capsule by ``brush_capsules`` instead of once per pixel.  Most capsules are far from most pixels:
-``brush_tiles`` cuts the image into tiles (``BrushConfig.tile_px``) and records, per tile, the index
-ranges of the segments and of the tails whose box reaches it, so that ``brush_ink``, a loop of
-multiply-adds with one square root per capsule near the pixel, visits only those.  The culling is
-exact: a skipped capsule would have failed the per-pixel box test (same comparisons, same order), so
-the ink is bit for bit that of the full loop (``BrushConfig.tile_px = (0, 0)`` runs the full loop).
-A ``brush_ink`` thread inks ``PIXEL_GROUP`` pixels of a tile row: a capsule near them is read once
-for the group, and each pixel still meets the capsules in the same order with the same arithmetic.
+``brush_tiles`` cuts the image into tiles (``BrushConfig.tile_px``) and records, per tile, the list
+of the capsules whose box reaches it (up to ``TILE_LIST`` of them, in index order) and the index
+ranges of those segments and tails, so that ``brush_ink``, a loop of multiply-adds with one square
+root per capsule near the pixel, visits only the listed ones (or, for a tile that more reach, the
+ranges).  A range holds every capsule between the first and the last that reach the tile, and a
+path that comes back near a tile reaches it with capsules far apart: on random strokes a 4 x 4
+tile's ranges hold twice the capsules that reach it.  The culling is exact: a skipped capsule would
+have failed the per-pixel box test (same comparisons, same order), so the ink is bit for bit that of
+the full loop (``BrushConfig.tile_px = (0, 0)`` runs the full loop).  A ``brush_ink`` thread inks a
+group of pixels of a tile row (``pixel_group``): a capsule near them is read once for the group, and
+each pixel still meets the capsules in the same order with the same arithmetic.
 
 The gradient (``envs.brush.render`` when the path requires grad).  A pixel's distance is the minimum
 over capsules, found by a loop that stops early; neither a data-dependent loop nor its early exit
@@ -44,15 +48,19 @@ import warp as wp
 # soft edge; an empty box, x0 > x1, for a capsule that leaves no ink).
 CAPSULE_FIELDS = 14
 NO_CAPSULE = -1  # brush_ink's arg-min for a pixel whose ink is flat (0 or 1)
-PIXEL_GROUP = 4  # pixels of one tile row that one brush_ink thread inks (vec4 registers)
+PIXEL_GROUP = 4  # pixels of one tile row that one brush_ink thread inks, the default (a CPU's; envs.brush chooses per device)
+TILE_LIST = 32  # capsules a tile lists for brush_ink (int16 indices); a tile that more reach is visited by its ranges
 
 
 @functools.cache
-def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
-    """The brush kernels and types for one scalar type (wp.float32 or wp.float64)."""
+def brush_kernels(scalar=wp.float32, group: int = PIXEL_GROUP) -> SimpleNamespace:
+    """The brush kernels and types for one scalar type (wp.float32 or wp.float64), ``brush_ink`` inking
+    ``group`` pixels per thread."""
     vec2 = wp.types.vector(length=2, dtype=scalar)
     vec3 = wp.types.vector(length=3, dtype=scalar)
     vec4 = wp.types.vector(length=4, dtype=scalar)
+    vecg = wp.types.vector(length=group, dtype=scalar)  # one value per pixel of a thread's group
+    vecgi = wp.types.vector(length=group, dtype=wp.int32)
     capsule = wp.types.vector(length=CAPSULE_FIELDS, dtype=scalar)
 
     @wp.func
@@ -171,11 +179,16 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
         width: int,
         height: int,
         ranges: wp.array3d(dtype=wp.vec4i),  # (B, TY, TX) out: first, last segment; first, last tail
+        lists: wp.array3d(dtype=wp.int16),  # (B, TY * TX, L) out: the first L capsules that reach the tile
+        counts: wp.array3d(dtype=wp.int32),  # (B, TY, TX) out: how many capsules reach the tile (> L: use the ranges)
     ):
-        """For each tile of pixels, the index ranges of the segments and tails whose culling box reaches
-        one of its pixel centres.  A capsule outside the range fails ``brush_ink``'s box test at every
-        pixel of the tile, so skipping it changes no pixel: the ink is bit for bit that of the full loop."""
+        """For each tile of pixels, the capsules whose culling box reaches one of its pixel centres: their
+        list in index order and the index ranges of those segments and tails.  A capsule not listed (or
+        outside the ranges) fails ``brush_ink``'s box test at every pixel of the tile, so skipping it
+        changes no pixel: the ink is bit for bit that of the full loop."""
         b, ty, tx = wp.tid()
+        t = ty * ranges.shape[2] + tx
+        n = int(0)
         x0 = tx * tile_w
         y0 = ty * tile_h
         lo = pixel_centre(x0, y0, width, height)
@@ -188,6 +201,9 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
             c = boxes[b, k]  # x0, y0, x1, y1
             # the same comparisons as brush_ink's per-pixel test, against the tile's extreme centres
             if c[0] <= hi[0] and c[2] >= lo[0] and c[1] <= hi[1] and c[3] >= lo[1]:
+                if n < lists.shape[2]:
+                    lists[b, t, n] = wp.int16(k)
+                n += 1
                 if k < n_segments:
                     s_lo = wp.min(s_lo, k)
                     s_hi = k
@@ -195,12 +211,15 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
                     t_lo = wp.min(t_lo, k)
                     t_hi = k
         ranges[b, ty, tx] = wp.vec4i(s_lo, s_hi, t_lo, t_hi)
+        counts[b, ty, tx] = n
 
     @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's (module docstring)
     def brush_ink(
         caps: wp.array2d(dtype=capsule),  # (B, K) from brush_capsules
         boxes: wp.array2d(dtype=vec4),  # (B, K) their culling boxes (fields 10-13 of caps, a strided view)
         ranges: wp.array3d(dtype=wp.vec4i),  # (B, TY, TX) from brush_tiles
+        lists: wp.array3d(dtype=wp.int16),  # (B, TY * TX, L) from brush_tiles; L = 0: the ranges alone (the full loop)
+        counts: wp.array3d(dtype=wp.int32),  # (B, TY, TX) from brush_tiles (unread when L = 0)
         tile_w: int,  # tile size in pixels (ranges' tiling)
         tile_h: int,
         bbox: wp.array2d(dtype=scalar),  # (B, 4): u0, v0, u1, v1 of everything the brush may touch
@@ -208,18 +227,18 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
         ink: wp.array3d(dtype=scalar),  # (B, H, W) out
         arg: wp.array3d(dtype=wp.int32),  # (B, H, W) out: the arg-min capsule in the soft band; shape (0, 0, 0): skip
     ):
-        # Launched over (B, tiles, groups of a tile): a thread inks PIXEL_GROUP consecutive pixels of one
+        # Launched over (B, tiles, groups of a tile): a thread inks `group` consecutive pixels of one
         # tile row, so that a capsule's box and fields are read once for the group and its vertical box
-        # test is shared (on the CPU this is a third faster than a thread per pixel); consecutive threads
-        # are one tile's groups, so a GPU warp covers a compact block that shares one capsule range.
+        # test is shared (on the CPU four pixels are a third faster than one); consecutive threads
+        # are one tile's groups, so a GPU warp covers a compact block that shares one capsule list.
         # Each pixel meets the same capsules in the same order with the same arithmetic as a loop of
         # its own, so the ink and the arg-min are those of the full loop, bit for bit.
         b, t, i = wp.tid()
         tiles_x = ranges.shape[2]
         tx = t % tiles_x
         ty = t / tiles_x
-        groups_x = (tile_w + PIXEL_GROUP - 1) / PIXEL_GROUP
-        gx = (i % groups_x) * PIXEL_GROUP  # the group's first column within its tile
+        groups_x = (tile_w + group - 1) / group
+        gx = (i % groups_x) * group  # the group's first column within its tile
         x0 = tx * tile_w + gx
         y = ty * tile_h + i / groups_x
         if x0 >= ink.shape[2] or y >= ink.shape[1]:
@@ -227,43 +246,56 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
         record = arg.shape[0] > 0
         py = pixel_centre(x0, y, ink.shape[2], ink.shape[1])[1]
         pad = scalar(0.5) * edge
-        px = vec4()
-        inside = wp.vec4i()  # 1: a pixel of this group inside the stroke's box (elsewhere the ink is 0)
+        px = vecg()
+        inside = vecgi()  # 1: a pixel of this group inside the stroke's box (elsewhere the ink is 0)
         n_live = int(0)
         row_in = py >= bbox[b, 1] - pad and py <= bbox[b, 3] + pad
-        for j in range(PIXEL_GROUP):
+        for j in range(group):
             px[j] = pixel_centre(x0 + j, y, ink.shape[2], ink.shape[1])[0]
             ok = gx + j < tile_w and x0 + j < ink.shape[2]  # a narrow tile's or the image's last group is partial
             if ok and row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad:
                 inside[j] = 1
                 n_live += 1
-        live = wp.vec4i(inside)  # still to be inked: inside, and its ink not yet saturated (a copy)
-        d = vec4(scalar(1.0e9), scalar(1.0e9), scalar(1.0e9), scalar(1.0e9))
-        best = wp.vec4i(NO_CAPSULE, NO_CAPSULE, NO_CAPSULE, NO_CAPSULE)
+        live = vecgi(inside)  # still to be inked: inside, and its ink not yet saturated (a copy)
+        d = vecg()
+        best = vecgi()
+        for j in range(group):
+            d[j] = scalar(1.0e9)
+            best[j] = NO_CAPSULE
         if n_live > 0:
+            # the tile's capsules in index order, segments then tails (the order of the full loop, so ties
+            # resolve alike): its list, or the two index ranges for a tile that more capsules reach
             r = ranges[b, ty, tx]
-            # segments then tails, each in index order (the order of the full loop, so ties resolve alike)
-            for part in range(2):
-                first = r[2 * part]
-                last = r[2 * part + 1]
-                for k in range(first, last + 1):
-                    if n_live == 0:
-                        break
-                    box = boxes[b, k]  # four numbers: the whole capsule is read only for a pixel inside its box
-                    if py >= box[1] and py <= box[3] and px[0] <= box[2] and px[PIXEL_GROUP - 1] >= box[0]:
-                        c = caps[b, k]
-                        for j in range(PIXEL_GROUP):
-                            if live[j] == 1 and px[j] >= box[0] and px[j] <= box[2]:
-                                dk = capsule_distance(vec2(px[j], py), c)
-                                if dk < d[j]:
-                                    d[j] = dk
-                                    best[j] = k
-                                # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min
-                                # can only lower d, so no later capsule can change this pixel
-                                if d[j] <= -pad:
-                                    live[j] = 0
-                                    n_live -= 1
-        for j in range(PIXEL_GROUP):
+            n_seg = wp.max(r[1] - r[0] + 1, 0)
+            total = n_seg + wp.max(r[3] - r[2] + 1, 0)
+            listed = False
+            if lists.shape[2] > 0:
+                if counts[b, ty, tx] <= lists.shape[2]:
+                    listed = True
+                    total = counts[b, ty, tx]
+            for i in range(total):
+                if n_live == 0:
+                    break
+                k = r[2] + i - n_seg
+                if listed:
+                    k = int(lists[b, t, i])
+                elif i < n_seg:
+                    k = r[0] + i
+                box = boxes[b, k]  # four numbers: the whole capsule is read only for a pixel inside its box
+                if py >= box[1] and py <= box[3] and px[0] <= box[2] and px[group - 1] >= box[0]:
+                    c = caps[b, k]
+                    for j in range(group):
+                        if live[j] == 1 and px[j] >= box[0] and px[j] <= box[2]:
+                            dk = capsule_distance(vec2(px[j], py), c)
+                            if dk < d[j]:
+                                d[j] = dk
+                                best[j] = k
+                            # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min
+                            # can only lower d, so no later capsule can change this pixel
+                            if d[j] <= -pad:
+                                live[j] = 0
+                                n_live -= 1
+        for j in range(group):
             if gx + j < tile_w and x0 + j < ink.shape[2]:
                 ink[b, y, x0 + j] = wp.where(inside[j] == 1, smooth_step(d[j], edge), scalar(0.0))
                 if record:
@@ -285,5 +317,6 @@ def brush_kernels(scalar=wp.float32) -> SimpleNamespace:
             ink[b, y, x] = smooth_step(capsule_distance(p, caps[b, k]), edge)
 
     return SimpleNamespace(
-        scalar=scalar, vec3=vec3, vec4=vec4, capsule=capsule, brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at
+        scalar=scalar, vec3=vec3, vec4=vec4, capsule=capsule, group=group,
+        brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at,
     )
