@@ -113,12 +113,18 @@ def test_inception_fid_agrees_with_fid_helper(train_ds, tmp_path):
     ref = torch.from_numpy(np.stack(helper.ref_feats_list)).double()
     assert torch.allclose(ref, feats["a"][order], atol=1e-3 * float(ref.abs().max()))
 
-    # a third formulation of the trace term on FidHelper's own statistics
+    # a third formulation of the trace term on FidHelper's own statistics: the eigenvalues of the
+    # symmetric S1^1/2 S2 S1^1/2, taken in the range of S1 (rank n - 1: its eigenvectors from the n x n
+    # Gram matrix of FidHelper's centred features), where the d x d products are r x r ones
     s1, s2 = (torch.from_numpy(helper.ref_stat_dict["sigma"]), torch.from_numpy(helper.eval_stat_dict["sigma"]))
     m1, m2 = (torch.from_numpy(helper.ref_stat_dict["mu"]), torch.from_numpy(helper.eval_stat_dict["mu"]))
-    w, v = torch.linalg.eigh(s1)
-    root = (v * w.clamp_min(0).sqrt()) @ v.T
-    trace_sqrt = torch.linalg.eigvalsh(root @ s2 @ root).clamp_min(0).sqrt().sum()
+    a = (ref - ref.mean(0)) / (len(ref) - 1) ** 0.5  # s1 = a.T @ a
+    assert torch.allclose(a.T @ a, s1, atol=1e-6 * float(s1.abs().max()))
+    lam, u = torch.linalg.eigh(a @ a.T)
+    keep = lam > 1e-12 * lam.max()
+    v = a.T @ u[:, keep] / lam[keep].sqrt()  # d x r: orthonormal eigenvectors of s1, eigenvalues lam
+    root_lam = lam[keep].sqrt()
+    trace_sqrt = torch.linalg.eigvalsh(root_lam[:, None] * (v.T @ s2 @ v) * root_lam[None, :]).clamp_min(0).sqrt().sum()
     third = float((m1 - m2).square().sum() + s1.trace() + s2.trace() - 2 * trace_sqrt)
     assert abs(ours - third) / third < 1e-3
 
