@@ -219,9 +219,10 @@ class PathwiseTrainer(Trainer):
         return TensorDict(td, batch_size=[self.batch])
 
     def train_discriminator(self, written: torch.Tensor, states: torch.Tensor, labels: torch.Tensor) -> None:
-        """Eq. 7 on the robot's latest writing: real strokes against G(z) and what the actor wrote."""
+        """Eq. 7 on the robot's latest writing: real strokes against G(z) and what the actor wrote, every
+        row of the three under the one label of its state (a real stroke of that class), as D is scored."""
         for _ in range(int(self.cfg.algorithm.pathwise.d_steps)):
-            real, real_labels = self.sampler.sample_real(self.batch)
+            real = self.sampler.real_of_class(labels)
             fake = pair(states, written) if self.paired else written
             td = TensorDict(
                 {"real": self.sampler.real_pairs(real), "generated": self.sampler.fakes(labels), "written": fake.detach(), "label": labels}, batch_size=[self.batch]

@@ -112,6 +112,23 @@ def test_tiny_pathwise_discriminator_run_trains_d_on_the_writing(tmp_path):
     assert trainer.metrics["train/loss_discriminator"] == trainer.metrics["train/loss_discriminator"]  # finite
 
 
+@pytest.mark.parametrize("experiment", ["pathwise", "pathwise_pair"])
+def test_d_sees_each_real_stroke_under_its_own_class(tmp_path, experiment):
+    """Eq. 7 on the robot's writing is conditional: a row's real stroke, G(z) and written stroke are all
+    judged under that row's label, so each real stroke must be one of the label's class."""
+    trainer = make_trainer(config(experiment, "algorithm.gan.pretrain_iterations=1"), tmp_path)
+    seen, loss = [], trainer.losses["discriminator_mixed"]
+    trainer.losses["discriminator_mixed"] = lambda td: seen.append(td.clone()) or loss(td)
+    td = trainer.sample_states()
+    trainer.train_discriminator(trainer.env.writer.write(trainer.nets["actor"](td["observation"], td["label"]), check=False).image, td["observation"], td["label"])
+    images, labels = trainer.sampler.images, trainer.sampler.labels
+    for row in seen:
+        real = row["real"][:, :1]  # a paired D's real pair is (x, x)
+        match = (real.flatten(1)[:, None] == images.flatten(1)[None]).all(-1)  # (batch, data set)
+        assert match.any(1).all() and all(bool((labels[m] == y).any()) for m, y in zip(match, row["label"]))
+    assert len(seen) == trainer.cfg.algorithm.pathwise.d_steps and len(set(td["label"].tolist())) > 1
+
+
 def test_tiny_fidelity_and_discriminator_run_trains_both(tmp_path):
     """pathwise_fidelity_adversarial: the reward is the fidelity plus w x D's score, and D trains on the writing."""
     trainer = make_trainer(config("pathwise_fidelity_adversarial", "algorithm.gan.pretrain_iterations=3", "algorithm.actor_critic.max_iterations=4"), tmp_path)
