@@ -85,7 +85,7 @@ def _median_ms(fn, device, repeats: int) -> float:
 def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -> dict:
     """Median milliseconds of each stage of a fast-path write, each run alone and synchronised: the tip
     path (spline, then IK and FK: one Warp kernel on a GPU, ``tip_path_ops`` the same op by op), the
-    brush's inputs, its three kernels, and the binarisation."""
+    brush's inputs and its three kernels (``brush_ink`` writes the binarised image too)."""
     from envs import warp_bridge
     from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, ink_kernels, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS
@@ -107,8 +107,10 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     capsules()
     tiles = _tile_ranges(k, caps, s, brush.tile_px, size)
 
-    def brush_ink():
-        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=ink_inputs(k, caps, tiles, bbox, edge, ink, no_arg), device=device)
+    image = torch.empty_like(ink)
+
+    def brush_ink():  # with the binarised image, as a write launches it
+        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=ink_inputs(k, caps, tiles, bbox, edge, ink, no_arg, image), device=device)
 
     import envs.arm as arm
 
@@ -126,7 +128,6 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
         "brush_capsules": _median_ms(capsules, device, repeats),
         "brush_tiles": _median_ms(lambda: _tile_ranges(k, caps, s, brush.tile_px, size), device, repeats),
         "brush_ink": _median_ms(brush_ink, device, repeats),
-        "binarise": _median_ms(lambda: (ink >= 0.5).to(ink.dtype), device, repeats),
         "write": _median_ms(lambda: writer.write(actions, check=False), device, repeats),
     }
 
@@ -193,7 +194,7 @@ def bench_ink_against(args) -> None:
     import warp as wp
 
     from envs import warp_bridge
-    from envs.brush import PIXEL_GROUP, _tile_ranges, capsule_boxes, capsule_inputs, ink_inputs, ink_launch_dim, stroke_inputs
+    from envs.brush import PIXEL_GROUP, _tile_ranges, capsule_boxes, capsule_inputs, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
 
     device = torch.device(args.device)
@@ -206,7 +207,6 @@ def bench_ink_against(args) -> None:
     takes_group = "group" in inspect.signature(old_module.brush_kernels).parameters
     old = old_module.brush_kernels(wp.float32, args.old_group) if takes_group and args.old_group else old_module.brush_kernels(wp.float32)
     old_group = getattr(old, "group", getattr(old_module, "PIXEL_GROUP", 1))
-    old_lists = "lists" in [a.label for a in old.brush_ink.adj.args]  # before the tile lists: the ranges alone
     base = WriterConfig()
     actions = random_actions(args.batch, base.n_waypoints, device)
     tip, _ = RobotWriter(base).tip_path(actions, None, False)
@@ -226,10 +226,15 @@ def bench_ink_against(args) -> None:
         arg = {k: torch.empty((b, size, size), device=device, dtype=torch.int32) for k in ("old", "new")}
 
         def inputs_of(which, out_arg):
-            if which == "new" or old_lists:
-                return ink_inputs(new if which == "new" else old, caps, tiles, bbox, edge, ink[which], out_arg)
-            wrap = warp_bridge.as_warp
-            return [wrap(caps, old.capsule), capsule_boxes(old, caps), wrap(tiles.ranges, wp.vec4i), tw, th, wrap(bbox), edge, wrap(ink[which]), wrap(out_arg)]
+            # by the kernel's own parameter names: a revision before the tile lists or the fused binary
+            # image takes fewer; an image of shape (0, 0, 0) is not written
+            k, wrap = (new if which == "new" else old), warp_bridge.as_warp
+            named = {
+                "caps": wrap(caps, k.capsule), "boxes": capsule_boxes(k, caps), "ranges": wrap(tiles.ranges, wp.vec4i), "lists": wrap(tiles.lists),
+                "counts": wrap(tiles.counts), "tile_w": tw, "tile_h": th, "bbox": wrap(bbox), "edge": edge, "ink": wrap(ink[which]),
+                "image": wrap(ink[which].new_empty((0, 0, 0))), "arg": wrap(out_arg),
+            }
+            return [named[a.label] for a in k.brush_ink.adj.args]
 
         def launch(which, with_arg):
             k, dim = (old, old_dim) if which == "old" else (new, ink_launch_dim(new, tiles))

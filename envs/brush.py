@@ -39,10 +39,13 @@ def brush_inputs(tip: torch.Tensor, brush: BrushConfig):
     return path, trailing_directions(path[..., :2]).contiguous(), bbox
 
 
-def render(tip: torch.Tensor, brush: BrushConfig, size: int) -> torch.Tensor:
-    """(B, S, 3) tip path -> (B, size, size) ink in [0, 1] through the Warp kernels (differentiable)."""
+def render(tip: torch.Tensor, brush: BrushConfig, size: int, binarised: bool = False):
+    """(B, S, 3) tip path -> (B, size, size) ink in [0, 1] through the Warp kernels (differentiable);
+    ``binarised``: (ink, image), the image ``(ink >= 0.5)`` as ink's dtype, written in the same kernel
+    pass (no gradient)."""
     path, bbox = stroke_inputs(tip, brush)
-    return _BrushInk.apply(path, bbox, brush, size)
+    ink, image = _BrushInk.apply(path, bbox, brush, size, binarised)
+    return (ink, image) if binarised else ink
 
 
 def _vec4i():
@@ -116,23 +119,27 @@ def capsule_inputs(k, path: torch.Tensor, brush: BrushConfig, edge: float, caps:
     return [wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), 0.5 * edge, wrap(caps, k.capsule)]
 
 
-def ink_inputs(k, caps, tiles: Tiles, bbox, edge: float, ink, arg) -> list:
+def ink_inputs(k, caps, tiles: Tiles, bbox, edge: float, ink, arg, image=None) -> list:
     """``brush_ink``'s arguments: capsules, their culling (``_tile_ranges``), the stroke's box in;
-    the ink (B, H, W) and, where shaped (B, H, W), each pixel's arg-min capsule out."""
+    the ink (B, H, W) and, where shaped (B, H, W), the binarised image and each pixel's arg-min capsule out."""
     wrap = warp_bridge.as_warp
     culling = [wrap(tiles.ranges, _vec4i()), wrap(tiles.lists), wrap(tiles.counts), *tiles.size]
-    return [wrap(caps, k.capsule), capsule_boxes(k, caps), *culling, wrap(bbox), edge, wrap(ink), wrap(arg)]
+    image = ink.new_empty((0, 0, 0)) if image is None else image
+    return [wrap(caps, k.capsule), capsule_boxes(k, caps), *culling, wrap(bbox), edge, wrap(ink), wrap(image), wrap(arg)]
 
 
 class _BrushInk(torch.autograd.Function):
-    """path (B, S, 3: u, v, radius) -> ink (B, H, W); backward through the kernels' adjoints."""
+    """path (B, S, 3: u, v, radius) -> ink (B, H, W) and, with ``binarised``, the binary image (B, H, W)
+    (else an empty tensor); backward through the kernels' adjoints (the image has no gradient)."""
 
     @staticmethod
-    def forward(ctx, path, bbox, brush: BrushConfig, size: int):
+    def forward(ctx, path, bbox, brush: BrushConfig, size: int, binarised: bool):
         b, s = path.shape[:2]
         ink = torch.empty((b, size, size), device=path.device, dtype=path.dtype)
+        image = torch.empty((b, size, size) if binarised else (0, 0, 0), device=path.device, dtype=path.dtype)
+        ctx.mark_non_differentiable(image)
         if b == 0:
-            return ink
+            return ink, image
         k = ink_kernels(path.dtype, path.device)
         edge = float(brush.edge_px / size)
         caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
@@ -140,15 +147,15 @@ class _BrushInk(torch.autograd.Function):
         tiles = _tile_ranges(k, caps, s, brush.tile_px, size)
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
-        inputs = ink_inputs(k, caps, tiles, bbox, edge, ink, arg)
+        inputs = ink_inputs(k, caps, tiles, bbox, edge, ink, arg, image)
         warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=inputs, device=path.device)
         if grad:
             ctx.save_for_backward(path, caps, arg)
             ctx.brush, ctx.edge = brush, edge
-        return ink
+        return ink, image
 
     @staticmethod
-    def backward(ctx, grad_ink):
+    def backward(ctx, grad_ink, grad_image):
         path, caps, arg = ctx.saved_tensors
         brush, edge = ctx.brush, ctx.edge
         k = ink_kernels(path.dtype, path.device)
@@ -172,7 +179,7 @@ class _BrushInk(torch.autograd.Function):
             adj_inputs=[wrap(grad_path, k.vec3), 0.0, 0.0, 0.0, wrap(grad_caps, k.capsule)],
             device=path.device,
         )
-        return grad_path, None, None, None
+        return grad_path, None, None, None, None
 
 
 def _uneven_capsule(p, a, b, ra, rb):
@@ -197,8 +204,14 @@ def _uneven_capsule(p, a, b, ra, rb):
     return torch.where(h <= dr * dr + 1e-12, nested, d)
 
 
-def render_reference(tip: torch.Tensor, brush: BrushConfig, size: int, chunk: int = 256) -> torch.Tensor:
-    """The same ink field as ``render`` in plain torch (no culling: every pixel meets every capsule)."""
+def render_reference(tip: torch.Tensor, brush: BrushConfig, size: int, binarised: bool = False, chunk: int = 256):
+    """The same ink field as ``render`` in plain torch (no culling: every pixel meets every capsule);
+    ``binarised``: (ink, image) as ``render`` gives them."""
+    ink = _reference_ink(tip, brush, size, chunk)
+    return (ink, (ink >= 0.5).to(ink.dtype)) if binarised else ink
+
+
+def _reference_ink(tip: torch.Tensor, brush: BrushConfig, size: int, chunk: int) -> torch.Tensor:
     path, trail, _ = brush_inputs(tip, brush)
     pix = (torch.arange(size, device=path.device, dtype=path.dtype) + 0.5) / size
     gy, gx = torch.meshgrid(pix, pix, indexing="ij")

@@ -82,12 +82,13 @@ class RobotWriter:
         tip, flagged = self.tip_path(action, generator, check)
         render = RENDERERS[c.renderer]
         if self.camera is None:
-            ink = render(tip, c.brush, c.resolution)
-            image = ink
-            if c.binarize:
-                image = (ink >= 0.5).to(ink.dtype)
+            if c.binarize:  # the binary image from the renderer's own pass (1 where ink >= 0.5)
+                ink, image = render(tip, c.brush, c.resolution, binarised=True)
                 if c.straight_through:
                     image = image + (ink - ink.detach())
+            else:
+                ink = render(tip, c.brush, c.resolution)
+                image = ink
         else:
             board_tip = torch.cat([self.camera.board_uv(tip[..., :2]), tip[..., 2:]], dim=-1)
             scale = c.camera.board_resolution / self.camera.board_px  # the brush is drawn on a bigger board

@@ -23,6 +23,20 @@ def test_kernel_matches_torch_reference(device, shape):
     assert (ink - ref).abs().max().item() < 1e-4
 
 
+def test_binarised_image_from_the_ink_pass_is_ink_at_least_half(device):
+    """render(binarised=True): brush_ink writes the binary image in the same pass; it is exactly
+    (ink >= 0.5), the ink is the plain render's bit for bit, and the ink still carries the gradient."""
+    brush = BrushConfig()
+    tips = random_tips(64, seed=4, device=device).requires_grad_(True)
+    ink, image = render(tips, brush, 32, binarised=True)
+    assert torch.equal(image, (ink >= 0.5).to(ink.dtype)) and 0 < image.mean() < 1
+    assert torch.equal(ink, render(tips, brush, 32)) and not image.requires_grad
+    (grad,) = torch.autograd.grad(ink.square().sum(), tips)
+    assert torch.isfinite(grad).all() and grad.abs().sum() > 0
+    ref_ink, ref_image = render_reference(tips.detach(), brush, 32, binarised=True)
+    assert torch.equal(ref_image, (ref_ink >= 0.5).to(ref_ink.dtype))
+
+
 @pytest.mark.parametrize("resolution", [32, 64])
 def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
     """The tiled brush (the default) against the full loop over every capsule: the same soft ink to the

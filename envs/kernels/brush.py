@@ -225,6 +225,7 @@ def brush_kernels(scalar=wp.float32, group: int = PIXEL_GROUP) -> SimpleNamespac
         bbox: wp.array2d(dtype=scalar),  # (B, 4): u0, v0, u1, v1 of everything the brush may touch
         edge: scalar,  # soft-edge width in image units
         ink: wp.array3d(dtype=scalar),  # (B, H, W) out
+        image: wp.array3d(dtype=scalar),  # (B, H, W) out: the binarised ink (1 where ink >= 0.5, else 0); shape (0, 0, 0): skip
         arg: wp.array3d(dtype=wp.int32),  # (B, H, W) out: the arg-min capsule in the soft band; shape (0, 0, 0): skip
     ):
         # Launched over (B, tiles, groups of a tile): a thread inks `group` consecutive pixels of one
@@ -295,9 +296,13 @@ def brush_kernels(scalar=wp.float32, group: int = PIXEL_GROUP) -> SimpleNamespac
                             if d[j] <= -pad:
                                 live[j] = 0
                                 n_live -= 1
+        binarise = image.shape[0] > 0  # the paper's binary image in the same pass: one read of the ink fewer
         for j in range(group):
             if gx + j < tile_w and x0 + j < ink.shape[2]:
-                ink[b, y, x0 + j] = wp.where(inside[j] == 1, smooth_step(d[j], edge), scalar(0.0))
+                v = wp.where(inside[j] == 1, smooth_step(d[j], edge), scalar(0.0))
+                ink[b, y, x0 + j] = v
+                if binarise:
+                    image[b, y, x0 + j] = wp.where(v >= scalar(0.5), scalar(1.0), scalar(0.0))
                 if record:
                     # only the soft band has a gradient: outside it the smooth step is clamped flat
                     arg[b, y, x0 + j] = wp.where(inside[j] == 1 and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
