@@ -77,6 +77,13 @@ def main(cfg: DictConfig):
             print(f"error: give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
                   "or method=fit image=<png>), or character=<character> (see conf/write.yaml)", file=sys.stderr)
             sys.exit(1)
+        from calligraphy.image_file import ImageFileError, check_image_file
+
+        try:
+            check_image_file(cfg.image)
+        except ImageFileError as e:
+            print(f"error: {e}", file=sys.stderr)
+            sys.exit(1)
     from calligraphy.write import WriteError, write_stroke
 
     try:

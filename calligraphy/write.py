@@ -42,7 +42,8 @@ from envs.writer import check_action
 from .data import STROKE_TYPES, resolve_classes
 # the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
 # given here is treated exactly as the same PNG in a user data folder
-from .data.folder import IMAGE_SUFFIXES, PREPROCESS_NORMALISATION
+from .data.folder import PREPROCESS_NORMALISATION
+from .image_file import ImageFileError, check_image_file
 from .show import grid_image
 
 __all__ = ["OUTPUTS", "PROFILES", "Trajectory", "WriteError", "joint_trajectory", "preview_size", "read_stroke_image", "write_character", "write_stroke", "write_text"]
@@ -66,13 +67,10 @@ class WriteError(RuntimeError):
 # ---- the image -----------------------------------------------------------------------------------
 def read_stroke_image(path: str | Path) -> np.ndarray:
     """The image file -> HxW uint8 grey, as the folder loader reads it (plus transparency on white)."""
-    path = Path(path)
-    if not path.exists():
-        raise WriteError(f"image not found: {path}")
-    if not path.is_file():
-        raise WriteError(f"image {path} is not a file")
-    if path.suffix.lower() not in IMAGE_SUFFIXES:
-        raise WriteError(f"image {path} is not an image file (expected one of {', '.join(IMAGE_SUFFIXES)})")
+    try:
+        path = check_image_file(path)
+    except ImageFileError as e:
+        raise WriteError(str(e)) from None
     gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if gray is None or gray.size == 0:
         raise WriteError(f"image {path} is not a readable image (OpenCV cannot decode it: corrupt, or not a {path.suffix} file)")

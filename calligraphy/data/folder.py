@@ -14,11 +14,11 @@ import cv2
 import numpy as np
 import torch
 
+from ..image_file import IMAGE_SUFFIXES
 from .records import STROKE_TYPES, resolve_classes
 
 __all__ = ["IMAGE_SUFFIXES", "PREPROCESS_NORMALISATION", "ImageFolderStrokes", "load_image_folder"]
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".pbm", ".ppm")
 # The data set's names for the frame -> preprocess_image's: a user image has no character box,
 # so char_box keeps the image's own frame.
 PREPROCESS_NORMALISATION = {"crop": "crop", "char_box": "none", "none": "none"}
