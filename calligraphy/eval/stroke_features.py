@@ -22,12 +22,12 @@ import os
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
 
 from ..checkpoint import save_atomic
+from ..data.settings import dataset_settings  # re-exported: the caches' key of a data set
 
 __all__ = [
     "StrokeClassifier",
@@ -168,28 +168,6 @@ def train_stroke_classifier(
 
 
 # -- cache ------------------------------------------------------------------------------------------
-def dataset_settings(dataset) -> dict:
-    """The settings that fix a data set's images, plus a digest of the images and labels themselves
-    (so a folder of the user's images, or a change in rasterisation, gets its own extractor)."""
-    digest = hashlib.sha256()
-    digest.update(np.ascontiguousarray(dataset.images.numpy()).tobytes())
-    digest.update(np.ascontiguousarray(dataset.labels.numpy()).tobytes())
-    settings = {
-        "type": type(dataset).__name__,
-        "classes": list(dataset.classes),
-        "split": getattr(dataset, "split", None),
-        "max_per_class": getattr(dataset, "max_per_class", None),
-        "test_fraction": getattr(dataset, "test_fraction", None),
-        "seed": getattr(dataset, "seed", None),
-        "resolution": int(dataset.images.shape[-1]),
-        "normalisation": getattr(dataset, "normalisation", None),
-        "margin": getattr(dataset, "margin", None),
-        "n": len(dataset.labels),
-        "images_sha256": digest.hexdigest(),
-    }
-    return settings
-
-
 def _held_out(dataset):
     """The matching test split of a built-in training split (None for other data sets)."""
     if getattr(dataset, "split", None) != "train" or not hasattr(dataset, "oracle_waypoints"):

@@ -21,7 +21,7 @@ __all__ = ["fitted"]
 
 
 def _key(dataset, writer: WriterConfig, config: FitConfig) -> str:
-    from ..eval.stroke_features import dataset_settings
+    from ..data.settings import dataset_settings
 
     blob = json.dumps([dataset_settings(dataset), writer.output_settings(), asdict(config)], sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
