@@ -189,14 +189,15 @@ def test_slurm_launcher_config_resolves_as_a_cluster_gets_it():
 
 
 def test_submitit_local_runs_the_smoke_sweep(tmp_path):
+    # the smoke sweep cut to its seed 1: one job through submitit (several at once: the one_gpu test)
     multirun(
-        "+sweep=smoke", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
+        "+sweep=smoke", "hydra.sweeper.params.seed=1", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
         "hydra.launcher.cpus_per_task=1", *FEW, f"hydra.sweep.dir={tmp_path}",
     )
     folders = run_folders(tmp_path)  # the run folders sit next to submitit's own .submitit/
-    assert sorted(folders) == [0, 1]
-    assert {experiment_and_seed(d) for d in folders.values()} == {("smoke", 0), ("smoke", 1)}
-    assert list((tmp_path / ".submitit").glob("*/*_log.out"))  # the jobs ran through submitit
+    assert sorted(folders) == [0]
+    assert {experiment_and_seed(d) for d in folders.values()} == {("smoke", 1)}
+    assert list((tmp_path / ".submitit").glob("*/*_log.out"))  # the job ran through submitit
 
 
 def test_every_experiment_runs_at_the_smoke_budget(tmp_path):
