@@ -87,7 +87,7 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     path (spline, then IK and FK: one Warp kernel on a GPU, ``tip_path_ops`` the same op by op), the
     brush's inputs and its three kernels (``brush_ink`` writes the binarised image too)."""
     from envs import warp_bridge
-    from envs.brush import _tile_ranges, capsule_inputs, ink_inputs, ink_kernels, ink_launch_dim, stroke_inputs
+    from envs.brush import _culling, capsule_inputs, ink_inputs, ink_kernels, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS
 
     device, c = actions.device, writer.config
@@ -105,7 +105,7 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
         warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=device)
 
     capsules()
-    tiles = _tile_ranges(k, caps, s, brush.tile_px, size)
+    tiles = _culling(k, caps, s, brush.tile_px, size)
 
     image = torch.empty_like(ink)
 
@@ -126,7 +126,7 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
         "tip_path_ops": _median_ms(ops_tip_path, device, repeats),
         "brush_inputs": _median_ms(lambda: stroke_inputs(tip, brush), device, repeats),
         "brush_capsules": _median_ms(capsules, device, repeats),
-        "brush_tiles": _median_ms(lambda: _tile_ranges(k, caps, s, brush.tile_px, size), device, repeats),
+        "brush_tiles": _median_ms(lambda: _culling(k, caps, s, brush.tile_px, size), device, repeats),
         "brush_ink": _median_ms(brush_ink, device, repeats),
         "write": _median_ms(lambda: writer.write(actions, check=False), device, repeats),
     }
@@ -194,7 +194,7 @@ def bench_ink_against(args) -> None:
     import warp as wp
 
     from envs import warp_bridge
-    from envs.brush import PIXEL_GROUP, _tile_ranges, capsule_boxes, capsule_inputs, ink_launch_dim, stroke_inputs
+    from envs.brush import PIXEL_GROUP, _culling, capsule_boxes, capsule_inputs, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
 
     device = torch.device(args.device)
@@ -203,10 +203,12 @@ def bench_ink_against(args) -> None:
     warp_bridge.warp_module()
     old_module = _kernels_at(args.rev)
     new = brush_kernels(wp.float32, args.group or PIXEL_GROUP[device.type])
-    # an earlier module's own pixels per thread (one before PIXEL_GROUP existed, its default since)
-    takes_group = "group" in inspect.signature(old_module.brush_kernels).parameters
-    old = old_module.brush_kernels(wp.float32, args.old_group) if takes_group and args.old_group else old_module.brush_kernels(wp.float32)
-    old_group = getattr(old, "group", getattr(old_module, "PIXEL_GROUP", 1))
+    if "group" in inspect.signature(old_module.brush_kernels).parameters:
+        old = old_module.brush_kernels(wp.float32, args.old_group or PIXEL_GROUP[device.type])
+        old_group = old.group
+    else:  # before the pixel group was a parameter: its module's constant (one pixel before that existed)
+        old = old_module.brush_kernels(wp.float32)
+        old_group = getattr(old_module, "PIXEL_GROUP", 1)
     base = WriterConfig()
     actions = random_actions(args.batch, base.n_waypoints, device)
     tip, _ = RobotWriter(base).tip_path(actions, None, False)
@@ -218,7 +220,7 @@ def bench_ink_against(args) -> None:
     warp_bridge.launch(new.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(new, path, brush, edge, caps), device=device)
     no_arg = torch.empty((0, 0, 0), device=device, dtype=torch.int32)
     for tile in _tiles(args.tiles):
-        tiles = _tile_ranges(new, caps, s, tile, size)
+        tiles = _culling(new, caps, s, tile, size)
         bn, ny, nx = tiles.ranges.shape[:3]
         tw, th = tiles.size
         old_dim = (bn, ny * nx, th * -(-tw // old_group))
@@ -401,7 +403,7 @@ def main(argv=None) -> None:
     ia.add_argument("--tiles", default="4x4,8x8,0x0", help="comma list of WxH tiles (0x0: no tiles)")
     ia.add_argument("--repeats", type=int, default=20)
     ia.add_argument("--group", type=int, default=0, help="pixels per brush_ink thread of the working tree's kernel (0: the device's)")
-    ia.add_argument("--old-group", type=int, default=0, help="the same for the earlier kernel, where it takes one (0: its default)")
+    ia.add_argument("--old-group", type=int, default=0, help="the same for the earlier kernel, where it takes one (0: the device's)")
     ia.add_argument("--json", action="store_true")
     it = sub.add_parser("iteration", help="median time of one GAN and one actor-critic iteration")
     it.add_argument("--device", default="cpu")

@@ -71,7 +71,7 @@ class Tiles(NamedTuple):
     size: tuple  # (width, height)
 
 
-def _tile_ranges(k, caps: torch.Tensor, samples: int, tile_px: tuple, size: int) -> Tiles:
+def _culling(k, caps: torch.Tensor, samples: int, tile_px: tuple, size: int) -> Tiles:
     """Per tile of ``tile_px`` (width, height) pixels, the capsules ``brush_ink`` visits; (0, 0): one
     tile, every capsule (the full loop)."""
     b, dev = caps.shape[0], caps.device
@@ -120,7 +120,7 @@ def capsule_inputs(k, path: torch.Tensor, brush: BrushConfig, edge: float, caps:
 
 
 def ink_inputs(k, caps, tiles: Tiles, bbox, edge: float, ink, arg, image=None) -> list:
-    """``brush_ink``'s arguments: capsules, their culling (``_tile_ranges``), the stroke's box in;
+    """``brush_ink``'s arguments: capsules, their culling (``_culling``), the stroke's box in;
     the ink (B, H, W) and, where shaped (B, H, W), the binarised image and each pixel's arg-min capsule out."""
     wrap = warp_bridge.as_warp
     culling = [wrap(tiles.ranges, _vec4i()), wrap(tiles.lists), wrap(tiles.counts), *tiles.size]
@@ -144,7 +144,7 @@ class _BrushInk(torch.autograd.Function):
         edge = float(brush.edge_px / size)
         caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
         warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=path.device)
-        tiles = _tile_ranges(k, caps, s, brush.tile_px, size)
+        tiles = _culling(k, caps, s, brush.tile_px, size)
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
         inputs = ink_inputs(k, caps, tiles, bbox, edge, ink, arg, image)

@@ -75,7 +75,7 @@ def test_tile_lists_hold_exactly_the_capsules_that_reach_the_tile(tile):
     centres, in index order, none else; its count; and, for a tile more capsules reach than a list
     holds, the count that sends brush_ink to the ranges (both cases occur on these strokes)."""
     from envs import warp_bridge
-    from envs.brush import _tile_ranges, capsule_inputs, ink_kernels, stroke_inputs
+    from envs.brush import _culling, capsule_inputs, ink_kernels, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS, TILE_LIST
 
     from calligraphy.bench import random_actions
@@ -88,7 +88,7 @@ def test_tile_lists_hold_exactly_the_capsules_that_reach_the_tile(tile):
     k = ink_kernels(path.dtype, path.device)
     caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS))
     warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, base.brush, base.brush.edge_px / size, caps), device=path.device)
-    tiles = _tile_ranges(k, caps, s, tile, size)
+    tiles = _culling(k, caps, s, tile, size)
     ny, nx = tiles.counts.shape[1:]
     box = caps[..., 10:14]
     centre = lambda i: (i + 0.5) / size  # noqa: E731  (pixel centres, as the kernels place them)

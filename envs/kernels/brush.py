@@ -19,7 +19,7 @@ path that comes back near a tile reaches it with capsules far apart: on random s
 tile's ranges hold twice the capsules that reach it.  The culling is exact: a skipped capsule would
 have failed the per-pixel box test (same comparisons, same order), so the ink is bit for bit that of
 the full loop (``BrushConfig.tile_px = (0, 0)`` runs the full loop).  A ``brush_ink`` thread inks a
-group of pixels of a tile row (``pixel_group``): a capsule near them is read once for the group, and
+group of pixels of a tile row (``envs.brush.PIXEL_GROUP``, per device): a capsule near them is read once for the group, and
 each pixel still meets the capsules in the same order with the same arithmetic.
 
 The gradient (``envs.brush.render`` when the path requires grad).  A pixel's distance is the minimum
@@ -48,14 +48,13 @@ import warp as wp
 # soft edge; an empty box, x0 > x1, for a capsule that leaves no ink).
 CAPSULE_FIELDS = 14
 NO_CAPSULE = -1  # brush_ink's arg-min for a pixel whose ink is flat (0 or 1)
-PIXEL_GROUP = 4  # pixels of one tile row that one brush_ink thread inks, the default (a CPU's; envs.brush chooses per device)
 TILE_LIST = 32  # capsules a tile lists for brush_ink (int16 indices); a tile that more reach is visited by its ranges
 
 
 @functools.cache
-def brush_kernels(scalar=wp.float32, group: int = PIXEL_GROUP) -> SimpleNamespace:
+def brush_kernels(scalar, group: int) -> SimpleNamespace:
     """The brush kernels and types for one scalar type (wp.float32 or wp.float64), ``brush_ink`` inking
-    ``group`` pixels per thread."""
+    ``group`` pixels per thread (``envs.brush.ink_kernels`` chooses it for the device)."""
     vec2 = wp.types.vector(length=2, dtype=scalar)
     vec3 = wp.types.vector(length=3, dtype=scalar)
     vec4 = wp.types.vector(length=4, dtype=scalar)
@@ -274,14 +273,14 @@ def brush_kernels(scalar=wp.float32, group: int = PIXEL_GROUP) -> SimpleNamespac
                 if counts[b, ty, tx] <= lists.shape[2]:
                     listed = True
                     total = counts[b, ty, tx]
-            for i in range(total):
+            for m in range(total):  # the m-th capsule the tile visits
                 if n_live == 0:
                     break
-                k = r[2] + i - n_seg
+                k = r[2] + m - n_seg
                 if listed:
-                    k = int(lists[b, t, i])
-                elif i < n_seg:
-                    k = r[0] + i
+                    k = int(lists[b, t, m])
+                elif m < n_seg:
+                    k = r[0] + m
                 box = boxes[b, k]  # four numbers: the whole capsule is read only for a pixel inside its box
                 if py >= box[1] and py <= box[3] and px[0] <= box[2] and px[group - 1] >= box[0]:
                     c = caps[b, k]
