@@ -85,9 +85,10 @@ def _median_ms(fn, device, repeats: int) -> float:
 def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -> dict:
     """Median milliseconds of each stage of a fast-path write, each run alone and synchronised: the tip
     path (spline, then IK and FK: one Warp kernel on a GPU, ``tip_path_ops`` the same op by op), the
-    brush's inputs and its three kernels (``brush_ink`` writes the binarised image too)."""
+    brush's inputs and its kernels (``brush_ink`` writes the binarised image too; a launch in blocks
+    has no ``brush_tiles``)."""
     from envs import warp_bridge
-    from envs.brush import _culling, capsule_inputs, ink_inputs, ink_kernels, ink_launch_dim, stroke_inputs
+    from envs.brush import _culling, capsule_inputs, ink_blocks, ink_inputs, ink_kernels, ink_launch, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS
 
     device, c = actions.device, writer.config
@@ -105,12 +106,15 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
         warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=device)
 
     capsules()
-    tiles = _culling(k, caps, s, brush.tile_px, size)
-
     image = torch.empty_like(ink)
+    blocks = ink_launch(brush, device) == "blocks"
+    tiles = None if blocks else _culling(k, caps, s, brush.tile_px, size)
 
     def brush_ink():  # with the binarised image, as a write launches it
-        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=ink_inputs(k, caps, tiles, bbox, edge, ink, no_arg, image), device=device)
+        if blocks:
+            ink_blocks(caps, bbox, edge, ink, image, no_arg)
+        else:
+            warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=ink_inputs(k, caps, tiles, bbox, edge, ink, no_arg, image), device=device)
 
     import envs.arm as arm
 
@@ -126,7 +130,7 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
         "tip_path_ops": _median_ms(ops_tip_path, device, repeats),
         "brush_inputs": _median_ms(lambda: stroke_inputs(tip, brush), device, repeats),
         "brush_capsules": _median_ms(capsules, device, repeats),
-        "brush_tiles": _median_ms(lambda: _culling(k, caps, s, brush.tile_px, size), device, repeats),
+        "brush_tiles": 0.0 if blocks else _median_ms(lambda: _culling(k, caps, s, brush.tile_px, size), device, repeats),
         "brush_ink": _median_ms(brush_ink, device, repeats),
         "write": _median_ms(lambda: writer.write(actions, check=False), device, repeats),
     }
@@ -140,27 +144,46 @@ def _tiles(text: str) -> list[tuple[int, int]]:
     return out
 
 
+def _launches(text: str, groups: str, threads: str) -> list[dict]:
+    """``--tiles`` items as brush settings: WxH a tiled launch, ``blocks`` a launch in blocks for each
+    pixel group and threads per block asked for (0: the device's)."""
+    out = []
+    for item in text.split(","):
+        if item == "blocks":
+            out += [{"ink_launch": "blocks", "group": int(g), "threads": int(t)} for g in groups.split(",") for t in threads.split(",")]
+        else:
+            out.append({"ink_launch": "tiles", "tile_px": _tiles(item)[0]})
+    return out
+
+
 def bench_brush(args) -> None:
-    """The writing speed and each stage's time for several culling tile sizes (same ink for all)."""
+    """The writing speed and each stage's time for several launches of the ink kernel: culling tile
+    sizes, and blocks of several sizes (the same ink for all)."""
+    import envs.brush as brush_module
+
     device = torch.device(args.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise SystemExit("--device cuda asked for, but torch sees no CUDA device")
     machine = describe(device)
+    defaults = dict(brush_module.BLOCK_GROUP), brush_module.BLOCK_THREADS
     for batch in [int(b) for b in args.batch.split(",")]:
         base = WriterConfig()
         actions = random_actions(batch, base.n_waypoints, device)
-        for tile in _tiles(args.tiles):
-            writer = RobotWriter(replace(base, brush=replace(base.brush, tile_px=tile)))
-            row = {
-                "bench": "brush",
-                "device": str(device),
-                "machine": machine,
-                "batch": batch,
-                "resolution": base.resolution,
-                "tile_px": list(tile),
-                "strokes_per_s": round(time_writes(writer, actions, args.min_seconds), 1),
-                "stages_ms": stage_times(writer, actions),
-            }
+        for launch in _launches(args.tiles, args.block_group, args.block_threads):
+            settings = {"ink_launch": launch["ink_launch"], "tile_px": launch.get("tile_px", base.brush.tile_px)}
+            writer = RobotWriter(replace(base, brush=replace(base.brush, **settings)))
+            row = {"bench": "brush", "device": str(device), "machine": machine, "batch": batch, "resolution": base.resolution}
+            if launch["ink_launch"] == "blocks":
+                brush_module.BLOCK_GROUP[device.type] = launch["group"] or defaults[0][device.type]
+                brush_module.BLOCK_THREADS = launch["threads"] or defaults[1]
+                row.update(ink_launch="blocks", group=brush_module.BLOCK_GROUP[device.type], block_threads=brush_module.BLOCK_THREADS)
+            else:
+                row.update(ink_launch="tiles", tile_px=list(settings["tile_px"]), group=brush_module.PIXEL_GROUP[device.type])
+            try:
+                row.update(strokes_per_s=round(time_writes(writer, actions, args.min_seconds), 1), stages_ms=stage_times(writer, actions))
+            finally:
+                brush_module.BLOCK_GROUP.update(defaults[0])
+                brush_module.BLOCK_THREADS = defaults[1]
             print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
 
@@ -194,7 +217,7 @@ def bench_ink_against(args) -> None:
     import warp as wp
 
     from envs import warp_bridge
-    from envs.brush import PIXEL_GROUP, _culling, capsule_boxes, capsule_inputs, ink_launch_dim, stroke_inputs
+    from envs.brush import BLOCK_GROUP, PIXEL_GROUP, _culling, capsule_boxes, capsule_inputs, ink_blocks, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
 
     device = torch.device(args.device)
@@ -241,13 +264,17 @@ def bench_ink_against(args) -> None:
         def launch(which, with_arg):
             k, dim = (old, old_dim) if which == "old" else (new, ink_launch_dim(new, tiles))
             out_arg = arg[which] if with_arg else no_arg
+            if which == "new" and args.launch == "blocks":  # the working tree's kernel in blocks, no tiles
+                ink_blocks(caps, bbox, edge, ink[which], ink[which].new_empty((0, 0, 0)), out_arg)
+                return
             warp_bridge.launch(k.brush_ink, dim=dim, inputs=inputs_of(which, out_arg), device=device)
 
         times = {f"{w}_ms": _median_ms(lambda w=w: launch(w, False), device, args.repeats) for w in ("old", "new")}
         for w in ("old", "new"):
             launch(w, True)
         _sync(device)
-        row = {"bench": "ink_against", "device": str(device), "machine": describe(device), "batch": args.batch, "tile_px": list(tile), "rev": args.rev, "group": new.group, "old_group": old_group, **{k: round(v, 3) for k, v in times.items()},
+        row = {"bench": "ink_against", "device": str(device), "machine": describe(device), "batch": args.batch, "tile_px": list(tile), "rev": args.rev, "launch": args.launch,
+               "group": BLOCK_GROUP[device.type] if args.launch == "blocks" else new.group, "old_group": old_group, **{k: round(v, 3) for k, v in times.items()},
                "same_ink": bool(torch.equal(ink["old"], ink["new"])), "same_image": bool(torch.equal(ink["old"] >= 0.5, ink["new"] >= 0.5)),
                "max_ink_difference": float((ink["old"] - ink["new"]).abs().max()), "same_arg_min": bool(torch.equal(arg["old"], arg["new"]))}
         print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
@@ -259,6 +286,8 @@ def random_actions(batch: int, n_waypoints: int, device, seed: int = 0) -> torch
 
 
 def bench_writing(args) -> None:
+    from envs.brush import ink_launch
+
     device = torch.device(args.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise SystemExit("--device cuda asked for, but torch sees no CUDA device")
@@ -293,6 +322,7 @@ def bench_writing(args) -> None:
                 "path": path,
                 "batch": batch,
                 "resolution": base.resolution,
+                "ink_launch": ink_launch(base.brush, device),
                 "strokes_per_s": round(warp_rate, 1),
                 "reference": "plain-torch renderer of the same brush",
                 "reference_batch": ref_batch,
@@ -393,7 +423,9 @@ def main(argv=None) -> None:
     br = sub.add_parser("brush", help="writing speed and per-stage times for several culling tile sizes")
     br.add_argument("--device", default="cpu")
     br.add_argument("--batch", default="4096", help="comma list of batch sizes")
-    br.add_argument("--tiles", default="0x0,8x8,4x4,32x1,32x2,32x4,16x4", help="comma list of WxH tiles (0x0: no tiles)")
+    br.add_argument("--tiles", default="blocks,0x0,8x8,4x4,32x2", help="comma list of WxH tiles (0x0: no tiles) and blocks (a thread block per stroke)")
+    br.add_argument("--block-group", default="0", help="for blocks: comma list of pixels per thread (0: the device's)")
+    br.add_argument("--block-threads", default="0", help="for blocks: comma list of threads per block (0: the default)")
     br.add_argument("--min-seconds", type=float, default=2.0)
     br.add_argument("--json", action="store_true")
     ia = sub.add_parser("ink-against", help="brush_ink against an earlier commit's: same ink, and both times")
@@ -402,7 +434,8 @@ def main(argv=None) -> None:
     ia.add_argument("--batch", type=int, default=4096)
     ia.add_argument("--tiles", default="4x4,8x8,0x0", help="comma list of WxH tiles (0x0: no tiles)")
     ia.add_argument("--repeats", type=int, default=20)
-    ia.add_argument("--group", type=int, default=0, help="pixels per brush_ink thread of the working tree's kernel (0: the device's)")
+    ia.add_argument("--group", type=int, default=0, help="pixels per brush_ink thread of the working tree's tiled kernel (0: the device's)")
+    ia.add_argument("--launch", choices=("tiles", "blocks"), default="tiles", help="the working tree's kernel in tiles (the same tiles as the old) or in blocks")
     ia.add_argument("--old-group", type=int, default=0, help="the same for the earlier kernel, where it takes one (0: the device's)")
     ia.add_argument("--json", action="store_true")
     it = sub.add_parser("iteration", help="median time of one GAN and one actor-critic iteration")

@@ -14,7 +14,7 @@ import torch
 
 from . import warp_bridge
 from .config import SHAPES, BrushConfig  # noqa: F401  (the brush's settings, re-exported)
-from .kernels.brush import CAPSULE_FIELDS, TILE_LIST, brush_kernels
+from .kernels.brush import CAPSULE_FIELDS, TILE_LIST, brush_block_kernel, brush_kernels
 from .path import trailing_directions
 
 
@@ -59,6 +59,35 @@ PIXEL_GROUP = {"cpu": 4, "cuda": 1}  # pixels per brush_ink thread: four share a
 def ink_kernels(dtype: torch.dtype, device: torch.device):
     """The brush kernels for tensors of ``dtype`` on ``device`` (``brush_ink``'s pixel group is the device's)."""
     return brush_kernels(warp_bridge.scalar_type(dtype), PIXEL_GROUP[torch.device(device).type])
+
+
+# How brush_ink is launched (``BrushConfig.ink_launch``): "tiles", a thread per pixel group visiting its
+# tile's capsule list (brush_tiles); "blocks", a thread block per stroke with its capsules in shared
+# memory (brush_ink_blocks, no tiles).  "auto" takes the device's faster one (BENCHMARKS.md, "The brush kernel").
+AUTO_LAUNCH = {"cpu": "tiles", "cuda": "blocks"}
+BLOCK_GROUP = {"cpu": 4, "cuda": 1}  # pixels per brush_ink_blocks thread
+BLOCK_THREADS = 256  # threads per stroke's block on a GPU (a CPU runs one lane a block)
+
+
+def ink_launch(brush: BrushConfig, device: torch.device) -> str:
+    """The launch ``brush`` asks for on ``device``: "tiles" or "blocks"."""
+    return AUTO_LAUNCH[torch.device(device).type] if brush.ink_launch == "auto" else brush.ink_launch
+
+
+def block_kernel(dtype: torch.dtype, device: torch.device, n_capsules: int):
+    """``brush_ink_blocks`` for ``n_capsules`` capsules a stroke (shared memory is sized when compiled)."""
+    return brush_block_kernel(warp_bridge.scalar_type(dtype), BLOCK_GROUP[torch.device(device).type], n_capsules)
+
+
+def ink_blocks(caps: torch.Tensor, bbox: torch.Tensor, edge: float, ink, image, arg) -> None:
+    """Launch ``brush_ink_blocks``: a block per stroke, its capsules ``caps`` (B, K, CAPSULE_FIELDS) in shared
+    memory; ``image`` and ``arg`` of shape (0, 0, 0) are not written."""
+    dev = caps.device
+    k = ink_kernels(caps.dtype, dev)
+    kernel = block_kernel(caps.dtype, dev, caps.shape[1])
+    wrap = warp_bridge.as_warp
+    inputs = [wrap(caps, k.capsule), capsule_boxes(k, caps), wrap(bbox), edge, wrap(ink), wrap(image), wrap(arg)]
+    warp_bridge.launch(kernel, dim=(caps.shape[0],), inputs=inputs, device=dev, block_dim=BLOCK_THREADS)
 
 
 class Tiles(NamedTuple):
@@ -144,11 +173,14 @@ class _BrushInk(torch.autograd.Function):
         edge = float(brush.edge_px / size)
         caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
         warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=path.device)
-        tiles = _culling(k, caps, s, brush.tile_px, size)
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
-        inputs = ink_inputs(k, caps, tiles, bbox, edge, ink, arg, image)
-        warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=inputs, device=path.device)
+        if ink_launch(brush, path.device) == "blocks":
+            ink_blocks(caps, bbox, edge, ink, image, arg)
+        else:
+            tiles = _culling(k, caps, s, brush.tile_px, size)
+            inputs = ink_inputs(k, caps, tiles, bbox, edge, ink, arg, image)
+            warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=inputs, device=path.device)
         if grad:
             ctx.save_for_backward(path, caps, arg)
             ctx.brush, ctx.edge = brush, edge

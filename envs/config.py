@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     import torch
 
 SHAPES = ("teardrop", "disc")  # brush footprints
+INK_LAUNCHES = ("auto", "tiles", "blocks")  # how the brush's ink kernel runs (BrushConfig.ink_launch)
 PATHS = ("fast", "camera")  # writing paths
 INTERPOLATIONS = ("catmull_rom", "linear")  # how the arm moves between waypoints (envs.path)
 RENDERER_NAMES = ("warp", "torch")  # the Warp kernels, or the same ink field in plain torch
@@ -112,10 +113,16 @@ class BrushConfig:
     # culling tiles, (width, height) in pixels; (0, 0): every pixel tests every capsule.  The ink is the
     # same either way; the best size depends on the device (BENCHMARKS.md, "The brush kernel").
     tile_px: tuple = (4, 4)
+    # how the ink kernel runs: "tiles" (a thread per few pixels, visiting its tile's capsule list), "blocks"
+    # (a thread block per stroke, its capsules in shared memory; tile_px unused), "auto" (the device's
+    # faster: tiles on a CPU, blocks on a GPU).  The ink is the same either way.
+    ink_launch: str = "auto"
 
     def __post_init__(self):
         if self.shape not in SHAPES:
             raise ValueError(f"unknown brush shape {self.shape!r}; expected one of {SHAPES}")
+        if self.ink_launch not in INK_LAUNCHES:
+            raise ValueError(f"unknown brush ink_launch {self.ink_launch!r}; expected one of {INK_LAUNCHES}")
         tile = (self.tile_px, self.tile_px) if isinstance(self.tile_px, int) else tuple(int(t) for t in self.tile_px)
         if len(tile) != 2 or min(tile) < 0 or (0 in tile and tile != (0, 0)):
             raise ValueError(f"brush tile_px must be (width, height) in pixels, both > 0, or (0, 0) for no tiles; got {self.tile_px!r}")
@@ -192,11 +199,12 @@ class WriterConfig:
 
     def output_settings(self) -> dict:
         """Every setting that can change what is written: the config as a dict without the ones that only
-        change speed (the brush's culling tiles), for cache keys of results derived from the writing."""
+        change speed (the brush's culling tiles and ink launch), for cache keys of results derived from the writing."""
         from dataclasses import asdict
 
         d = asdict(self)
         d["brush"].pop("tile_px")
+        d["brush"].pop("ink_launch")
         return d
 
     @property

@@ -36,8 +36,11 @@ def as_warp(t: torch.Tensor, dtype=None):
     return wp.from_torch(t, dtype=dtype) if dtype is not None else wp.from_torch(t)
 
 
-def launch(kernel, dim: Sequence[int], inputs: Sequence, device: torch.device, adj_inputs: Sequence | None = None) -> None:
+def launch(kernel, dim: Sequence[int], inputs: Sequence, device: torch.device, adj_inputs: Sequence | None = None, block_dim: int | None = None) -> None:
     """Launch ``kernel`` over ``dim`` on ``device``; tensors in ``inputs`` must already be wrapped.
+
+    With ``block_dim`` this is a tiled launch (``wp.launch_tiled``): ``block_dim`` threads per entry of
+    ``dim``, the kernel's last thread index their lane (on a CPU Warp runs one lane a block).
 
     With ``adj_inputs`` (one entry per kernel argument: a wrapped gradient buffer for an array, 0 for
     a scalar, None for an array without a gradient) this is the kernel's adjoint launch: Warp replays
@@ -46,11 +49,14 @@ def launch(kernel, dim: Sequence[int], inputs: Sequence, device: torch.device, a
     wp = _warp()
     device = torch.device(device)
     extra = {} if adj_inputs is None else {"adj_inputs": list(adj_inputs), "adjoint": True}
+    go = wp.launch
+    if block_dim is not None:
+        go, extra = wp.launch_tiled, {**extra, "block_dim": int(block_dim)}
     if device.type == "cuda":
         stream = wp.stream_from_torch(torch.cuda.current_stream(device))
-        wp.launch(kernel, dim=tuple(dim), inputs=list(inputs), device=stream.device, stream=stream, **extra)
+        go(kernel, dim=tuple(dim), inputs=list(inputs), device=stream.device, stream=stream, **extra)
     elif device.type == "cpu":
-        wp.launch(kernel, dim=tuple(dim), inputs=list(inputs), device="cpu", **extra)
+        go(kernel, dim=tuple(dim), inputs=list(inputs), device="cpu", **extra)
     else:
         raise ValueError(f"unsupported device {device}; Warp kernels run on cpu or cuda")
 

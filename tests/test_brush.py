@@ -12,10 +12,10 @@ def random_tips(n, samples=41, seed=0, device="cpu"):
     return torch.rand(n, samples, 3, generator=g).to(device)
 
 
-@pytest.mark.parametrize("shape", ["teardrop", "disc"])
-def test_kernel_matches_torch_reference(device, shape):
-    brush = BrushConfig(shape=shape)
-    tips = random_tips(16, device=device)
+@pytest.mark.parametrize("shape,launch", [("teardrop", "tiles"), ("disc", "tiles"), ("teardrop", "blocks")])
+def test_kernel_matches_torch_reference(device, shape, launch):
+    brush = BrushConfig(shape=shape, ink_launch=launch)
+    tips = random_tips(16, samples=29 if launch == "blocks" else 41, device=device)  # blocks: shared memory sized per capsule count
     ink = render(tips, brush, 32)
     ref = render_reference(tips, brush, 32)
     assert ink.shape == (16, 32, 32)
@@ -39,11 +39,12 @@ def test_binarised_image_from_the_ink_pass_is_ink_at_least_half(device):
 
 @pytest.mark.parametrize("resolution", [32, 64])
 def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
-    """The tiled brush (the default) against the full loop over every capsule: the same soft ink to the
-    bit, so the same binarised pixels, and the same gradient (to the bit on the CPU; on a GPU the adjoint's
-    atomic adds into a capsule's gradient run in the threads' order, which differs between the two loops,
-    so sums agree to float32 rounding: measured on an H100, relative differences up to 1e-6).  65,536
-    strokes on a GPU, 256 on the CPU."""
+    """The tiled brush and the brush in blocks (a thread block per stroke, its capsules in shared memory)
+    against the full loop over every capsule: on the CPU the same soft ink, binarised pixels and gradient
+    to the bit.  On a GPU, 65,536 strokes: the tiles' ink to the bit, the blocks' binarised pixels
+    exactly and their soft ink within 1e-3 (another kernel, whose arithmetic CUDA's compiler may fuse
+    into multiply-adds differently), and gradients to float32 rounding (the adjoint's atomic adds into a
+    capsule's gradient run in the threads' order; measured on an H100, relative differences up to 1e-6)."""
     from dataclasses import replace
 
     from calligraphy.bench import random_actions
@@ -51,21 +52,24 @@ def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
     n = 65536 if device == "cuda" and resolution == 32 else 256
     base = WriterConfig(resolution=resolution)
     actions = random_actions(n, base.n_waypoints, device, seed=3)
-    full = RobotWriter(replace(base, brush=replace(base.brush, tile_px=(0, 0)))).write(actions, check=False)
+    full_loop = replace(base.brush, tile_px=(0, 0), ink_launch="tiles")
+    full = RobotWriter(replace(base, brush=full_loop)).write(actions, check=False)
     small = actions[:64].clone().requires_grad_(True)
-    full_grad = torch.autograd.grad(
-        RobotWriter(replace(base, brush=replace(base.brush, tile_px=(0, 0)))).write(small, check=False).ink.square().sum(), small
-    )[0]
-    for tile in [(8, 8), (4, 4), (32, 1), (5, 3), (16, 64)]:
-        writer = RobotWriter(replace(base, brush=replace(base.brush, tile_px=tile)))
-        tiled = writer.write(actions, check=False)
-        assert torch.equal(tiled.ink, full.ink), tile
-        assert torch.equal(tiled.image, full.image), tile
+    full_grad = torch.autograd.grad(RobotWriter(replace(base, brush=full_loop)).write(small, check=False).ink.square().sum(), small)[0]
+    launches = [dict(tile_px=t, ink_launch="tiles") for t in [(8, 8), (4, 4), (32, 1), (5, 3), (16, 64)]] + [dict(ink_launch="blocks")]
+    for launch in launches:
+        writer = RobotWriter(replace(base, brush=replace(base.brush, **launch)))
+        out = writer.write(actions, check=False)
+        assert torch.equal(out.image, full.image), launch
+        if device == "cpu" or launch["ink_launch"] == "tiles":
+            assert torch.equal(out.ink, full.ink), launch
+        else:
+            assert (out.ink - full.ink).abs().max() <= 1e-3, launch
         grad = torch.autograd.grad(writer.write(small, check=False).ink.square().sum(), small)[0]
         if device == "cpu":
-            assert torch.equal(grad, full_grad), tile
+            assert torch.equal(grad, full_grad), launch
         else:
-            torch.testing.assert_close(grad, full_grad, rtol=1e-5, atol=1e-5 * float(full_grad.abs().max()), msg=lambda m: f"{tile}: {m}")
+            torch.testing.assert_close(grad, full_grad, rtol=1e-5, atol=1e-5 * float(full_grad.abs().max()), msg=lambda m: f"{launch}: {m}")
     assert full.image.sum() > 0.05 * full.image.numel()  # strokes that ink the page, not empty images
 
 
@@ -195,6 +199,8 @@ def test_bad_configs_are_named():
         BrushConfig(r_min=0.3, r_max=0.1)
     with pytest.raises(ValueError, match="tile_px must be"):
         BrushConfig(tile_px=(8, 0))
+    with pytest.raises(ValueError, match="unknown brush ink_launch 'tile'"):
+        BrushConfig(ink_launch="tile")
     with pytest.raises(ValueError, match="unknown writing path"):
         WriterConfig(path="slow")
     with pytest.raises(ValueError, match=r"unknown brush setting\(s\) \['size'\]"):

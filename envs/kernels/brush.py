@@ -212,6 +212,65 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         ranges[b, ty, tx] = wp.vec4i(s_lo, s_hi, t_lo, t_hi)
         counts[b, ty, tx] = n
 
+    @wp.func
+    def group_start(b: int, x0: int, y: int, row_left: int, bbox: wp.array2d(dtype=scalar), pad: scalar, width: int, height: int):
+        """A group of pixels x0 .. x0 + group - 1 of row y, of which ``row_left`` (>= 1) are in its tile
+        row or image row: the pixels' x centres, their row's y centre, which are inside the stroke's box
+        (elsewhere the ink is 0) and how many."""
+        py = pixel_centre(x0, y, width, height)[1]
+        px = vecg()
+        inside = vecgi()
+        n_live = int(0)
+        row_in = py >= bbox[b, 1] - pad and py <= bbox[b, 3] + pad
+        for j in range(group):
+            px[j] = pixel_centre(x0 + j, y, width, height)[0]
+            if j < row_left and row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad:
+                inside[j] = 1
+                n_live += 1
+        return px, py, inside, n_live
+
+    @wp.func
+    def meet(px: vecg, py: scalar, c: capsule, k: int, pad: scalar, live: vecgi, n_live: int, d: vecg, best: vecgi):
+        """The group's live pixels inside capsule k's box meet it: the distance and arg-min so far, and the
+        pixels still live (once d <= -pad the ink is exactly 1, the smooth step being clamped, and a
+        minimum can only fall, so no later capsule can change the pixel)."""
+        for j in range(group):
+            if live[j] == 1 and px[j] >= c[10] and px[j] <= c[12]:
+                dk = capsule_distance(vec2(px[j], py), c)
+                if dk < d[j]:
+                    d[j] = dk
+                    best[j] = k
+                if d[j] <= -pad:
+                    live[j] = 0
+                    n_live -= 1
+        return live, n_live, d, best
+
+    @wp.func
+    def group_store(
+        b: int, x0: int, y: int, row_left: int, inside: vecgi, d: vecg, best: vecgi, edge: scalar,
+        ink: wp.array3d(dtype=scalar), image: wp.array3d(dtype=scalar), arg: wp.array3d(dtype=wp.int32),
+    ):
+        """The group's ink, and where asked (arrays of shape (B, H, W)) its binary image and arg-min."""
+        pad = scalar(0.5) * edge
+        for j in range(group):
+            if j < row_left:
+                v = wp.where(inside[j] == 1, smooth_step(d[j], edge), scalar(0.0))
+                ink[b, y, x0 + j] = v
+                if image.shape[0] > 0:  # the paper's binary image in the same pass: one read of the ink fewer
+                    image[b, y, x0 + j] = wp.where(v >= scalar(0.5), scalar(1.0), scalar(0.0))
+                if arg.shape[0] > 0:
+                    # only the soft band has a gradient: outside it the smooth step is clamped flat
+                    arg[b, y, x0 + j] = wp.where(inside[j] == 1 and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
+
+    @wp.func
+    def no_distance():
+        d = vecg()
+        best = vecgi()
+        for j in range(group):
+            d[j] = scalar(1.0e9)
+            best[j] = NO_CAPSULE
+        return d, best
+
     @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's (module docstring)
     def brush_ink(
         caps: wp.array2d(dtype=capsule),  # (B, K) from brush_capsules
@@ -234,6 +293,7 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         # Each pixel meets the same capsules in the same order with the same arithmetic as a loop of
         # its own, so the ink and the arg-min are those of the full loop, bit for bit.
         b, t, i = wp.tid()
+        width = ink.shape[2]
         tiles_x = ranges.shape[2]
         tx = t % tiles_x
         ty = t / tiles_x
@@ -241,27 +301,13 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         gx = (i % groups_x) * group  # the group's first column within its tile
         x0 = tx * tile_w + gx
         y = ty * tile_h + i / groups_x
-        if x0 >= ink.shape[2] or y >= ink.shape[1]:
+        if x0 >= width or y >= ink.shape[1]:
             return  # a partial tile at the image's edge
-        record = arg.shape[0] > 0
-        py = pixel_centre(x0, y, ink.shape[2], ink.shape[1])[1]
+        row_left = wp.min(tile_w - gx, width - x0)  # a narrow tile's or the image's last group is partial
         pad = scalar(0.5) * edge
-        px = vecg()
-        inside = vecgi()  # 1: a pixel of this group inside the stroke's box (elsewhere the ink is 0)
-        n_live = int(0)
-        row_in = py >= bbox[b, 1] - pad and py <= bbox[b, 3] + pad
-        for j in range(group):
-            px[j] = pixel_centre(x0 + j, y, ink.shape[2], ink.shape[1])[0]
-            ok = gx + j < tile_w and x0 + j < ink.shape[2]  # a narrow tile's or the image's last group is partial
-            if ok and row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad:
-                inside[j] = 1
-                n_live += 1
+        px, py, inside, n_live = group_start(b, x0, y, row_left, bbox, pad, width, ink.shape[1])
         live = vecgi(inside)  # still to be inked: inside, and its ink not yet saturated (a copy)
-        d = vecg()
-        best = vecgi()
-        for j in range(group):
-            d[j] = scalar(1.0e9)
-            best[j] = NO_CAPSULE
+        d, best = no_distance()
         if n_live > 0:
             # the tile's capsules in index order, segments then tails (the order of the full loop, so ties
             # resolve alike): its list, or the two index ranges for a tile that more capsules reach
@@ -283,28 +329,8 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
                     k = r[0] + m
                 box = boxes[b, k]  # four numbers: the whole capsule is read only for a pixel inside its box
                 if py >= box[1] and py <= box[3] and px[0] <= box[2] and px[group - 1] >= box[0]:
-                    c = caps[b, k]
-                    for j in range(group):
-                        if live[j] == 1 and px[j] >= box[0] and px[j] <= box[2]:
-                            dk = capsule_distance(vec2(px[j], py), c)
-                            if dk < d[j]:
-                                d[j] = dk
-                                best[j] = k
-                            # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min
-                            # can only lower d, so no later capsule can change this pixel
-                            if d[j] <= -pad:
-                                live[j] = 0
-                                n_live -= 1
-        binarise = image.shape[0] > 0  # the paper's binary image in the same pass: one read of the ink fewer
-        for j in range(group):
-            if gx + j < tile_w and x0 + j < ink.shape[2]:
-                v = wp.where(inside[j] == 1, smooth_step(d[j], edge), scalar(0.0))
-                ink[b, y, x0 + j] = v
-                if binarise:
-                    image[b, y, x0 + j] = wp.where(v >= scalar(0.5), scalar(1.0), scalar(0.0))
-                if record:
-                    # only the soft band has a gradient: outside it the smooth step is clamped flat
-                    arg[b, y, x0 + j] = wp.where(inside[j] == 1 and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
+                    live, n_live, d, best = meet(px, py, caps[b, k], k, pad, live, n_live, d, best)
+        group_store(b, x0, y, row_left, inside, d, best, edge, ink, image, arg)
 
     @wp.kernel(module="unique")
     def brush_ink_at(
@@ -321,6 +347,69 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
             ink[b, y, x] = smooth_step(capsule_distance(p, caps[b, k]), edge)
 
     return SimpleNamespace(
-        scalar=scalar, vec3=vec3, vec4=vec4, capsule=capsule, group=group,
+        scalar=scalar, vec2=vec2, vec3=vec3, vec4=vec4, vecgi=vecgi, capsule=capsule, group=group,
         brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at,
+        group_start=group_start, meet=meet, group_store=group_store, no_distance=no_distance,
     )
+
+
+WARP_SIZE = 32  # threads that a GPU runs in lock step
+
+
+@functools.cache
+def brush_block_kernel(scalar, group: int, n_capsules: int):
+    """``brush_ink`` with a thread block per stroke (``wp.launch_tiled`` over B): the block loads the
+    stroke's ``n_capsules`` capsules and their boxes into shared memory once, and its threads ink the
+    image a group of ``group`` pixels at a time, each group meeting every capsule in index order
+    through the box test (the full loop's comparisons, on the CPU bit for bit its ink and arg-min).
+
+    Why: on a GPU the tiled kernel's thread waits on a chain of global reads per capsule (list entry,
+    box, capsule), and the tiles cost a kernel of their own; here a capsule read is a shared-memory
+    broadcast to the warp, and the box test is the culling.  The warp's 32 threads ink a compact cell
+    of pixels (``cell_w`` groups by 32 / ``cell_w`` rows), which most capsules' boxes miss as a whole.
+    On a CPU a block is one thread (Warp's CPU tile semantics), so the same code inks a stroke per thread.
+    """
+    k = brush_kernels(scalar, group)
+    capsule, vec4, vecgi = k.capsule, k.vec4, k.vecgi
+    group_start, meet, group_store, no_distance = k.group_start, k.meet, k.group_store, k.no_distance
+    cell_w = max(1, 8 // group)  # a warp's cell: about 8 pixels wide
+    cell_h = WARP_SIZE // cell_w
+
+    @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's (module docstring)
+    def brush_ink_blocks(
+        caps: wp.array2d(dtype=capsule),  # (B, n_capsules) from brush_capsules
+        boxes: wp.array2d(dtype=vec4),  # (B, n_capsules) their culling boxes (fields 10-13 of caps, a strided view)
+        bbox: wp.array2d(dtype=scalar),  # (B, 4): u0, v0, u1, v1 of everything the brush may touch
+        edge: scalar,  # soft-edge width in image units
+        ink: wp.array3d(dtype=scalar),  # (B, H, W) out
+        image: wp.array3d(dtype=scalar),  # (B, H, W) out: the binarised ink; shape (0, 0, 0): skip
+        arg: wp.array3d(dtype=wp.int32),  # (B, H, W) out: the arg-min capsule in the soft band; shape (0, 0, 0): skip
+    ):
+        b, lane = wp.tid()
+        shared_caps = wp.tile_load(caps[b], shape=n_capsules, offset=0, storage="shared")
+        shared_boxes = wp.tile_load(boxes[b], shape=n_capsules, offset=0, storage="shared")
+        width = ink.shape[2]
+        height = ink.shape[1]
+        pad = scalar(0.5) * edge
+        groups_x = (width + group - 1) / group
+        cells_x = (groups_x + cell_w - 1) / cell_w
+        slots = cells_x * ((height + cell_h - 1) / cell_h) * WARP_SIZE
+        for slot in range(lane, slots, wp.block_dim()):
+            cell = slot / WARP_SIZE
+            within = slot % WARP_SIZE
+            x0 = ((cell % cells_x) * cell_w + within % cell_w) * group
+            y = (cell / cells_x) * cell_h + within / cell_w
+            if x0 < width and y < height:
+                row_left = width - x0
+                px, py, inside, n_live = group_start(b, x0, y, row_left, bbox, pad, width, height)
+                live = vecgi(inside)  # a copy
+                d, best = no_distance()
+                for m in range(n_capsules):
+                    if n_live == 0:
+                        break
+                    box = shared_boxes[m]
+                    if py >= box[1] and py <= box[3] and px[0] <= box[2] and px[group - 1] >= box[0]:
+                        live, n_live, d, best = meet(px, py, shared_caps[m], m, pad, live, n_live, d, best)
+                group_store(b, x0, y, row_left, inside, d, best, edge, ink, image, arg)
+
+    return brush_ink_blocks
