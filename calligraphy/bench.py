@@ -86,7 +86,7 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     """Median milliseconds of each stage of a fast-path write, each run alone and synchronised: the tip
     path (spline, then IK and FK: one Warp kernel on a GPU, ``tip_path_ops`` the same op by op), the
     brush's inputs and its kernels (``brush_ink`` writes the binarised image too; a launch in blocks
-    has no ``brush_tiles``)."""
+    has neither ``brush_capsules`` nor ``brush_tiles``: its kernel computes the capsules)."""
     from envs import warp_bridge
     from envs.brush import _culling, capsule_inputs, ink_blocks, ink_inputs, ink_kernels, ink_launch, ink_launch_dim, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS
@@ -107,12 +107,13 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
 
     capsules()
     image = torch.empty_like(ink)
-    blocks = ink_launch(brush, device) == "blocks"
+    blocks = ink_launch(brush, device) == "blocks"  # computes its capsules itself, and needs no tiles
     tiles = None if blocks else _culling(k, caps, s, brush.tile_px, size)
+    no_caps = caps[:0, :0]
 
     def brush_ink():  # with the binarised image, as a write launches it
         if blocks:
-            ink_blocks(caps, bbox, edge, ink, image, no_arg)
+            ink_blocks(path, bbox, brush, edge, ink, image, no_arg, no_caps)
         else:
             warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=ink_inputs(k, caps, tiles, bbox, edge, ink, no_arg, image), device=device)
 
@@ -129,7 +130,7 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
         "tip_path": _median_ms(lambda: writer.tip_path(actions, None, False), device, repeats),
         "tip_path_ops": _median_ms(ops_tip_path, device, repeats),
         "brush_inputs": _median_ms(lambda: stroke_inputs(tip, brush), device, repeats),
-        "brush_capsules": _median_ms(capsules, device, repeats),
+        "brush_capsules": 0.0 if blocks else _median_ms(capsules, device, repeats),
         "brush_tiles": 0.0 if blocks else _median_ms(lambda: _culling(k, caps, s, brush.tile_px, size), device, repeats),
         "brush_ink": _median_ms(brush_ink, device, repeats),
         "write": _median_ms(lambda: writer.write(actions, check=False), device, repeats),
@@ -213,7 +214,9 @@ def _kernels_at(rev: str):
 
 def bench_ink_against(args) -> None:
     """``brush_ink`` of the working tree against the one committed at ``--rev``, in one process on the
-    same capsules and tile ranges: the same ink and arg-min (bit for bit), and each one's median time."""
+    same capsules and tile ranges: the same ink and arg-min (bit for bit), and each one's median time.
+    With ``--launch blocks`` the working tree's brush in blocks, which computes the same capsules itself
+    (its time includes theirs) and needs no tiles."""
     import warp as wp
 
     from envs import warp_bridge
@@ -265,7 +268,7 @@ def bench_ink_against(args) -> None:
             k, dim = (old, old_dim) if which == "old" else (new, ink_launch_dim(new, tiles))
             out_arg = arg[which] if with_arg else no_arg
             if which == "new" and args.launch == "blocks":  # the working tree's kernel in blocks, no tiles
-                ink_blocks(caps, bbox, edge, ink[which], ink[which].new_empty((0, 0, 0)), out_arg)
+                ink_blocks(path, bbox, brush, edge, ink[which], ink[which].new_empty((0, 0, 0)), out_arg, caps[:0, :0])
                 return
             warp_bridge.launch(k.brush_ink, dim=dim, inputs=inputs_of(which, out_arg), device=device)
 

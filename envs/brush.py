@@ -79,15 +79,15 @@ def block_kernel(dtype: torch.dtype, device: torch.device, n_capsules: int):
     return brush_block_kernel(warp_bridge.scalar_type(dtype), BLOCK_GROUP[torch.device(device).type], n_capsules)
 
 
-def ink_blocks(caps: torch.Tensor, bbox: torch.Tensor, edge: float, ink, image, arg) -> None:
-    """Launch ``brush_ink_blocks``: a block per stroke, its capsules ``caps`` (B, K, CAPSULE_FIELDS) in shared
-    memory; ``image`` and ``arg`` of shape (0, 0, 0) are not written."""
-    dev = caps.device
-    k = ink_kernels(caps.dtype, dev)
-    kernel = block_kernel(caps.dtype, dev, caps.shape[1])
+def ink_blocks(path: torch.Tensor, bbox: torch.Tensor, brush: BrushConfig, edge: float, ink, image, arg, caps) -> None:
+    """Launch ``brush_ink_blocks``: a block per stroke computes its capsules into shared memory and inks;
+    ``image`` and ``arg`` of shape (0, 0, 0) and ``caps`` of shape (0, 0, CAPSULE_FIELDS) are not written."""
+    dev = path.device
+    k = ink_kernels(path.dtype, dev)
+    kernel = block_kernel(path.dtype, dev, 2 * path.shape[1] - 1)
     wrap = warp_bridge.as_warp
-    inputs = [wrap(caps, k.capsule), capsule_boxes(k, caps), wrap(bbox), edge, wrap(ink), wrap(image), wrap(arg)]
-    warp_bridge.launch(kernel, dim=(caps.shape[0],), inputs=inputs, device=dev, block_dim=BLOCK_THREADS)
+    inputs = [wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), wrap(bbox), edge, wrap(ink), wrap(image), wrap(arg), wrap(caps, k.capsule)]
+    warp_bridge.launch(kernel, dim=(path.shape[0],), inputs=inputs, device=dev, block_dim=BLOCK_THREADS)
 
 
 class Tiles(NamedTuple):
@@ -171,13 +171,15 @@ class _BrushInk(torch.autograd.Function):
             return ink, image
         k = ink_kernels(path.dtype, path.device)
         edge = float(brush.edge_px / size)
-        caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
-        warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=path.device)
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
-        if ink_launch(brush, path.device) == "blocks":
-            ink_blocks(caps, bbox, edge, ink, image, arg)
+        blocks = ink_launch(brush, path.device) == "blocks"  # the capsules in the same kernel, kept only for the gradient
+        n_caps = (b, 2 * s - 1) if grad or not blocks else (0, 0)
+        caps = torch.empty((*n_caps, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
+        if blocks:
+            ink_blocks(path, bbox, brush, edge, ink, image, arg, caps)
         else:
+            warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=path.device)
             tiles = _culling(k, caps, s, brush.tile_px, size)
             inputs = ink_inputs(k, caps, tiles, bbox, edge, ink, arg, image)
             warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=inputs, device=path.device)

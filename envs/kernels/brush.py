@@ -106,6 +106,28 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         c[12] = scalar(-1.0)  # x0 > x1: every pixel is outside the box
         return c
 
+    @wp.func
+    def capsule_of(path: wp.array2d(dtype=vec3), b: int, k: int, tail_length: scalar, tail_tip: scalar, pad: scalar) -> capsule:
+        """Capsule k of stroke b: the hull swept between samples k and k + 1 (k < S - 1), else the tail of
+        sample k - (S - 1)."""
+        n = path.shape[1]
+        zero = scalar(0.0)
+        if k < n - 1:  # the hull swept between samples k and k + 1
+            cs = path[b, k]
+            cn = path[b, k + 1]
+            if cs[2] > zero or cn[2] > zero:
+                # a lifted end (radius <= 0) is a point: the hull tapers to it
+                return make_capsule(vec2(cs[0], cs[1]), vec2(cn[0], cn[1]), wp.max(cs[2], zero), wp.max(cn[2], zero), pad)
+            return no_capsule()
+        s = k - (n - 1)  # the tail of sample s
+        cs = path[b, s]
+        ra = cs[2]
+        if tail_length > zero and ra > zero:
+            a = vec2(cs[0], cs[1])
+            tip = a + trailing(path, b, s) * (tail_length * ra)
+            return make_capsule(a, tip, ra, tail_tip * ra, pad)
+        return no_capsule()
+
     @wp.kernel(module="unique")
     def brush_capsules(
         path: wp.array2d(dtype=vec3),  # (B, S): u, v in [0, 1] image units, radius (<= 0: lifted)
@@ -115,26 +137,7 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         caps: wp.array2d(dtype=capsule),  # (B, 2S - 1) out: S - 1 segments, then S tails
     ):
         b, k = wp.tid()
-        n = path.shape[1]
-        zero = scalar(0.0)
-        if k < n - 1:  # the hull swept between samples k and k + 1
-            cs = path[b, k]
-            cn = path[b, k + 1]
-            if cs[2] > zero or cn[2] > zero:
-                # a lifted end (radius <= 0) is a point: the hull tapers to it
-                caps[b, k] = make_capsule(vec2(cs[0], cs[1]), vec2(cn[0], cn[1]), wp.max(cs[2], zero), wp.max(cn[2], zero), pad)
-            else:
-                caps[b, k] = no_capsule()
-            return
-        s = k - (n - 1)  # the tail of sample s
-        cs = path[b, s]
-        ra = cs[2]
-        if tail_length > zero and ra > zero:
-            a = vec2(cs[0], cs[1])
-            tip = a + trailing(path, b, s) * (tail_length * ra)
-            caps[b, k] = make_capsule(a, tip, ra, tail_tip * ra, pad)
-        else:
-            caps[b, k] = no_capsule()
+        caps[b, k] = capsule_of(path, b, k, tail_length, tail_tip, pad)
 
     @wp.func
     def capsule_distance(p: vec2, c: capsule) -> scalar:
@@ -349,7 +352,7 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
     return SimpleNamespace(
         scalar=scalar, vec2=vec2, vec3=vec3, vec4=vec4, vecgi=vecgi, capsule=capsule, group=group,
         brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at,
-        group_start=group_start, meet=meet, group_store=group_store, no_distance=no_distance,
+        group_start=group_start, meet=meet, group_store=group_store, no_distance=no_distance, capsule_of=capsule_of,
     )
 
 
@@ -358,39 +361,52 @@ WARP_SIZE = 32  # threads that a GPU runs in lock step
 
 @functools.cache
 def brush_block_kernel(scalar, group: int, n_capsules: int):
-    """``brush_ink`` with a thread block per stroke (``wp.launch_tiled`` over B): the block loads the
-    stroke's ``n_capsules`` capsules and their boxes into shared memory once, and its threads ink the
-    image a group of ``group`` pixels at a time, each group meeting every capsule in index order
-    through the box test (the full loop's comparisons, on the CPU bit for bit its ink and arg-min).
+    """The brush in blocks: a thread block per stroke (``wp.launch_tiled`` over B) computes the stroke's
+    ``n_capsules`` capsules into shared memory (``brush_capsules``' arithmetic, a capsule per thread;
+    written out too where the gradient needs them), then its threads ink the image a group of ``group``
+    pixels at a time, each group meeting every capsule in index order through the box test (the full
+    loop's comparisons: on the CPU bit for bit its ink and arg-min).
 
     Why: on a GPU the tiled kernel's thread waits on a chain of global reads per capsule (list entry,
-    box, capsule), and the tiles cost a kernel of their own; here a capsule read is a shared-memory
-    broadcast to the warp, and the box test is the culling.  The warp's 32 threads ink a compact cell
-    of pixels (``cell_w`` groups by 32 / ``cell_w`` rows), which most capsules' boxes miss as a whole.
-    On a CPU a block is one thread (Warp's CPU tile semantics), so the same code inks a stroke per thread.
+    box, capsule), and the capsules and the tiles cost a kernel each; here a capsule read is a
+    shared-memory broadcast to the warp, and the box test is the culling.  The warp's 32 threads ink a
+    compact cell of pixels (``cell_w`` groups by 32 / ``cell_w`` rows), which most capsules' boxes miss
+    as a whole.  On a CPU a block is one thread (Warp's CPU tile semantics), so the same code inks a
+    stroke per thread.
     """
     k = brush_kernels(scalar, group)
-    capsule, vec4, vecgi = k.capsule, k.vec4, k.vecgi
-    group_start, meet, group_store, no_distance = k.group_start, k.meet, k.group_store, k.no_distance
+    capsule, vec3, vec4, vecgi = k.capsule, k.vec3, k.vec4, k.vecgi
+    capsule_of, group_start, meet, group_store, no_distance = k.capsule_of, k.group_start, k.meet, k.group_store, k.no_distance
     cell_w = max(1, 8 // group)  # a warp's cell: about 8 pixels wide
     cell_h = WARP_SIZE // cell_w
 
-    @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's (module docstring)
+    @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's and brush_capsules' (module docstring)
     def brush_ink_blocks(
-        caps: wp.array2d(dtype=capsule),  # (B, n_capsules) from brush_capsules
-        boxes: wp.array2d(dtype=vec4),  # (B, n_capsules) their culling boxes (fields 10-13 of caps, a strided view)
+        path: wp.array2d(dtype=vec3),  # (B, S): u, v, radius, as brush_capsules takes it; 2S - 1 = n_capsules
+        tail_length: scalar,  # tail length / radius (0: plain disc)
+        tail_tip: scalar,  # tail tip radius / radius
         bbox: wp.array2d(dtype=scalar),  # (B, 4): u0, v0, u1, v1 of everything the brush may touch
         edge: scalar,  # soft-edge width in image units
         ink: wp.array3d(dtype=scalar),  # (B, H, W) out
         image: wp.array3d(dtype=scalar),  # (B, H, W) out: the binarised ink; shape (0, 0, 0): skip
         arg: wp.array3d(dtype=wp.int32),  # (B, H, W) out: the arg-min capsule in the soft band; shape (0, 0, 0): skip
+        caps: wp.array2d(dtype=capsule),  # (B, n_capsules) out: the capsules, for the gradient; shape (0, 0): skip
     ):
         b, lane = wp.tid()
-        shared_caps = wp.tile_load(caps[b], shape=n_capsules, offset=0, storage="shared")
-        shared_boxes = wp.tile_load(boxes[b], shape=n_capsules, offset=0, storage="shared")
+        pad = scalar(0.5) * edge
+        shared_caps = wp.tile_zeros(shape=n_capsules, dtype=capsule, storage="shared")
+        shared_boxes = wp.tile_zeros(shape=n_capsules, dtype=vec4, storage="shared")
+        for first in range(0, n_capsules, wp.block_dim()):  # a capsule per thread (every thread takes part)
+            m = first + lane
+            c = capsule()
+            if m < n_capsules:
+                c = capsule_of(path, b, m, tail_length, tail_tip, pad)
+                if caps.shape[0] > 0:
+                    caps[b, m] = c
+            wp.tile_scatter_masked(shared_caps, m, c, m < n_capsules)
+            wp.tile_scatter_masked(shared_boxes, m, vec4(c[10], c[11], c[12], c[13]), m < n_capsules)
         width = ink.shape[2]
         height = ink.shape[1]
-        pad = scalar(0.5) * edge
         groups_x = (width + group - 1) / group
         cells_x = (groups_x + cell_w - 1) / cell_w
         slots = cells_x * ((height + cell_h - 1) / cell_h) * WARP_SIZE
