@@ -15,7 +15,7 @@ def random_tips(n, samples=41, seed=0, device="cpu"):
 @pytest.mark.parametrize("shape,launch", [("teardrop", "tiles"), ("disc", "tiles"), ("teardrop", "blocks")])
 def test_kernel_matches_torch_reference(device, shape, launch):
     brush = BrushConfig(shape=shape, ink_launch=launch)
-    tips = random_tips(16, samples=29 if launch == "blocks" else 41, device=device)  # blocks: shared memory sized per capsule count
+    tips = random_tips(16, device=device)
     ink = render(tips, brush, 32)
     ref = render_reference(tips, brush, 32)
     assert ink.shape == (16, 32, 32)

@@ -22,6 +22,11 @@ the full loop (``BrushConfig.tile_px = (0, 0)`` runs the full loop).  A ``brush_
 group of pixels of a tile row (``envs.brush.PIXEL_GROUP``, per device): a capsule near them is read once for the group, and
 each pixel still meets the capsules in the same order with the same arithmetic.
 
+On a GPU the brush runs in blocks instead (``brush_block_kernel``, ``BrushConfig.ink_launch``): a
+thread block per stroke computes the stroke's capsules into shared memory and inks the whole image
+from there, every pixel group testing every capsule's box; no tiles, one kernel from the path to the
+ink.  The same capsules in the same order meet the same tests, so the ink is that of the full loop.
+
 The gradient (``envs.brush.render`` when the path requires grad).  A pixel's distance is the minimum
 over capsules, found by a loop that stops early; neither a data-dependent loop nor its early exit
 has a generated adjoint.  We keep the hard minimum, so the forward ink is the same pixels, and
