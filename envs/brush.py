@@ -61,10 +61,11 @@ def ink_kernels(dtype: torch.dtype, device: torch.device):
     return brush_kernels(warp_bridge.scalar_type(dtype), PIXEL_GROUP[torch.device(device).type])
 
 
-# How brush_ink is launched (``BrushConfig.ink_launch``): "tiles", a thread per pixel group visiting its
-# tile's capsule list (brush_tiles); "blocks", a thread block per stroke with its capsules in shared
-# memory (brush_ink_blocks, no tiles).  "auto" takes the device's faster one (BENCHMARKS.md, "The brush kernel").
-AUTO_LAUNCH = {"cpu": "tiles", "cuda": "blocks"}
+# How the ink kernel is launched (``BrushConfig.ink_launch``): "blocks", a thread block per stroke that
+# computes its capsules into shared memory and culls them per warp cell (brush_ink_blocks, one kernel);
+# "tiles", brush_capsules, brush_tiles' capsule lists per tile, and a thread per pixel group (brush_ink).
+# "auto" takes the device's faster one (BENCHMARKS.md, "The brush kernel"): blocks on both.
+AUTO_LAUNCH = {"cpu": "blocks", "cuda": "blocks"}
 BLOCK_GROUP = {"cpu": 4, "cuda": 1}  # pixels per brush_ink_blocks thread
 BLOCK_THREADS = 256  # threads per stroke's block on a GPU (a CPU runs one lane a block)
 
@@ -74,9 +75,10 @@ def ink_launch(brush: BrushConfig, device: torch.device) -> str:
     return AUTO_LAUNCH[torch.device(device).type] if brush.ink_launch == "auto" else brush.ink_launch
 
 
-def block_kernel(dtype: torch.dtype, device: torch.device, n_capsules: int):
-    """``brush_ink_blocks`` for ``n_capsules`` capsules a stroke (shared memory is sized when compiled)."""
-    return brush_block_kernel(warp_bridge.scalar_type(dtype), BLOCK_GROUP[torch.device(device).type], n_capsules)
+def block_kernel(dtype: torch.dtype, device: torch.device, n_capsules: int, size: int):
+    """``brush_ink_blocks`` for ``n_capsules`` capsules a stroke and ``size`` x ``size`` images (shared memory
+    is sized when compiled)."""
+    return brush_block_kernel(warp_bridge.scalar_type(dtype), BLOCK_GROUP[torch.device(device).type], n_capsules, size)
 
 
 def ink_blocks(path: torch.Tensor, bbox: torch.Tensor, brush: BrushConfig, edge: float, ink, image, arg, caps) -> None:
@@ -84,7 +86,7 @@ def ink_blocks(path: torch.Tensor, bbox: torch.Tensor, brush: BrushConfig, edge:
     ``image`` and ``arg`` of shape (0, 0, 0) and ``caps`` of shape (0, 0, CAPSULE_FIELDS) are not written."""
     dev = path.device
     k = ink_kernels(path.dtype, dev)
-    kernel = block_kernel(path.dtype, dev, 2 * path.shape[1] - 1)
+    kernel = block_kernel(path.dtype, dev, 2 * path.shape[1] - 1, ink.shape[-1])
     wrap = warp_bridge.as_warp
     inputs = [wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), wrap(bbox), edge, wrap(ink), wrap(image), wrap(arg), wrap(caps, k.capsule)]
     warp_bridge.launch(kernel, dim=(path.shape[0],), inputs=inputs, device=dev, block_dim=BLOCK_THREADS)

@@ -110,13 +110,13 @@ class BrushConfig:
     tail_length: float = 1.25  # tail length / radius (calibrated, conf/robot/default.yaml)
     tail_tip: float = 0.0  # tail tip radius / radius
     edge_px: float = 1.0  # soft-edge width in output pixels
-    # culling tiles, (width, height) in pixels; (0, 0): every pixel tests every capsule.  The ink is the
-    # same either way; the best size depends on the device (BENCHMARKS.md, "The brush kernel").
-    tile_px: tuple = (4, 4)
-    # how the ink kernel runs: "tiles" (a thread per few pixels, visiting its tile's capsule list), "blocks"
-    # (a thread block per stroke, its capsules in shared memory; tile_px unused), "auto" (the device's
-    # faster: tiles on a CPU, blocks on a GPU).  The ink is the same either way.
+    # how the ink kernel runs: "blocks" (a thread block per stroke, its capsules in shared memory, culled
+    # per warp cell), "tiles" (three kernels: capsules, per-tile capsule lists of tile_px, ink), "auto"
+    # (the device's faster: blocks on a CPU and on a GPU, envs.brush.AUTO_LAUNCH).  The same ink either way.
     ink_launch: str = "auto"
+    # for ink_launch=tiles: culling tiles, (width, height) in pixels; (0, 0): every pixel tests every
+    # capsule (the full loop).  The ink is the same either way (BENCHMARKS.md, "The brush kernel").
+    tile_px: tuple = (4, 4)
 
     def __post_init__(self):
         if self.shape not in SHAPES:

@@ -44,9 +44,9 @@ brush:
   tail_length: 1.25       # tail length / radius
   tail_tip: 0.0           # tail tip radius / radius
   edge_px: 1.0            # soft edge width in output pixels
-  ink_launch: auto        # tiles (CPU) or blocks (GPU: a thread block per stroke, capsules in shared memory); same ink
-  tile_px: [4, 4]         # culling tiles, width x height in pixels ([0, 0]: every pixel tests every capsule); same ink;
-                          # 4 x 4 writes fastest on the 2-core CPU and on an H100 (BENCHMARKS.md, "The brush kernel")
+  ink_launch: auto        # blocks (a thread block per stroke, capsules in shared memory) or tiles; same ink
+  tile_px: [4, 4]         # for ink_launch=tiles: culling tiles, width x height in pixels ([0, 0]: the full loop); same ink;
+                          # 4 x 4 is the tiled launch's fastest on the 2-core CPU (BENCHMARKS.md, "The brush kernel")
 camera:
   board_resolution: 256
   board_margin: 0.125

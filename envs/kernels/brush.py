@@ -22,10 +22,10 @@ the full loop (``BrushConfig.tile_px = (0, 0)`` runs the full loop).  A ``brush_
 group of pixels of a tile row (``envs.brush.PIXEL_GROUP``, per device): a capsule near them is read once for the group, and
 each pixel still meets the capsules in the same order with the same arithmetic.
 
-On a GPU the brush runs in blocks instead (``brush_block_kernel``, ``BrushConfig.ink_launch``): a
-thread block per stroke computes the stroke's capsules into shared memory and inks the whole image
-from there, every pixel group testing every capsule's box; no tiles, one kernel from the path to the
-ink.  The same capsules in the same order meet the same tests, so the ink is that of the full loop.
+The brush in blocks (``brush_block_kernel``, ``BrushConfig.ink_launch``) does the same in one
+kernel: a thread block per stroke computes the stroke's capsules into shared memory, records per warp
+cell of pixels the capsules that reach it (bits in shared memory), and inks the image from there.  The
+same capsules in the same order meet the same tests, so the ink is again that of the full loop.
 
 The gradient (``envs.brush.render`` when the path requires grad).  A pixel's distance is the minimum
 over capsules, found by a loop that stops early; neither a data-dependent loop nor its early exit
@@ -220,65 +220,6 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         ranges[b, ty, tx] = wp.vec4i(s_lo, s_hi, t_lo, t_hi)
         counts[b, ty, tx] = n
 
-    @wp.func
-    def group_start(b: int, x0: int, y: int, row_left: int, bbox: wp.array2d(dtype=scalar), pad: scalar, width: int, height: int):
-        """A group of pixels x0 .. x0 + group - 1 of row y, of which ``row_left`` (>= 1) are in its tile
-        row or image row: the pixels' x centres, their row's y centre, which are inside the stroke's box
-        (elsewhere the ink is 0) and how many."""
-        py = pixel_centre(x0, y, width, height)[1]
-        px = vecg()
-        inside = vecgi()
-        n_live = int(0)
-        row_in = py >= bbox[b, 1] - pad and py <= bbox[b, 3] + pad
-        for j in range(group):
-            px[j] = pixel_centre(x0 + j, y, width, height)[0]
-            if j < row_left and row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad:
-                inside[j] = 1
-                n_live += 1
-        return px, py, inside, n_live
-
-    @wp.func
-    def meet(px: vecg, py: scalar, c: capsule, k: int, pad: scalar, live: vecgi, n_live: int, d: vecg, best: vecgi):
-        """The group's live pixels inside capsule k's box meet it: the distance and arg-min so far, and the
-        pixels still live (once d <= -pad the ink is exactly 1, the smooth step being clamped, and a
-        minimum can only fall, so no later capsule can change the pixel)."""
-        for j in range(group):
-            if live[j] == 1 and px[j] >= c[10] and px[j] <= c[12]:
-                dk = capsule_distance(vec2(px[j], py), c)
-                if dk < d[j]:
-                    d[j] = dk
-                    best[j] = k
-                if d[j] <= -pad:
-                    live[j] = 0
-                    n_live -= 1
-        return live, n_live, d, best
-
-    @wp.func
-    def group_store(
-        b: int, x0: int, y: int, row_left: int, inside: vecgi, d: vecg, best: vecgi, edge: scalar,
-        ink: wp.array3d(dtype=scalar), image: wp.array3d(dtype=scalar), arg: wp.array3d(dtype=wp.int32),
-    ):
-        """The group's ink, and where asked (arrays of shape (B, H, W)) its binary image and arg-min."""
-        pad = scalar(0.5) * edge
-        for j in range(group):
-            if j < row_left:
-                v = wp.where(inside[j] == 1, smooth_step(d[j], edge), scalar(0.0))
-                ink[b, y, x0 + j] = v
-                if image.shape[0] > 0:  # the paper's binary image in the same pass: one read of the ink fewer
-                    image[b, y, x0 + j] = wp.where(v >= scalar(0.5), scalar(1.0), scalar(0.0))
-                if arg.shape[0] > 0:
-                    # only the soft band has a gradient: outside it the smooth step is clamped flat
-                    arg[b, y, x0 + j] = wp.where(inside[j] == 1 and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
-
-    @wp.func
-    def no_distance():
-        d = vecg()
-        best = vecgi()
-        for j in range(group):
-            d[j] = scalar(1.0e9)
-            best[j] = NO_CAPSULE
-        return d, best
-
     @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's (module docstring)
     def brush_ink(
         caps: wp.array2d(dtype=capsule),  # (B, K) from brush_capsules
@@ -301,7 +242,6 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         # Each pixel meets the same capsules in the same order with the same arithmetic as a loop of
         # its own, so the ink and the arg-min are those of the full loop, bit for bit.
         b, t, i = wp.tid()
-        width = ink.shape[2]
         tiles_x = ranges.shape[2]
         tx = t % tiles_x
         ty = t / tiles_x
@@ -309,13 +249,27 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         gx = (i % groups_x) * group  # the group's first column within its tile
         x0 = tx * tile_w + gx
         y = ty * tile_h + i / groups_x
-        if x0 >= width or y >= ink.shape[1]:
+        if x0 >= ink.shape[2] or y >= ink.shape[1]:
             return  # a partial tile at the image's edge
-        row_left = wp.min(tile_w - gx, width - x0)  # a narrow tile's or the image's last group is partial
+        record = arg.shape[0] > 0
+        py = pixel_centre(x0, y, ink.shape[2], ink.shape[1])[1]
         pad = scalar(0.5) * edge
-        px, py, inside, n_live = group_start(b, x0, y, row_left, bbox, pad, width, ink.shape[1])
+        px = vecg()
+        inside = vecgi()  # 1: a pixel of this group inside the stroke's box (elsewhere the ink is 0)
+        n_live = int(0)
+        row_in = py >= bbox[b, 1] - pad and py <= bbox[b, 3] + pad
+        for j in range(group):
+            px[j] = pixel_centre(x0 + j, y, ink.shape[2], ink.shape[1])[0]
+            ok = gx + j < tile_w and x0 + j < ink.shape[2]  # a narrow tile's or the image's last group is partial
+            if ok and row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad:
+                inside[j] = 1
+                n_live += 1
         live = vecgi(inside)  # still to be inked: inside, and its ink not yet saturated (a copy)
-        d, best = no_distance()
+        d = vecg()
+        best = vecgi()
+        for j in range(group):
+            d[j] = scalar(1.0e9)
+            best[j] = NO_CAPSULE
         if n_live > 0:
             # the tile's capsules in index order, segments then tails (the order of the full loop, so ties
             # resolve alike): its list, or the two index ranges for a tile that more capsules reach
@@ -337,8 +291,28 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
                     k = r[0] + m
                 box = boxes[b, k]  # four numbers: the whole capsule is read only for a pixel inside its box
                 if py >= box[1] and py <= box[3] and px[0] <= box[2] and px[group - 1] >= box[0]:
-                    live, n_live, d, best = meet(px, py, caps[b, k], k, pad, live, n_live, d, best)
-        group_store(b, x0, y, row_left, inside, d, best, edge, ink, image, arg)
+                    c = caps[b, k]
+                    for j in range(group):
+                        if live[j] == 1 and px[j] >= box[0] and px[j] <= box[2]:
+                            dk = capsule_distance(vec2(px[j], py), c)
+                            if dk < d[j]:
+                                d[j] = dk
+                                best[j] = k
+                            # once d <= -pad the ink is exactly 1 (the smooth step is clamped) and a min
+                            # can only lower d, so no later capsule can change this pixel
+                            if d[j] <= -pad:
+                                live[j] = 0
+                                n_live -= 1
+        binarise = image.shape[0] > 0  # the paper's binary image in the same pass: one read of the ink fewer
+        for j in range(group):
+            if gx + j < tile_w and x0 + j < ink.shape[2]:
+                v = wp.where(inside[j] == 1, smooth_step(d[j], edge), scalar(0.0))
+                ink[b, y, x0 + j] = v
+                if binarise:
+                    image[b, y, x0 + j] = wp.where(v >= scalar(0.5), scalar(1.0), scalar(0.0))
+                if record:
+                    # only the soft band has a gradient: outside it the smooth step is clamped flat
+                    arg[b, y, x0 + j] = wp.where(inside[j] == 1 and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
 
     @wp.kernel(module="unique")
     def brush_ink_at(
@@ -357,7 +331,7 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
     return SimpleNamespace(
         scalar=scalar, vec2=vec2, vec3=vec3, vec4=vec4, vecgi=vecgi, capsule=capsule, group=group,
         brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at,
-        group_start=group_start, meet=meet, group_store=group_store, no_distance=no_distance, capsule_of=capsule_of,
+        capsule_of=capsule_of, capsule_distance=capsule_distance, pixel_centre=pixel_centre, smooth_step=smooth_step,
     )
 
 
@@ -365,25 +339,34 @@ WARP_SIZE = 32  # threads that a GPU runs in lock step
 
 
 @functools.cache
-def brush_block_kernel(scalar, group: int, n_capsules: int):
+def brush_block_kernel(scalar, group: int, n_capsules: int, size: int):
     """The brush in blocks: a thread block per stroke (``wp.launch_tiled`` over B) computes the stroke's
     ``n_capsules`` capsules into shared memory (``brush_capsules``' arithmetic, a capsule per thread;
-    written out too where the gradient needs them), then its threads ink the image a group of ``group``
-    pixels at a time, each group meeting every capsule in index order through the box test (the full
-    loop's comparisons: on the CPU bit for bit its ink and arg-min).
+    written out too where the gradient needs them) and inks its ``size`` x ``size`` image from there,
+    a group of ``group`` pixels of a row per thread.
 
-    Why: on a GPU the tiled kernel's thread waits on a chain of global reads per capsule (list entry,
-    box, capsule), and the capsules and the tiles cost a kernel each; here a capsule read is a
-    shared-memory broadcast to the warp, and the box test is the culling.  The warp's 32 threads ink a
-    compact cell of pixels (``cell_w`` groups by 32 / ``cell_w`` rows), which most capsules' boxes miss
-    as a whole.  On a CPU a block is one thread (Warp's CPU tile semantics), so the same code inks a
-    stroke per thread.
+    Culling by warp cells: the 32 threads of a warp ink one compact cell of pixels (``cell_w`` groups
+    by 32 / ``cell_w`` rows).  The block first records, per cell, which capsules' boxes reach one of
+    its pixel centres (``brush_tiles``' test, as bits of ``MASK_WORDS`` words in shared memory), and a
+    group visits only those, in index order, through the same box test as the full loop: a capsule
+    left out fails that test at every pixel of the cell, so the ink and the arg-min are the full loop's
+    (bit for bit on the CPU).
+
+    Why: the tiled kernel's thread waits on a chain of global reads per capsule (list entry, box,
+    capsule), and the capsules and the tiles cost a kernel each; here one kernel goes from the path to
+    the ink, a capsule read is a shared-memory broadcast to the warp, and the culling is a few words of
+    shared memory.  On a CPU a block is one thread (Warp's CPU tile semantics), so the same code inks a
+    stroke per thread.  Shared memory is sized when compiled, hence a kernel per capsule count and size.
     """
     k = brush_kernels(scalar, group)
-    capsule, vec3, vec4, vecgi = k.capsule, k.vec3, k.vec4, k.vecgi
-    capsule_of, group_start, meet, group_store, no_distance = k.capsule_of, k.group_start, k.meet, k.group_store, k.no_distance
+    capsule, vec2, vec3, vec4 = k.capsule, k.vec2, k.vec3, k.vec4
+    vecg = wp.types.vector(length=group, dtype=scalar)
+    vecgi = wp.types.vector(length=group, dtype=wp.int32)
+    capsule_of, capsule_distance, pixel_centre, smooth_step = k.capsule_of, k.capsule_distance, k.pixel_centre, k.smooth_step
     cell_w = max(1, 8 // group)  # a warp's cell: about 8 pixels wide
     cell_h = WARP_SIZE // cell_w
+    MASK_WORDS = (n_capsules + 31) // 32  # a bit per capsule
+    mask_length = -(-(-(-size // group)) // cell_w) * -(-size // cell_h) * MASK_WORDS  # words for the cells of a size x size image
 
     @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's and brush_capsules' (module docstring)
     def brush_ink_blocks(
@@ -412,25 +395,82 @@ def brush_block_kernel(scalar, group: int, n_capsules: int):
             wp.tile_scatter_masked(shared_boxes, m, vec4(c[10], c[11], c[12], c[13]), m < n_capsules)
         width = ink.shape[2]
         height = ink.shape[1]
+        record = arg.shape[0] > 0
+        binarise = image.shape[0] > 0
         groups_x = (width + group - 1) / group
         cells_x = (groups_x + cell_w - 1) / cell_w
-        slots = cells_x * ((height + cell_h - 1) / cell_h) * WARP_SIZE
+        n_cells = cells_x * ((height + cell_h - 1) / cell_h)
+        slots = n_cells * WARP_SIZE
+        # per warp cell, the capsules whose box reaches one of its pixel centres, as bits of MASK_WORDS words
+        # (brush_tiles' test for the cell): a capsule not set fails the box test at every pixel of the cell
+        masks = wp.tile_zeros(shape=mask_length, dtype=wp.uint32, storage="shared")
+        entries = n_cells * MASK_WORDS
+        for first in range(0, entries, wp.block_dim()):
+            e = first + lane
+            bits = wp.uint32(0)
+            if e < entries:
+                cell = e / MASK_WORDS
+                word = e % MASK_WORDS
+                cx0 = (cell % cells_x) * cell_w * group
+                cy0 = (cell / cells_x) * cell_h
+                lo = pixel_centre(cx0, cy0, width, height)
+                hi = pixel_centre(wp.min(cx0 + cell_w * group, width) - 1, wp.min(cy0 + cell_h, height) - 1, width, height)
+                for i in range(32):
+                    m = word * 32 + i
+                    if m < n_capsules:
+                        reach = shared_boxes[m]
+                        if reach[0] <= hi[0] and reach[2] >= lo[0] and reach[1] <= hi[1] and reach[3] >= lo[1]:
+                            bits = bits | (wp.uint32(1) << wp.uint32(i))
+            wp.tile_scatter_masked(masks, e, bits, e < entries)
         for slot in range(lane, slots, wp.block_dim()):
             cell = slot / WARP_SIZE
             within = slot % WARP_SIZE
             x0 = ((cell % cells_x) * cell_w + within % cell_w) * group
             y = (cell / cells_x) * cell_h + within / cell_w
             if x0 < width and y < height:
-                row_left = width - x0
-                px, py, inside, n_live = group_start(b, x0, y, row_left, bbox, pad, width, height)
-                live = vecgi(inside)  # a copy
-                d, best = no_distance()
-                for m in range(n_capsules):
-                    if n_live == 0:
-                        break
-                    box = shared_boxes[m]
-                    if py >= box[1] and py <= box[3] and px[0] <= box[2] and px[group - 1] >= box[0]:
-                        live, n_live, d, best = meet(px, py, shared_caps[m], m, pad, live, n_live, d, best)
-                group_store(b, x0, y, row_left, inside, d, best, edge, ink, image, arg)
+                # brush_ink's per-group steps, kept inline in both kernels: as Warp functions returning the
+                # group's state (distances, arg-min, live pixels) they made brush_ink 5-8% slower on the CPU
+                py = pixel_centre(x0, y, width, height)[1]
+                px = vecg()
+                inside = vecgi()
+                n_live = int(0)
+                row_in = py >= bbox[b, 1] - pad and py <= bbox[b, 3] + pad
+                for j in range(group):
+                    px[j] = pixel_centre(x0 + j, y, width, height)[0]
+                    if x0 + j < width and row_in and px[j] >= bbox[b, 0] - pad and px[j] <= bbox[b, 2] + pad:
+                        inside[j] = 1
+                        n_live += 1
+                live = vecgi(inside)
+                d = vecg()
+                best = vecgi()
+                for j in range(group):
+                    d[j] = scalar(1.0e9)
+                    best[j] = NO_CAPSULE
+                for w in range(MASK_WORDS):
+                    bits = masks[cell * MASK_WORDS + w]
+                    while bits != wp.uint32(0) and n_live > 0:  # the set bits in index order
+                        low = bits & (~bits + wp.uint32(1))
+                        bits = bits ^ low
+                        m = w * 32 + wp.bit_count(low - wp.uint32(1))
+                        box = shared_boxes[m]
+                        if py >= box[1] and py <= box[3] and px[0] <= box[2] and px[group - 1] >= box[0]:
+                            c = shared_caps[m]
+                            for j in range(group):
+                                if live[j] == 1 and px[j] >= box[0] and px[j] <= box[2]:
+                                    dk = capsule_distance(vec2(px[j], py), c)
+                                    if dk < d[j]:
+                                        d[j] = dk
+                                        best[j] = m
+                                    if d[j] <= -pad:
+                                        live[j] = 0
+                                        n_live -= 1
+                for j in range(group):
+                    if x0 + j < width:
+                        v = wp.where(inside[j] == 1, smooth_step(d[j], edge), scalar(0.0))
+                        ink[b, y, x0 + j] = v
+                        if binarise:
+                            image[b, y, x0 + j] = wp.where(v >= scalar(0.5), scalar(1.0), scalar(0.0))
+                        if record:
+                            arg[b, y, x0 + j] = wp.where(inside[j] == 1 and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
 
     return brush_ink_blocks
