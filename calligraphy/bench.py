@@ -107,7 +107,7 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
 
     capsules()
     image = torch.empty_like(ink)
-    blocks = ink_launch(brush, device) == "blocks"  # computes its capsules itself, and needs no tiles
+    blocks = ink_launch(brush, device, s, size, path.dtype) == "blocks"  # computes its capsules itself, and needs no tiles
     tiles = None if blocks else _culling(k, caps, s, brush.tile_px, size)
     no_caps = caps[:0, :0]
 

@@ -14,7 +14,7 @@ import torch
 
 from . import warp_bridge
 from .config import SHAPES, BrushConfig  # noqa: F401  (the brush's settings, re-exported)
-from .kernels.brush import CAPSULE_FIELDS, TILE_LIST, brush_block_kernel, brush_kernels
+from .kernels.brush import BLOCK_SHARED_BYTES, CAPSULE_FIELDS, TILE_LIST, block_shared_bytes, brush_block_kernel, brush_kernels
 from .path import trailing_directions
 
 
@@ -66,13 +66,28 @@ def ink_kernels(dtype: torch.dtype, device: torch.device):
 # "tiles", brush_capsules, brush_tiles' capsule lists per tile, and a thread per pixel group (brush_ink).
 # "auto" takes the device's faster one (BENCHMARKS.md, "The brush kernel"): blocks on both.
 AUTO_LAUNCH = {"cpu": "blocks", "cuda": "blocks"}
-BLOCK_GROUP = {"cpu": 4, "cuda": 1}  # pixels per brush_ink_blocks thread
-BLOCK_THREADS = 256  # threads per stroke's block on a GPU (a CPU runs one lane a block)
+# pixels per brush_ink_blocks thread, and threads per stroke's block on a GPU (a CPU runs one lane a
+# block): the fastest measured on an H100 before the per-cell culling (BENCHMARKS.md, "The brush in blocks")
+BLOCK_GROUP = {"cpu": 4, "cuda": 2}
+BLOCK_THREADS = 64
 
 
-def ink_launch(brush: BrushConfig, device: torch.device) -> str:
-    """The launch ``brush`` asks for on ``device``: "tiles" or "blocks"."""
-    return AUTO_LAUNCH[torch.device(device).type] if brush.ink_launch == "auto" else brush.ink_launch
+def ink_launch(brush: BrushConfig, device: torch.device, samples: int | None = None, size: int | None = None, dtype=torch.float32) -> str:
+    """The launch ``brush`` asks for on ``device``: "tiles" or "blocks".  Given the path's ``samples`` and
+    the image ``size``: "auto" falls back to tiles where a stroke's capsules and cell masks would not fit
+    a block's shared memory (a large image), and "blocks" there is an error that says so."""
+    dev = torch.device(device).type
+    launch = AUTO_LAUNCH[dev] if brush.ink_launch == "auto" else brush.ink_launch
+    if launch == "blocks" and samples is not None and size is not None:
+        need = block_shared_bytes(torch.finfo(dtype).bits // 8, BLOCK_GROUP[dev], 2 * samples - 1, size)
+        if need > BLOCK_SHARED_BYTES:
+            if brush.ink_launch == "auto":
+                return "tiles"
+            raise ValueError(
+                f"brush ink_launch=blocks: a {size} x {size} image of {samples} path samples needs {need} bytes of shared "
+                f"memory a stroke, more than a block's {BLOCK_SHARED_BYTES}; use ink_launch=tiles or auto"
+            )
+    return launch
 
 
 def block_kernel(dtype: torch.dtype, device: torch.device, n_capsules: int, size: int):
@@ -175,7 +190,7 @@ class _BrushInk(torch.autograd.Function):
         edge = float(brush.edge_px / size)
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
-        blocks = ink_launch(brush, path.device) == "blocks"  # the capsules in the same kernel, kept only for the gradient
+        blocks = ink_launch(brush, path.device, s, size, path.dtype) == "blocks"  # computes its capsules, kept only for the gradient
         n_caps = (b, 2 * s - 1) if grad or not blocks else (0, 0)
         caps = torch.empty((*n_caps, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
         if blocks:

@@ -205,3 +205,17 @@ def test_bad_configs_are_named():
         WriterConfig(path="slow")
     with pytest.raises(ValueError, match=r"unknown brush setting\(s\) \['size'\]"):
         WriterConfig.from_dict({"brush": {"size": 3}})
+
+
+def test_blocks_fall_back_to_tiles_where_shared_memory_is_too_small():
+    """A stroke's capsules and cell masks live in a block's shared memory: for a large image ``auto``
+    takes the tiles (the same ink) and an explicit ``blocks`` says why it cannot."""
+    from envs.brush import ink_launch
+
+    assert ink_launch(BrushConfig(), "cpu", 41, 32) == "blocks"
+    assert ink_launch(BrushConfig(), "cuda", 41, 256) == "blocks"  # the camera path's board
+    assert ink_launch(BrushConfig(), "cpu", 41, 1024) == "tiles"
+    with pytest.raises(ValueError, match="1024 x 1024 image of 41 path samples needs .* bytes of shared memory"):
+        ink_launch(BrushConfig(ink_launch="blocks"), "cpu", 41, 1024)
+    tips = random_tips(2)
+    assert torch.equal(render(tips, BrushConfig(), 1024)[:, ::32, ::32], render(tips, BrushConfig(ink_launch="tiles"), 1024)[:, ::32, ::32])

@@ -336,6 +336,20 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
 
 
 WARP_SIZE = 32  # threads that a GPU runs in lock step
+BLOCK_SHARED_BYTES = 48 * 1024  # the shared memory a CUDA block may hold without opting in to more
+
+
+def block_cells(group: int) -> tuple:
+    """A warp cell of ``brush_ink_blocks``: (groups wide, rows), about 8 pixels wide, 32 threads."""
+    cell_w = max(1, 8 // group)
+    return cell_w, WARP_SIZE // cell_w
+
+
+def block_shared_bytes(scalar_bytes: int, group: int, n_capsules: int, size: int) -> int:
+    """The shared memory of ``brush_ink_blocks`` for one stroke: its capsules, their boxes, the cells' masks."""
+    cell_w, cell_h = block_cells(group)
+    cells = -(-(-(-size // group)) // cell_w) * -(-size // cell_h)
+    return n_capsules * (CAPSULE_FIELDS + 4) * scalar_bytes + cells * -(-n_capsules // 32) * 4
 
 
 @functools.cache
@@ -363,8 +377,7 @@ def brush_block_kernel(scalar, group: int, n_capsules: int, size: int):
     vecg = wp.types.vector(length=group, dtype=scalar)
     vecgi = wp.types.vector(length=group, dtype=wp.int32)
     capsule_of, capsule_distance, pixel_centre, smooth_step = k.capsule_of, k.capsule_distance, k.pixel_centre, k.smooth_step
-    cell_w = max(1, 8 // group)  # a warp's cell: about 8 pixels wide
-    cell_h = WARP_SIZE // cell_w
+    cell_w, cell_h = block_cells(group)
     MASK_WORDS = (n_capsules + 31) // 32  # a bit per capsule
     mask_length = -(-(-(-size // group)) // cell_w) * -(-size // cell_h) * MASK_WORDS  # words for the cells of a size x size image
 
