@@ -177,6 +177,14 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         t = wp.clamp(scalar(0.5) - d / edge, scalar(0.0), scalar(1.0))
         return t * t * (scalar(3.0) - scalar(2.0) * t)
 
+    @wp.func
+    def reaches(box: vec4, x0: int, y0: int, w: int, h: int, width: int, height: int) -> bool:
+        """Whether a culling box (x0, y0, x1, y1) holds one of the pixel centres of the w x h pixels from
+        (x0, y0), clipped to the image: brush_ink's per-pixel comparisons against their extreme centres."""
+        lo = pixel_centre(x0, y0, width, height)
+        hi = pixel_centre(wp.min(x0 + w, width) - 1, wp.min(y0 + h, height) - 1, width, height)
+        return box[0] <= hi[0] and box[2] >= lo[0] and box[1] <= hi[1] and box[3] >= lo[1]
+
     @wp.kernel(module="unique", enable_backward=False)  # a culling structure: it has no gradient
     def brush_tiles(
         boxes: wp.array2d(dtype=vec4),  # (B, K) the capsules' culling boxes (fields 10-13, a strided view)
@@ -198,16 +206,12 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         n = int(0)
         x0 = tx * tile_w
         y0 = ty * tile_h
-        lo = pixel_centre(x0, y0, width, height)
-        hi = pixel_centre(wp.min(x0 + tile_w, width) - 1, wp.min(y0 + tile_h, height) - 1, width, height)
         s_lo = int(boxes.shape[1])
         s_hi = int(-1)
         t_lo = int(boxes.shape[1])
         t_hi = int(-1)
         for k in range(boxes.shape[1]):
-            c = boxes[b, k]  # x0, y0, x1, y1
-            # the same comparisons as brush_ink's per-pixel test, against the tile's extreme centres
-            if c[0] <= hi[0] and c[2] >= lo[0] and c[1] <= hi[1] and c[3] >= lo[1]:
+            if reaches(boxes[b, k], x0, y0, tile_w, tile_h, width, height):
                 if n < lists.shape[2]:
                     lists[b, t, n] = wp.int16(k)
                 n += 1
@@ -329,9 +333,9 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
             ink[b, y, x] = smooth_step(capsule_distance(p, caps[b, k]), edge)
 
     return SimpleNamespace(
-        scalar=scalar, vec2=vec2, vec3=vec3, vec4=vec4, vecgi=vecgi, capsule=capsule, group=group,
+        scalar=scalar, vec2=vec2, vec3=vec3, vec4=vec4, vecg=vecg, vecgi=vecgi, capsule=capsule, group=group,
         brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at,
-        capsule_of=capsule_of, capsule_distance=capsule_distance, pixel_centre=pixel_centre, smooth_step=smooth_step,
+        capsule_of=capsule_of, capsule_distance=capsule_distance, pixel_centre=pixel_centre, smooth_step=smooth_step, reaches=reaches,
     )
 
 
@@ -345,11 +349,17 @@ def block_cells(group: int) -> tuple:
     return cell_w, WARP_SIZE // cell_w
 
 
+def block_mask_words(group: int, n_capsules: int, size: int) -> tuple:
+    """``brush_ink_blocks``' capsule masks: words a cell (a bit per capsule), and words for all the warp
+    cells of a ``size`` x ``size`` image."""
+    cell_w, cell_h = block_cells(group)
+    words = -(-n_capsules // 32)
+    return words, -(-(-(-size // group)) // cell_w) * -(-size // cell_h) * words
+
+
 def block_shared_bytes(scalar_bytes: int, group: int, n_capsules: int, size: int) -> int:
     """The shared memory of ``brush_ink_blocks`` for one stroke: its capsules, their boxes, the cells' masks."""
-    cell_w, cell_h = block_cells(group)
-    cells = -(-(-(-size // group)) // cell_w) * -(-size // cell_h)
-    return n_capsules * (CAPSULE_FIELDS + 4) * scalar_bytes + cells * -(-n_capsules // 32) * 4
+    return n_capsules * (CAPSULE_FIELDS + 4) * scalar_bytes + block_mask_words(group, n_capsules, size)[1] * 4
 
 
 @functools.cache
@@ -373,13 +383,10 @@ def brush_block_kernel(scalar, group: int, n_capsules: int, size: int):
     stroke per thread.  Shared memory is sized when compiled, hence a kernel per capsule count and size.
     """
     k = brush_kernels(scalar, group)
-    capsule, vec2, vec3, vec4 = k.capsule, k.vec2, k.vec3, k.vec4
-    vecg = wp.types.vector(length=group, dtype=scalar)
-    vecgi = wp.types.vector(length=group, dtype=wp.int32)
-    capsule_of, capsule_distance, pixel_centre, smooth_step = k.capsule_of, k.capsule_distance, k.pixel_centre, k.smooth_step
+    capsule, vec2, vec3, vec4, vecg, vecgi = k.capsule, k.vec2, k.vec3, k.vec4, k.vecg, k.vecgi
+    capsule_of, capsule_distance, pixel_centre, smooth_step, reaches = k.capsule_of, k.capsule_distance, k.pixel_centre, k.smooth_step, k.reaches
     cell_w, cell_h = block_cells(group)
-    MASK_WORDS = (n_capsules + 31) // 32  # a bit per capsule
-    mask_length = -(-(-(-size // group)) // cell_w) * -(-size // cell_h) * MASK_WORDS  # words for the cells of a size x size image
+    MASK_WORDS, mask_length = block_mask_words(group, n_capsules, size)
 
     @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's and brush_capsules' (module docstring)
     def brush_ink_blocks(
@@ -426,13 +433,10 @@ def brush_block_kernel(scalar, group: int, n_capsules: int, size: int):
                 word = e % MASK_WORDS
                 cx0 = (cell % cells_x) * cell_w * group
                 cy0 = (cell / cells_x) * cell_h
-                lo = pixel_centre(cx0, cy0, width, height)
-                hi = pixel_centre(wp.min(cx0 + cell_w * group, width) - 1, wp.min(cy0 + cell_h, height) - 1, width, height)
                 for i in range(32):
                     m = word * 32 + i
                     if m < n_capsules:
-                        reach = shared_boxes[m]
-                        if reach[0] <= hi[0] and reach[2] >= lo[0] and reach[1] <= hi[1] and reach[3] >= lo[1]:
+                        if reaches(shared_boxes[m], cx0, cy0, cell_w * group, cell_h, width, height):
                             bits = bits | (wp.uint32(1) << wp.uint32(i))
             wp.tile_scatter_masked(masks, e, bits, e < entries)
         for slot in range(lane, slots, wp.block_dim()):
