@@ -67,10 +67,12 @@ def ink_kernels(dtype: torch.dtype, device: torch.device):
 # "auto" takes the device's faster one (BENCHMARKS.md, "The brush kernel"): blocks on both.
 AUTO_LAUNCH = {"cpu": "blocks", "cuda": "blocks"}
 # pixels per brush_ink_blocks thread, and threads per stroke's block on a GPU (a CPU runs one lane a
-# block): the fastest measured on an H100 with the per-cell culling, a pixel and 32 threads (BENCHMARKS.md,
-# "The brush in blocks": 14.1 M strokes/s against 13.3 M at two pixels and 64 threads); four pixels on a CPU
-BLOCK_GROUP = {"cpu": 4, "cuda": 1}
-BLOCK_THREADS = 32
+# block): two pixels and 64 threads (H100, per-cell culling: 13.0 M strokes/s for the whole write at
+# batch 65,536). A pixel and 32 threads was faster (13.8 M), but its CUDA build binarises some of the
+# culling test's 65,536 strokes' pixels otherwise than the full loop (soft ink within rounding of 0.5;
+# BENCHMARKS.md, "The brush in blocks"), which two pixels and 64 threads do not; four pixels on a CPU
+BLOCK_GROUP = {"cpu": 4, "cuda": 2}
+BLOCK_THREADS = 64
 
 
 def ink_launch(brush: BrushConfig, device: torch.device, samples: int | None = None, size: int | None = None, dtype=torch.float32) -> str:
