@@ -64,11 +64,11 @@ def ink_kernels(dtype: torch.dtype, device: torch.device):
 # How the ink kernel is launched (``BrushConfig.ink_launch``): "blocks", a thread block per stroke that
 # computes its capsules into shared memory and culls them per warp cell (brush_ink_blocks, one kernel);
 # "tiles", brush_capsules, brush_tiles' capsule lists per tile, and a thread per pixel group (brush_ink).
-# "auto" takes the device's faster one (BENCHMARKS.md, "The brush kernel"): blocks on both.
+# "auto" takes the device's faster one (BENCHMARKS.md, "The brush in blocks"): blocks on both.
 AUTO_LAUNCH = {"cpu": "blocks", "cuda": "blocks"}
 # pixels per brush_ink_blocks thread, and threads per stroke's block on a GPU (a CPU runs one lane a
 # block): two pixels and 64 threads (H100, per-cell culling: 13.0 M strokes/s for the whole write at
-# batch 65,536). A pixel and 32 threads was faster (13.8 M), but its CUDA build binarises some of the
+# batch 65,536). A pixel and 32 threads is faster (13.8 M), but its CUDA build binarises some of the
 # culling test's 65,536 strokes' pixels otherwise than the full loop (soft ink within rounding of 0.5;
 # BENCHMARKS.md, "The brush in blocks"), which two pixels and 64 threads do not; four pixels on a CPU
 BLOCK_GROUP = {"cpu": 4, "cuda": 2}
