@@ -2,7 +2,7 @@
 
 GAN pre-training, then the actor-critic with the simulated robot (Algorithm 1), then the evaluation.
 A run folder holds the resolved config, metrics, image grids, the checkpoint and eval.json;
-``resume=<run folder>`` continues a killed or interrupted run (calligraphy/runfolder.py: its states,
+``resume=<run folder>`` continues a killed or interrupted run (calligraphy/run/folder.py: its states,
 lock, overwrite and resume rules).  A bad input: ``error: ...`` on stderr, exit 1, no run folder left.
 SIGINT/SIGTERM: the checkpoint is saved at the next iteration boundary, exit 128 + the signal.
 """
@@ -17,8 +17,10 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from calligraphy.configcheck import ConfigError, check_config
-from calligraphy.runfolder import RunFolderError, refuse_if_in_use, remove_if_empty
+from calligraphy.config.check import ConfigError, check_config
+from calligraphy.core.run_files import RunFolderError
+from calligraphy.core.run_status import refuse_if_in_use
+from calligraphy.run.folder import remove_if_empty
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
@@ -31,7 +33,7 @@ def main(cfg: DictConfig) -> dict:
         refuse_if_in_use(Path(str(cfg.resume)) if cfg.resume else run_dir)
         if cfg.resume is None:
             check_config(cfg)
-        from calligraphy.run import RunError, RunInterrupted, train
+        from calligraphy.run.training import RunError, RunInterrupted, train
 
         try:
             summary = train(cfg, run_dir, overrides=list(hydra_cfg.overrides.task))

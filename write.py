@@ -15,7 +15,7 @@ same three plus ``writing.gif``, for the whole character as one arm trajectory, 
 point like train.py, so the same ``key=value`` overrides work; a value with Chinese characters
 (``character=永``, ``stroke=横``, a path) is quoted for Hydra here, so it can be typed as it is.  Any input it cannot
 use: ``error: ...`` on stderr, exit code 1, nothing written.  From Python:
-``calligraphy.write.write_stroke``, ``write_character`` and ``write_text``.
+``calligraphy.writing.stroke.write_stroke``, ``write_character`` and ``write_text``.
 """
 
 from __future__ import annotations
@@ -46,8 +46,9 @@ def _value(cfg, key):
 
 
 def write_characters(cfg: DictConfig) -> list[dict] | dict:
-    from calligraphy.stroke_methods import STROKE_METHODS
-    from calligraphy.write import WriteError, write_text
+    from calligraphy.writing.character_writer import write_text
+    from calligraphy.writing.errors import WriteError
+    from calligraphy.writing.stroke_methods import STROKE_METHODS
 
     given = [k for k in CHARACTER_MODE if cfg[k] is not None]
     if len(given) > 1:
@@ -77,14 +78,15 @@ def main(cfg: DictConfig):
             print(f"error: give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
                   "or method=fit image=<png>), or character=<character> (see conf/write.yaml)", file=sys.stderr)
             sys.exit(1)
-        from calligraphy.image_file import ImageFileError, check_image_file
+        from calligraphy.core.image_file import ImageFileError, check_image_file
 
         try:
             check_image_file(cfg.image)
         except ImageFileError as e:
             print(f"error: {e}", file=sys.stderr)
             sys.exit(1)
-    from calligraphy.write import WriteError, write_stroke
+    from calligraphy.writing.errors import WriteError
+    from calligraphy.writing.stroke import write_stroke
 
     try:
         if characters:

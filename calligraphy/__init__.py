@@ -1,3 +1,3 @@
-from .schema import register as _register_schemas
+from calligraphy.config.schema import register as _register_schemas
 
-_register_schemas()  # the config groups' typed schemas (calligraphy/schema.py), before any config is composed
+_register_schemas()  # the config groups' typed schemas (calligraphy/config/schema.py), before any config is composed

@@ -15,10 +15,10 @@ from dataclasses import replace
 
 import torch
 
+from calligraphy.config.compose import compose_config
+from calligraphy.core.cli import one_line_errors
+from calligraphy.core.machine import describe
 from envs import RobotWriter, WriterConfig
-
-from .cli import one_line_errors
-from .machine import describe
 
 
 def _sync(device: torch.device) -> None:
@@ -88,7 +88,16 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     brush's inputs and its kernels (``brush_ink`` writes the binarised image too; a launch in blocks
     has neither ``brush_capsules`` nor ``brush_tiles``: its kernel computes the capsules)."""
     from envs import warp_bridge
-    from envs.brush import _culling, capsule_inputs, ink_blocks, ink_inputs, ink_kernels, ink_launch, ink_launch_dim, stroke_inputs
+    from envs.brush import (
+        _culling,
+        capsule_inputs,
+        ink_blocks,
+        ink_inputs,
+        ink_kernels,
+        ink_launch,
+        ink_launch_dim,
+        stroke_inputs,
+    )
     from envs.kernels.brush import CAPSULE_FIELDS
 
     device, c = actions.device, writer.config
@@ -220,7 +229,16 @@ def bench_ink_against(args) -> None:
     import warp as wp
 
     from envs import warp_bridge
-    from envs.brush import BLOCK_GROUP, PIXEL_GROUP, _culling, capsule_boxes, capsule_inputs, ink_blocks, ink_launch_dim, stroke_inputs
+    from envs.brush import (
+        BLOCK_GROUP,
+        PIXEL_GROUP,
+        _culling,
+        capsule_boxes,
+        capsule_inputs,
+        ink_blocks,
+        ink_launch_dim,
+        stroke_inputs,
+    )
     from envs.kernels.brush import CAPSULE_FIELDS, brush_kernels
 
     device = torch.device(args.device)
@@ -335,23 +353,12 @@ def bench_writing(args) -> None:
             print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
 
-def compose_config(overrides: list[str]):
-    """The Hydra config train.py would run with these overrides."""
-    from pathlib import Path
-
-    from hydra import compose, initialize_config_dir
-
-    conf = Path(__file__).resolve().parents[1] / "conf"
-    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
-        return compose("config", overrides=overrides)
-
-
 def bench_iterations(args) -> None:
     """Median wall time of one training iteration of each phase (synchronised), at the config's batch."""
     import statistics
     import tempfile
 
-    from .methods import make_trainer
+    from calligraphy.learners.registry import make_trainer
 
     device = torch.device(args.device)
     cfg = compose_config([f"device={args.device}", "logger=none", "run.progress=false", *args.overrides])
@@ -386,7 +393,7 @@ def bench_fid(args) -> None:
 
     from torchmetrics.image.fid import FrechetInceptionDistance
 
-    from .eval.metrics import Precomputed, fid_from_features
+    from calligraphy.eval.metrics import Precomputed, fid_from_features
 
     def torchmetrics_fid(a, b):
         metric = FrechetInceptionDistance(feature=Precomputed(a.shape[1]))

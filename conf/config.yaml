@@ -8,7 +8,7 @@ defaults:
   - logger: csv
   - _self_
   - budget: paper        # paper | smoke: iteration counts and sizes; after _self_ so a budget wins over the defaults here
-  # the run folder is train.py's alone (calligraphy/runfolder.py): no .hydra/ or log file of Hydra's in it
+  # the run folder is train.py's alone (calligraphy/run/folder.py): no .hydra/ or log file of Hydra's in it
   - override hydra/job_logging: none
 
 experiment: paper        # the name of the experiment; experiment/*.yaml set it

@@ -1,8 +1,8 @@
 # python write.py checkpoint=<run folder> image=<png> [stroke=j] : write one given stroke with a trained run.
 # python write.py method=fit image=<png> : the same, with waypoints fitted to the image itself (no run).
 # python write.py character=永 [checkpoint=<run folder>] [method=oracle|fit] : a whole character (text=... several).
-# Outputs: waypoints.json, joints.csv, preview.png in one out folder (calligraphy/write.py); a
-# character adds writing.gif (calligraphy/character_writer.py).
+# Outputs: waypoints.json, joints.csv, preview.png in one out folder (calligraphy/writing/stroke.py); a
+# character adds writing.gif (calligraphy/writing/character_writer.py).
 checkpoint: ???          # a run folder of train.py (config.yaml + checkpoint.pt), or its checkpoint.pt (method=policy)
 image: ???               # the stroke image (png, jpg, ...): preprocessed as a user data folder's images are
 stroke: null             # the class, letter (j) or Chinese name (横); needed when the model writes several classes
@@ -17,7 +17,7 @@ strokes: null            # a folder of one character's stroke images the data la
 method: policy           # the stroke method: policy (the run's actor, needs checkpoint) | fit (waypoints fitted to
                          # each stroke's image by gradient descent through the differentiable writer, calligraphy.fit;
                          # no run) | oracle (the data's medians and widths, no run; characters only);
-                         # calligraphy/stroke_methods.py registers them
+                         # calligraphy/writing/stroke_methods.py registers them
 fallback: oracle         # method=policy, a stroke type the run was not trained on: oracle writes it (and says so
                          # in waypoints.json), error stops
 resolution: 128          # the character box in pixels for the written image, its IoU and preview.png

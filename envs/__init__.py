@@ -3,7 +3,7 @@
 Nothing here knows about learning: the env hands out stroke images and writes actions.
 """
 
-from .config import ArmGeometry, BoardFrame, BrushConfig, CameraConfig, ServoModel, WriterConfig
+from envs.config import ArmGeometry, BoardFrame, BrushConfig, CameraConfig, ServoModel, WriterConfig
 
 __all__ = [
     "Arm",
@@ -23,7 +23,7 @@ __all__ = [
 
 # the settings (envs.config) load with `import envs`; the parts that do the work load on first use:
 # torch, Warp and OpenCV for the writer, TorchRL for the env.  A config can then be composed and
-# checked (calligraphy/schema.py) before any of them is imported.
+# checked (calligraphy/config/schema.py) before any of them is imported.
 _LAZY = {"Arm": "arm", "UnreachableWaypointError": "arm", "Camera": "camera", "RobotWriter": "writer", "Written": "writer",
          "CalligraphyEnv": "env"}
 

@@ -15,11 +15,10 @@ from dataclasses import dataclass, field
 
 import torch
 
-from . import warp_bridge
-from .config import ArmGeometry, BoardFrame, ServoModel  # noqa: F401  (the arm's settings, re-exported)
-from .kernels.arm_path import arm_path_kernel
-from .kernels.fk import fk_kernel
-
+from envs import warp_bridge
+from envs.config import ArmGeometry, BoardFrame, ServoModel  # noqa: F401  (the arm's settings, re-exported)
+from envs.kernels.arm_path import arm_path_kernel
+from envs.kernels.fk import fk_kernel
 
 # the ideal arm's path as one Warp kernel on a GPU (Arm.fused); False: the op-by-op path everywhere
 # (python -m calligraphy.bench brush times both)

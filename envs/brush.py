@@ -12,10 +12,17 @@ from typing import NamedTuple
 
 import torch
 
-from . import warp_bridge
-from .config import SHAPES, BrushConfig  # noqa: F401  (the brush's settings, re-exported)
-from .kernels.brush import BLOCK_SHARED_BYTES, CAPSULE_FIELDS, TILE_LIST, block_shared_bytes, brush_block_kernel, brush_kernels
-from .path import trailing_directions
+from envs import warp_bridge
+from envs.config import SHAPES, BrushConfig  # noqa: F401  (the brush's settings, re-exported)
+from envs.kernels.brush import (
+    BLOCK_SHARED_BYTES,
+    CAPSULE_FIELDS,
+    TILE_LIST,
+    block_shared_bytes,
+    brush_block_kernel,
+    brush_kernels,
+)
+from envs.path import trailing_directions
 
 
 def stroke_inputs(tip: torch.Tensor, brush: BrushConfig):

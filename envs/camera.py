@@ -13,8 +13,8 @@ import cv2
 import numpy as np
 import torch
 
-from .config import CameraConfig
-from .preprocess import resize_binary
+from envs.config import CameraConfig
+from envs.preprocess import resize_binary
 
 
 class Camera:

@@ -2,7 +2,7 @@
 
 ``WriterConfig`` (with the arm's geometry, the board's frame, the servos, the brush and the camera) is
 what ``envs.RobotWriter`` takes and what the ``robot`` config group holds: the training config's
-schema for that group is this dataclass (``calligraphy/schema.py``), so the keys a run may set are
+schema for that group is this dataclass (``calligraphy/config/schema.py``), so the keys a run may set are
 the keys the writer knows.  The modules that do the work (``arm``, ``brush``, ``camera``, ``writer``)
 import their settings from here.
 """
@@ -46,7 +46,7 @@ class ArmGeometry:
     def limits(self, device=None) -> torch.Tensor:
         import torch
 
-        from .arm import _limits_tensor
+        from envs.arm import _limits_tensor
 
         return _limits_tensor(tuple(self.j1_limits), tuple(self.j2_limits), tuple(self.j3_limits), torch.device(device or "cpu"))
 
@@ -101,7 +101,7 @@ class BrushConfig:
 
     radius = r_min + (r_max - r_min) * z, z the press depth in [0, 1]: linear in press as measured on
     real brushes (width about 0.6 to 1.2 times the press depth).  ``r_min``/``r_max`` are calibrated
-    against the data set (``python -m calligraphy.oracle``); see conf/robot/default.yaml.
+    against the data set (``python -m calligraphy.tools.oracle``); see conf/robot/default.yaml.
     """
 
     r_min: float = 0.012

@@ -17,7 +17,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from .writer import RobotWriter, WriterConfig
+from envs.writer import RobotWriter, WriterConfig
 
 
 def cosine_similarity(state: torch.Tensor, written: torch.Tensor) -> torch.Tensor:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import torch
 
-from .config import INTERPOLATIONS
+from envs.config import INTERPOLATIONS
 
 
 def dense_path(waypoints: torch.Tensor, samples_per_segment: int = 8, interpolation: str = "catmull_rom") -> torch.Tensor:

@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from .arm import Arm, UnreachableWaypointError, forward_kinematics_warp
-from .path import dense_path
-from .writer import WriterConfig
+from envs.arm import Arm, UnreachableWaypointError, forward_kinematics_warp
+from envs.path import dense_path
+from envs.writer import WriterConfig
 
 __all__ = [
     "PEN_DOWN", "PEN_UP", "PROFILES", "JointSpeedError", "TimeLaw", "Trajectory", "Travel",

@@ -9,11 +9,11 @@ from dataclasses import dataclass, replace
 
 import torch
 
-from .arm import Arm
-from .brush import render, render_reference
-from .camera import Camera
-from .config import RENDERER_NAMES, WriterConfig  # noqa: F401  (the writer's settings, re-exported)
-from .path import dense_path
+from envs.arm import Arm
+from envs.brush import render, render_reference
+from envs.camera import Camera
+from envs.config import RENDERER_NAMES, WriterConfig  # noqa: F401  (the writer's settings, re-exported)
+from envs.path import dense_path
 
 RENDERERS = dict(zip(RENDERER_NAMES, (render, render_reference)))
 

@@ -18,13 +18,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from .utils import convert_without_target, detached_metadata, require_in_keys, without
+from losses.utils import convert_without_target, detached_metadata, require_in_keys, without
 
 
 class DeterministicPolicyGradientLoss(LossModule):

@@ -18,7 +18,7 @@ from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from .utils import convert_without_target, detached_metadata, require_in_keys
+from losses.utils import convert_without_target, detached_metadata, require_in_keys
 
 LIPSCHITZ = ("gradient_penalty", "weight_clipping")
 

@@ -29,7 +29,7 @@ def tiny_run(tmp_path_factory):
     """One tiny trained run folder, shared by the tests that write with a run."""
     from hydra import compose, initialize_config_dir
 
-    from calligraphy.run import train
+    from calligraphy.run.training import train
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=TINY)

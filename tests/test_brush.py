@@ -78,11 +78,10 @@ def test_tile_lists_hold_exactly_the_capsules_that_reach_the_tile(tile):
     """brush_tiles' list of a tile: every capsule whose culling box reaches one of the tile's pixel
     centres, in index order, none else; its count; and, for a tile more capsules reach than a list
     holds, the count that sends brush_ink to the ranges (both cases occur on these strokes)."""
+    from calligraphy.bench import random_actions
     from envs import warp_bridge
     from envs.brush import _culling, capsule_inputs, ink_kernels, stroke_inputs
     from envs.kernels.brush import CAPSULE_FIELDS, TILE_LIST
-
-    from calligraphy.bench import random_actions
 
     base = WriterConfig()
     tip, _ = RobotWriter(base).tip_path(random_actions(64, base.n_waypoints, "cpu", seed=5), None, False)

@@ -15,13 +15,14 @@ import torch
 from hydra import compose, initialize_config_dir
 from PIL import Image
 
-from calligraphy.character import SvgStrokes, character_strokes, folder_strokes, to_char_box, user_strokes
-from calligraphy.character_writer import CHARACTER_OUTPUTS
 from calligraphy.data import STROKE_TYPES, StrokeDataset, load_records
 from calligraphy.eval.characters import _evaluate, evaluate_characters, gallery_png, split_characters
-from calligraphy.stroke_methods import STROKE_METHODS, resolve_press
-from calligraphy.svg import flatten_path, parse_transform, read_svg
-from calligraphy.write import JOINTS, WAYPOINTS, WriteError, write_character, write_text
+from calligraphy.writing.character import SvgStrokes, character_strokes, folder_strokes, to_char_box, user_strokes
+from calligraphy.writing.character_writer import CHARACTER_OUTPUTS, write_character, write_text
+from calligraphy.writing.errors import WriteError
+from calligraphy.writing.outputs import JOINTS, WAYPOINTS
+from calligraphy.writing.stroke_methods import STROKE_METHODS, resolve_press
+from calligraphy.writing.svg import flatten_path, parse_transform, read_svg
 from envs import RobotWriter, WriterConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -362,7 +363,7 @@ def test_the_fitter_as_a_ceiling_beside_the_policy_and_in_the_gallery(tiny_run):
 
 def test_fit_method_writes_a_character_without_a_run(tmp_path):
     """method=fit: each stroke fitted in the crop frame, mapped back to its place in the box."""
-    from calligraphy.character_writer import write_character
+    from calligraphy.writing.character_writer import write_character
 
     out = write_character("永", method="fit", out_dir=tmp_path / "yong")
     oracle = write_character("永", method="oracle", out_dir=tmp_path / "yong_oracle")

@@ -11,18 +11,18 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_robot_yaml_matches_the_dataclass_defaults():
     """conf/robot/default.yaml documents every value; it must be the code's defaults, not drift from them."""
     values = OmegaConf.to_container(OmegaConf.load(ROOT / "conf/robot/default.yaml"), resolve=True)
-    assert values.pop("defaults") == ["schema", "_self_"]  # typed by the dataclass itself (calligraphy/schema.py)
+    assert values.pop("defaults") == ["schema", "_self_"]  # typed by the dataclass itself (calligraphy/config/schema.py)
     assert WriterConfig.from_dict(values) == WriterConfig()
     schema = OmegaConf.to_container(OmegaConf.structured(WriterConfig))
     assert OmegaConf.to_container(OmegaConf.merge(schema, values)) == schema | values  # no key left out or added
 
 
 def test_typed_configs_refuse_a_misspelt_key_or_a_wrong_type():
-    """The groups' schemas (calligraphy/schema.py): Hydra refuses the override when it composes."""
+    """The groups' schemas (calligraphy/config/schema.py): Hydra refuses the override when it composes."""
     from hydra import compose, initialize_config_dir
     from hydra.errors import ConfigCompositionException
 
-    from calligraphy.configcheck import ConfigError, check_config
+    from calligraphy.config.check import ConfigError, check_config
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         for bad in ("algorithm.batch_size=sixty", "algorithm.gan.d_step=2", "model.embed_dim=1.5", "robot.brush.r_min=wide",
@@ -59,7 +59,7 @@ def test_run_folder_names_pass_back_as_overrides():
 
 
 def test_a_config_is_composed_and_checked_before_torch_loads():
-    """train.py refuses a bad value at once: the schemas (envs.config, calligraphy/fit/config.py) and
+    """train.py refuses a bad value at once: the schemas (envs.config, calligraphy/config/fit.py) and
     the checks load without torch, Warp or OpenCV."""
     import subprocess
     import sys
@@ -67,7 +67,7 @@ def test_a_config_is_composed_and_checked_before_torch_loads():
     code = (
         "import sys\n"
         "from hydra import compose, initialize_config_dir\n"
-        "from calligraphy.configcheck import ConfigError, check_schema\n"
+        "from calligraphy.config.check import ConfigError, check_schema\n"
         f"with initialize_config_dir(config_dir={str(ROOT / 'conf')!r}, version_base='1.3'):\n"
         "    check_schema(compose('config', overrides=['+experiment=supervised']))\n"
         "heavy = sorted(m for m in ('torch', 'warp', 'cv2', 'torchrl') if m in sys.modules)\n"

@@ -2,7 +2,7 @@
 
 import pytest
 
-from calligraphy.diagnose import ActionEmbeddingCritic, critic_fit
+from calligraphy.tools.diagnose import ActionEmbeddingCritic, critic_fit
 
 
 def test_critic_fit_reports_both_critics():
@@ -19,7 +19,7 @@ def test_action_embedding_critic_shape():
 
 
 def test_learning_probe_rows():
-    from calligraphy.diagnose import learning_probe
+    from calligraphy.tools.diagnose import learning_probe
 
     rows = list(learning_probe(["+experiment=ablation_cosine_ddpg", "learner=stable", "budget=smoke", "device=cpu"], iterations=4, every=2, strokes=20))
     assert [r["iteration"] for r in rows] == [0, 2, 4]
@@ -30,9 +30,9 @@ def test_learning_probe_rows():
 def test_discriminator_labels_rows(tmp_path):
     """On a smoke run of the paper's reward: one row per label, each other class compared with its own;
     a cosine-reward run (no discriminator reward) is refused with a message that says why."""
-    from calligraphy.bench import compose_config
-    from calligraphy.diagnose import discriminator_labels
-    from calligraphy.run import train
+    from calligraphy.config.compose import compose_config
+    from calligraphy.run.training import train
+    from calligraphy.tools.diagnose import discriminator_labels
 
     def smoke_run(name, *overrides):
         cfg = compose_config([*overrides, "budget=smoke", "device=cpu", "logger=none", "eval.at_end=false", "run.progress=false"])

@@ -3,8 +3,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-from envs import CalligraphyEnv, ServoModel, WriterConfig
 from calligraphy.data import StrokeDataset
+from envs import CalligraphyEnv, ServoModel, WriterConfig
 from envs.env import StrokeSource
 
 

@@ -8,12 +8,11 @@ import numpy as np
 import pytest
 import torch
 
-from calligraphy.data import StrokeDataset
-from calligraphy.oracle import oracle_actions
-from envs import WriterConfig
-
 from calligraphy import eval as ev
+from calligraphy.data import StrokeDataset
+from calligraphy.data.oracle import oracle_actions
 from calligraphy.eval import inception as inception_mod
+from envs import WriterConfig
 
 pytestmark = pytest.mark.filterwarnings(
     "ignore::UserWarning", "ignore::scipy.linalg.LinAlgWarning"
@@ -295,8 +294,8 @@ def test_add_inception_keeps_the_other_numbers(tmp_path, monkeypatch):
 
     from omegaconf import OmegaConf
 
-    from calligraphy.bench import compose_config
-    from calligraphy.eval.run import add_inception
+    from calligraphy.config.compose import compose_config
+    from calligraphy.run.evaluation import add_inception
 
     monkeypatch.setenv("CALLIGRAPHY_CACHE", str(tmp_path / "cache"))
     cfg = compose_config(["data.classes=[j,k]", "data.max_per_class=3"])

@@ -11,7 +11,7 @@ from calligraphy.data import StrokeDataset
 from calligraphy.fit import FitConfig, fit_strokes
 from calligraphy.fit.__main__ import main as fit_main
 from calligraphy.fit.skeleton import initial_waypoints, longest_path, thin
-from calligraphy.write import write_stroke
+from calligraphy.writing.stroke import write_stroke
 
 
 def _line_image(size=32, width=5, a=(6, 8), b=(25, 22)):

@@ -1,4 +1,4 @@
-"""The GAN pre-training update (calligraphy/gan_update.py) makes Algorithm 1's lines 2-10, captured or not.
+"""The GAN pre-training update (calligraphy/learn/gan_update.py) makes Algorithm 1's lines 2-10, captured or not.
 
 On the CPU it is compared, parameter by parameter, with the iteration written out one loss and one
 optimiser step at a time (``reference_gan_iteration``, the loop the update replaced), for the
@@ -9,9 +9,9 @@ clipping.  On CUDA the captured update is compared with the same function run un
 import pytest
 import torch
 from tensordict import TensorDict
-
-from calligraphy.trainer import NonFiniteLossError, Trainer
 from test_update import CUDA, RefusedCapture, assert_same_parameters, config
+
+from calligraphy.learners.paper import NonFiniteLossError, Trainer
 
 
 def reference_gan_iteration(tr: Trainer) -> None:

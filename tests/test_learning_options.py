@@ -8,9 +8,10 @@ import torch
 from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 
-from calligraphy.exploration import GaussianNoise
-from calligraphy.models import StructuredCritic
-from calligraphy.trainer import Trainer
+from calligraphy.learn.exploration import GaussianNoise
+from calligraphy.learners.paper import Trainer
+from calligraphy.nets.models import StructuredCritic
+from calligraphy.run.loop import run as run_loop
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,7 +69,7 @@ def test_options_run_and_count_critic_steps(tmp_path):
         "algorithm.actor_critic.critic_every=1", "algorithm.actor_critic.critic_steps=3",
         "algorithm.actor_critic.max_iterations=6", "algorithm.stop.min_iterations=1000",
     )
-    summary = Trainer(cfg, tmp_path).run(progress=False)
+    summary = run_loop(Trainer(cfg, tmp_path), progress=False)
     assert summary["counts"]["critic"] == 3 * 6
     assert isinstance(Trainer(cfg, tmp_path / "b").nets["critic"], StructuredCritic)
 
@@ -79,7 +80,7 @@ def test_replay_rescore_runs_with_the_discriminator_reward(tmp_path):
         "algorithm.actor_critic.max_iterations=6", "algorithm.stop.min_iterations=1000",
     )
     trainer = Trainer(cfg, tmp_path)
-    trainer.run(progress=False)
+    run_loop(trainer, progress=False)
     assert ("next", "written") in trainer.replay[:].keys(include_nested=True)
     assert trainer.counts["critic"] == 6
 

@@ -6,7 +6,7 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 from torchrl.objectives import DDPGLoss, ValueEstimators
 
-from calligraphy.models import Actor, ActorWithLogits, Critic, Discriminator, Generator
+from calligraphy.nets.models import Actor, ActorWithLogits, Critic, Discriminator, Generator
 from losses import DeterministicPolicyGradientLoss, RewardRegressionLoss, WGANDiscriminatorLoss, WGANGeneratorLoss
 
 B, K = 6, 3

@@ -1,7 +1,7 @@
 import json
 
-from calligraphy import oracle
 from calligraphy.data import StrokeDataset
+from calligraphy.tools import oracle
 from envs import WriterConfig
 
 
@@ -24,7 +24,7 @@ def test_oracle_cli_json(capsys):
 def test_show_writes_pngs(tmp_path):
     import cv2
 
-    from calligraphy import show
+    from calligraphy.tools import show
 
     show.main(["--out", str(tmp_path), "--per-class", "4"])
     for name in ("dataset.png", "oracle.png", "random.png"):

@@ -3,17 +3,19 @@ the manner of the other loss tests) and tiny runs of each on the CPU."""
 
 import pytest
 import torch
+from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
+from test_training import FAST, ROOT
 from torch import nn
 
+from calligraphy.config.values import make_writer_config
+from calligraphy.data.from_config import make_dataset
 from calligraphy.eval.fidelity import fidelity
-from calligraphy.factory import make_dataset, make_writer_config
-from calligraphy.methods import make_trainer
-from calligraphy.models import Actor, Discriminator
+from calligraphy.learners.registry import make_trainer
+from calligraphy.nets.models import Actor, Discriminator
+from calligraphy.run.loop import run as run_loop
 from losses import BehaviourCloningLoss, PathwiseLoss, WGANDiscriminatorLoss
-from hydra import compose, initialize_config_dir
-from test_training import FAST, ROOT
 
 B, K = 6, 3
 
@@ -99,14 +101,14 @@ def test_tiny_pathwise_fidelity_run_improves_on_its_start(tmp_path):
     trainer = make_trainer(config("pathwise_fidelity", "algorithm.actor_critic.max_iterations=40"), tmp_path)
     test = make_dataset(trainer.cfg.data, "test")
     start = _fidelity(trainer, trainer.nets["actor"], test)
-    trainer.run(progress=False)
+    run_loop(trainer, progress=False)
     assert trainer.counts["actor"] == 40 and "critic" not in trainer.nets
     assert _fidelity(trainer, trainer.nets["actor"], test) > start + 0.1
 
 
 def test_tiny_pathwise_discriminator_run_trains_d_on_the_writing(tmp_path):
     trainer = make_trainer(config("pathwise", "algorithm.actor_critic.max_iterations=6"), tmp_path)
-    summary = trainer.run(progress=False)
+    summary = run_loop(trainer, progress=False)
     pre = trainer.cfg.algorithm.gan.pretrain_iterations
     assert summary["counts"]["actor"] == 6 and summary["counts"]["discriminator"] == pre + 6
     assert trainer.metrics["train/loss_discriminator"] == trainer.metrics["train/loss_discriminator"]  # finite
@@ -139,7 +141,7 @@ def test_tiny_fidelity_and_discriminator_run_trains_both(tmp_path):
     reward.weight = 0.0  # the same batch with D's weight off is the fidelity reward alone
     assert trainer.losses["actor"](td)["reward"] != fid
     reward.weight = 0.02
-    summary = trainer.run(progress=False)
+    summary = run_loop(trainer, progress=False)
     assert summary["counts"]["actor"] == 4 and summary["counts"]["discriminator"] == 3 + 4
     assert trainer.metrics["train/reward"] == trainer.metrics["train/reward"]  # finite
 
@@ -149,19 +151,19 @@ def test_tiny_supervised_run_clones_the_fitted_waypoints(tmp_path, monkeypatch):
     trainer = make_trainer(config("supervised", "algorithm.actor_critic.max_iterations=60", "algorithm.fit.steps=15"), tmp_path)
     assert list((tmp_path / "cache").glob("fitted_*.pt"))  # the fitted training split is cached
     first = trainer.losses["actor"](TensorDict({"observation": trainer.sampler.images, "label": trainer.sampler.labels, "target_action": trainer.fitted}, batch_size=[len(trainer.sampler.images)]))
-    trainer.run(progress=False)
+    run_loop(trainer, progress=False)
     last = trainer.losses["actor"](TensorDict({"observation": trainer.sampler.images, "label": trainer.sampler.labels, "target_action": trainer.fitted}, batch_size=[len(trainer.sampler.images)]))
     assert float(last["loss_actor"]) < 0.7 * float(first["loss_actor"])
 
 
 def test_actor_init_warm_starts_the_papers_actor_critic(tmp_path):
     donor = make_trainer(config("pathwise_fidelity", "algorithm.actor_critic.max_iterations=5"), tmp_path / "donor")
-    donor.run(progress=False)
+    run_loop(donor, progress=False)
     trainer = make_trainer(config("smoke", f"actor_init={tmp_path / 'donor'}", "algorithm.actor_critic.max_iterations=3"), tmp_path / "warm")
     assert trainer.nets["actor"].trunk is not trainer.nets["discriminator"].trunk
     for k, v in donor.nets["actor"].state_dict().items():
         assert torch.equal(trainer.nets["actor"].state_dict()[k], v), k
-    trainer.run(progress=False)  # GAN pre-training moves D's trunk, not the warm-started actor's
+    run_loop(trainer, progress=False)  # GAN pre-training moves D's trunk, not the warm-started actor's
     start = trainer.actor_at_start
     assert all(torch.equal(start[k], v) for k, v in donor.nets["actor"].state_dict().items())
     with pytest.raises(ValueError, match="actor_init"):
@@ -170,7 +172,7 @@ def test_actor_init_warm_starts_the_papers_actor_critic(tmp_path):
 
 def test_augmented_and_self_written_states_are_strokes():
     from calligraphy.data import StrokeDataset
-    from calligraphy.pathwise import augment_strokes, random_strokes, self_written_states
+    from calligraphy.learners.pathwise import augment_strokes, random_strokes, self_written_states
     from envs import RobotWriter
 
     images = StrokeDataset(split="train", max_per_class=40).images[:32]

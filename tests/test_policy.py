@@ -1,25 +1,26 @@
-"""The policy artefact (calligraphy/policy.py): written with every checkpoint, loaded without training's state."""
+"""The policy artefact (calligraphy/nets/policy.py): written with every checkpoint, loaded without training's state."""
 
 import shutil
 
 import pytest
 import torch
 
-from calligraphy.policy import POLICY, load_policy
-from calligraphy.runfolder import RunFolderError, load_trainer
+import calligraphy.data.from_config as from_config
+import calligraphy.learn.factory as factory
+from calligraphy.core.run_files import RunFolderError
+from calligraphy.nets.policy import POLICY, load_policy
+from calligraphy.run.folder import load_trainer
 
 
 def test_policy_acts_as_the_trained_actor_without_building_training(tiny_run, monkeypatch):
     trainer = load_trainer(tiny_run)
     images, labels = trainer.train_ds.images[:8], trainer.train_ds.labels[:8]
     expected = trainer.policy(images, labels)
-    import calligraphy.factory as factory
-
     def refuse(*a, **k):
         raise AssertionError("loading a policy built a data set, an env or the optimisers")
 
-    for name in ("make_dataset", "make_env", "make_optimizers", "make_replay_buffer"):
-        monkeypatch.setattr(factory, name, refuse)
+    for module, name in ((from_config, "make_dataset"), (factory, "make_env"), (factory, "make_optimizers"), (factory, "make_replay_buffer")):
+        monkeypatch.setattr(module, name, refuse)
     policy = load_policy(tiny_run)
     assert policy.classes == tuple(trainer.train_ds.classes) and policy.fingerprint == trainer.fingerprint
     assert (policy.gan_iteration, policy.ac_iteration) == (trainer.gan_iteration, trainer.ac_iteration)

@@ -5,8 +5,8 @@ import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
-from calligraphy.chao import gumbel_argmax
-from calligraphy.models import CategoricalWaypointPolicy, Discriminator, PolicyLogits
+from calligraphy.learners.chao import gumbel_argmax
+from calligraphy.nets.models import CategoricalWaypointPolicy, Discriminator, PolicyLogits
 from losses import PolicyGradientLoss
 from losses.policy_gradient import leave_one_out_mean
 

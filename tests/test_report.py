@@ -18,7 +18,7 @@ from calligraphy.report import ReportError, build_report, mean_ci
 from calligraphy.report.browser import dump_dom, find_chromium
 from calligraphy.report.runs import Run
 from calligraphy.report.tables import aggregate, format_cell
-from calligraphy.run import train
+from calligraphy.run.training import train
 
 ROOT = Path(__file__).resolve().parents[1]
 # smaller than the smoke budget still: the report needs files, not a trained actor (8 strokes per

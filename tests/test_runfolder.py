@@ -1,4 +1,4 @@
-"""Run folders (calligraphy/runfolder.py) and bad input at every entry point: issue cases 1-10, the
+"""Run folders (calligraphy/run/folder.py) and bad input at every entry point: issue cases 1-10, the
 chaos test (SIGKILL at random points, resumed each time) and two train.py processes on one folder.
 
 In-process calls (train(), the CLIs' main(argv) with capsys) where they are faithful; real processes
@@ -23,10 +23,10 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from calligraphy.checkpoint import CHECKPOINT
-from calligraphy.run import RunError, RunInterrupted, train
-from calligraphy.runfolder import read_status, state_of
-from calligraphy.trainer import NAN_HINT
+from calligraphy.core.checkpoint import CHECKPOINT
+from calligraphy.core.run_status import read_status, state_of
+from calligraphy.learners.paper import NAN_HINT
+from calligraphy.run.training import RunError, RunInterrupted, train
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ["+experiment=smoke", "device=cpu", "run.progress=false", "run.images_every=0"]
@@ -147,10 +147,9 @@ def test_nan_guard_catches_bad_actions_keeps_the_last_good_state_and_names_real_
 
 # ---- cases 6 and 7: an interrupted run, stated as such, resumed without duplicated rows ---------------
 def test_sigint_checkpoints_and_an_unfinished_run_is_stated_everywhere(finished, tmp_path, monkeypatch, capsys):
+    import calligraphy.run.loop as loop
     from calligraphy.eval.__main__ import main as eval_main
     from calligraphy.report import ReportError, build_report
-
-    import calligraphy.loop as loop
 
     original = loop.after_iteration
 
@@ -176,7 +175,7 @@ def test_sigint_checkpoints_and_an_unfinished_run_is_stated_everywhere(finished,
         build_report([run], tmp_path / "report")
     paths = build_report([run, finished], tmp_path / "report")
     assert paths["runs"] == [finished] and paths["unfinished"] == [(run, "interrupted")]
-    from calligraphy.write import write_stroke
+    from calligraphy.writing.stroke import write_stroke
 
     stroke = np.full((64, 64), 255, np.uint8)
     cv2.line(stroke, (10, 34), (54, 30), 0, 6)
@@ -262,10 +261,11 @@ def test_bad_input_is_one_error_line_and_writes_nothing(finished, tmp_path, caps
 # ---- case 9: inputs that make no stroke, allocations without bound, impossible geometry -------------
 def test_no_stroke_and_unbounded_inputs_are_refused_with_their_limits(finished, tmp_path):
     from calligraphy.data import load_image_folder
-    from calligraphy.write import WriteError, write_stroke
-    from envs.trajectory import MAX_SAMPLES
+    from calligraphy.writing.errors import WriteError
+    from calligraphy.writing.stroke import write_stroke
     from envs import BoardFrame
     from envs.arm import ArmGeometry
+    from envs.trajectory import MAX_SAMPLES
 
     dust = np.full((4000, 4000), 255, np.uint8)
     dust[2000, 2000] = 0
@@ -349,9 +349,8 @@ CHAOS = ["algorithm.stop.min_iterations=1000", "run.checkpoint_every=20", "eval.
 
 def _attempt(run_dir: str, resume: bool, phase: str, at: int) -> None:
     """In a fresh process: train (or resume) the chaos run and SIGKILL itself at (phase, iteration)."""
-    import calligraphy.eval.run as evaluation
-
-    import calligraphy.loop as loop
+    import calligraphy.run.evaluation as evaluation
+    import calligraphy.run.loop as loop
 
     original = loop.after_iteration
 
@@ -374,7 +373,7 @@ def test_chaos_sigkill_and_resume_ends_as_an_uninterrupted_run(tmp_path, monkeyp
     # pool to inherit), else from a fresh fork server
     ctx = multiprocessing.get_context("fork" if torch.get_num_threads() == 1 else "forkserver")
     if ctx.get_start_method() == "forkserver":
-        ctx.set_forkserver_preload(["calligraphy.run", "calligraphy.eval.run", "hydra", "torchrl"])
+        ctx.set_forkserver_preload(["calligraphy.run.training", "calligraphy.run.evaluation", "hydra", "torchrl"])
     rng = random.Random(int(os.environ.get("CHAOS_SEED", "13")))
     kills = [("gan", k) for k in sorted(rng.sample(range(1, 10), 2))]
     kills += [("actor_critic", k) for k in sorted(rng.sample(range(1, 30), 2))] + [("evaluation", 0)]

@@ -13,7 +13,7 @@ from hydra import compose, initialize_config_dir
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 
-from calligraphy.checkpoint import CHECKPOINT
+from calligraphy.core.checkpoint import CHECKPOINT
 
 ROOT = Path(__file__).resolve().parents[1]
 # the cheapest runs: no evaluation, no images, no logger, no progress bar, the CPU
@@ -106,7 +106,7 @@ def test_every_learner_runs_with_every_reward(tmp_path):
                 assert cfg.algorithm.actor_critic.invert_gradients == (learner == "stable_adversarial")
     # three runs, in this process (the launchers are the other tests' business): every reward trains
     # once, every learner at least once
-    from calligraphy.run import train
+    from calligraphy.run.training import train
 
     for n, (experiment, learner) in enumerate([("smoke", "stable_adversarial"), ("conditional_reward", "stable_adversarial"), ("ablation_cosine_ddpg", "stable")]):
         overrides = [f"+experiment={experiment}", f"learner={learner}", "budget=smoke", *FEW, *FAST]
@@ -129,7 +129,7 @@ def test_one_gpu_launcher_runs_the_smoke_sweep(tmp_path):
 
 
 def test_runs_sharing_one_gpu_cap_their_memory():
-    from calligraphy.run import gpu_share
+    from calligraphy.run.training import gpu_share
 
     joblib = {"_target_": "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher", "n_jobs": 5}
     assert gpu_share("auto", joblib) == 0.19
@@ -149,7 +149,7 @@ def test_memory_cap_names_the_card_when_the_device_names_none(monkeypatch):
     import torch
     from torch.cuda._utils import _get_device_index
 
-    from calligraphy.run import cap_gpu_memory
+    from calligraphy.run.training import cap_gpu_memory
 
     caps = []
     monkeypatch.setattr(torch.cuda, "current_device", lambda: 0)

@@ -12,10 +12,12 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from calligraphy.checkpoint import CHECKPOINT
-from calligraphy.exploration import SharedOUNoise
-from calligraphy.stopping import TerminalThreshold
-from calligraphy.trainer import NonFiniteLossError, Trainer
+from calligraphy.core.checkpoint import CHECKPOINT
+from calligraphy.learn.exploration import SharedOUNoise
+from calligraphy.learn.stopping import TerminalThreshold
+from calligraphy.learners.paper import NonFiniteLossError, Trainer
+from calligraphy.run.loop import run as run_loop
+from calligraphy.run.state import restore
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = ["run.progress=false", "eval.at_end=false", "logger=none"]
@@ -35,7 +37,7 @@ def test_schedule_of_algorithm_1(tmp_path):
         "algorithm.stop.min_iterations=1000",  # the cap ends this run
     )
     trainer = Trainer(cfg, tmp_path)
-    summary = trainer.run(progress=False)
+    summary = run_loop(trainer, progress=False)
     counts = summary["counts"]
     assert counts["generator"] == 2 * 7  # generator twice per GAN iteration
     assert counts["discriminator_refreshes"] == 2  # at t = 10 and 20
@@ -95,7 +97,7 @@ def test_nan_loss_stops_with_a_checkpoint(tmp_path, monkeypatch):
 
     monkeypatch.setattr(trainer.losses["critic"], "forward", poisoned)
     with pytest.raises(NonFiniteLossError, match="critic loss became nan at actor_critic iteration 2"):
-        trainer.run(progress=False)
+        run_loop(trainer, progress=False)
     # nothing saved on the NaN: the checkpoint is the last one written before it (the phase change)
     state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
     assert state["phase"] == "actor_critic" and state["ac_iteration"] == 0 and state["counts"].get("critic", 0) == 0
@@ -143,12 +145,12 @@ def test_hydra_names_bad_overrides():
 
 def test_replay_buffer_option_feeds_the_critic_and_is_checkpointed(tmp_path):
     trainer = Trainer(config("algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.size=200"), tmp_path)
-    summary = trainer.run(progress=False)
+    summary = run_loop(trainer, progress=False)
     assert len(trainer.replay) == 200  # 30 iterations x 16 strokes, capped at the buffer size
     assert summary["counts"]["critic"] == 15
     state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
     again = Trainer(config("algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.size=200"), tmp_path / "b")
-    again.load_state_dict(state)
+    restore(again, state)
     assert len(again.replay) == 200
     assert torch.equal(again.replay[:5]["action"], trainer.replay[:5]["action"])
 
@@ -192,7 +194,7 @@ def test_flush_denormal_option_flushes_on_the_cpu_and_is_off_by_default():
     """run.flush_denormal=true: a denormal float (below 1.2e-38) computes as 0; the default keeps it."""
     from omegaconf import OmegaConf
 
-    from calligraphy.run import _flush_denormals
+    from calligraphy.run.training import _flush_denormals
 
     tiny = torch.tensor([1e-39])
     assert compose_default_run().flush_denormal is False

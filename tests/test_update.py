@@ -1,4 +1,4 @@
-"""The actor-critic update (calligraphy/update.py) makes Algorithm 1's updates, captured or not.
+"""The actor-critic update (calligraphy/learn/ac_update.py) makes Algorithm 1's updates, captured or not.
 
 On the CPU the update is compared with Algorithm 1's lines 12-17 written out op by op through the
 TorchRL env (``reference_iteration``), parameter by parameter, across OU resets, discriminator
@@ -14,9 +14,11 @@ import torch
 from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 
-from calligraphy.checkpoint import CHECKPOINT
-from calligraphy.models import pair
-from calligraphy.trainer import NonFiniteLossError, Trainer
+from calligraphy.core.checkpoint import CHECKPOINT
+from calligraphy.learners.paper import NonFiniteLossError, Trainer
+from calligraphy.nets.models import pair
+from calligraphy.run.loop import run as run_loop
+from calligraphy.run.state import restore, state_of
 
 ROOT = Path(__file__).resolve().parents[1]
 CUDA = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
@@ -123,7 +125,7 @@ def test_replayed_critic_steps_are_counted_and_resumed(tmp_path, device):
     assert trainer.counts["critic"] == 4 * 2 and len(trainer.replay) == 40  # 4 x 16 rows, the last 40 kept
     assert ("next", "written") in trainer.replay[:].keys(include_nested=True)  # re-scored when read
     again = Trainer(config("paper", device, *over), tmp_path / "b")
-    again.load_state_dict(trainer.state_dict())
+    restore(again, state_of(trainer))
     assert again.replay.count == trainer.replay.count
     assert torch.equal(again.replay[:]["action"], trainer.replay[:]["action"])
 
@@ -139,7 +141,7 @@ def test_nan_guard_keeps_the_last_good_state(tmp_path, device):
 
     trainer.losses["critic"].forward = poisoned
     with pytest.raises(NonFiniteLossError, match="critic loss became nan at actor_critic iteration 2"):
-        trainer.run(progress=False)
+        run_loop(trainer, progress=False)
     # nothing saved on the NaN: the checkpoint is the last one written before it (the phase change)
     state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
     assert state["phase"] == "actor_critic" and state["ac_iteration"] == 0 and state["counts"].get("critic", 0) == 0
@@ -179,10 +181,10 @@ def test_resume_is_exact_with_servo_noise_on_the_camera_path(tmp_path):
     part = Trainer(config("smoke", "cpu", *over), tmp_path / "part")
     to_actor_critic(part)
     part.ac_iteration_step()
-    state = part.state_dict()
+    state = state_of(part)
     torch.manual_seed(12345)  # whatever ran in between: the state, not the process, decides what follows
     resumed = Trainer(config("smoke", "cpu", *over), tmp_path / "resumed")
-    resumed.load_state_dict(state)
+    restore(resumed, state)
     resumed.ac_iteration_step()  # draws the camera's and the servo's noise from the restored generators
     assert resumed.graph_note == "CUDA graphs need a CUDA device" and whole.env.writer.camera is not None
     assert_same_parameters(whole, resumed, exact=True)
@@ -192,7 +194,7 @@ def test_replay_ring_loads_a_torchrl_replay_buffer_checkpoint():
     """Run folders from before the ring kept TorchRL's TensorDictReplayBuffer state: they resume."""
     from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-    from calligraphy.replay import ReplayRing
+    from calligraphy.learn.replay import ReplayRing
 
     keys = ["observation", "label", "action", ("next", "reward")]
     rb = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4)
@@ -210,7 +212,7 @@ def test_replay_ring_loads_a_torchrl_replay_buffer_checkpoint():
 
 def test_replay_ring_checkpoint_holds_only_the_rows_written(tmp_path):
     """A ring of 10,000 rows with 8 written saves 8 rows, and loads them back into a ring of its size."""
-    from calligraphy.replay import ReplayRing
+    from calligraphy.learn.replay import ReplayRing
 
     ring = ReplayRing(10_000, ["observation", "label"], torch.device("cpu"))
     slots, _ = ring.plan(8, 1, torch.Generator().manual_seed(0))
@@ -230,7 +232,7 @@ class RefusedCapture:
         self.fn, self.counter = fn, 0
 
     def __call__(self, td):
-        from calligraphy.capture import WARMUP
+        from calligraphy.learn.capture import WARMUP
 
         if self.counter == WARMUP - 1:
             raise RuntimeError("operation not permitted when stream is capturing")

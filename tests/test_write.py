@@ -1,4 +1,4 @@
-"""write.py / calligraphy.write: a stroke PNG drawn here -> waypoints.json, joints.csv, preview.png,
+"""write.py / calligraphy.writing.stroke: a stroke PNG drawn here -> waypoints.json, joints.csv, preview.png,
 and a clear error with nothing written for every input it cannot use."""
 
 import csv
@@ -15,20 +15,19 @@ import numpy as np
 import pytest
 import torch
 
-from calligraphy.checkpoint import CHECKPOINT
-from calligraphy.write import (
+from calligraphy.core.checkpoint import CHECKPOINT
+from calligraphy.writing.errors import WriteError
+from calligraphy.writing.image_input import preprocess_stroke, read_stroke_image
+from calligraphy.writing.outputs import (
     JOINTS,
     OUTPUTS,
     PREVIEW,
     WAYPOINTS,
-    WriteError,
-    _stage_and_publish,
     joint_trajectory,
-    preprocess_stroke,
     preview_size,
-    read_stroke_image,
-    write_stroke,
+    stage_and_publish,
 )
+from calligraphy.writing.stroke import write_stroke
 from envs import BoardFrame, WriterConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -150,12 +149,12 @@ def test_light_ink_on_dark_and_transparent_backgrounds_read_like_dark_ink(tmp_pa
 def test_publish_is_all_or_nothing(tmp_path):
     out = tmp_path / "out"
     with pytest.raises(TypeError):
-        _stage_and_publish(out, {"a.txt": b"1", "b.txt": None})  # fails on the second file
+        stage_and_publish(out, {"a.txt": b"1", "b.txt": None})  # fails on the second file
     assert nothing_written(out)
     out.mkdir()
     (out / "mine.txt").write_text("kept")
     (out / "a.txt").write_text("old")
-    _stage_and_publish(out, {"a.txt": b"new", "b.txt": b"2"})
+    stage_and_publish(out, {"a.txt": b"new", "b.txt": b"2"})
     assert (out / "a.txt").read_text() == "new" and (out / "mine.txt").read_text() == "kept"
     assert not list(tmp_path.glob(".out.*"))
 

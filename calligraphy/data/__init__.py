@@ -1,10 +1,10 @@
 """The stroke data set (design.md section 2): labelled stroke outlines and medians from
 hanzi-writer-data + cnchar-order, rasterised to training images, with oracle waypoints."""
 
-from .dataset import SPLITS, StrokeDataset, character_split, select_strokes
-from .folder import ImageFolderStrokes, load_image_folder
-from .raster import NORMALISATIONS
-from .records import (
+from calligraphy.data.dataset import SPLITS, StrokeDataset, character_split, select_strokes
+from calligraphy.data.folder import ImageFolderStrokes, load_image_folder
+from calligraphy.data.raster import NORMALISATIONS
+from calligraphy.data.records import (
     DATA_DIR,
     DEFAULT_CLASSES,
     STROKE_TYPES,

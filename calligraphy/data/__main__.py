@@ -40,13 +40,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "build":
-            from .build import build
+            from calligraphy.data.build import build
 
             meta = build(args.hanzi, args.cnchar, args.out)
             print(f"wrote {args.out}: {meta['n_strokes']} strokes from {meta['n_characters']} characters")
             return 0
-        from .records import DEFAULT_CLASSES
-        from .stats import format_table, split_stats
+        from calligraphy.data.records import DEFAULT_CLASSES
+        from calligraphy.data.stats import format_table, split_stats
 
         stats = split_stats(DEFAULT_CLASSES if args.classes is None else args.classes,  # '' is an error, not the default
                              args.max_per_class, args.test_fraction, args.seed)

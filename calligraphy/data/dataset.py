@@ -7,8 +7,15 @@ from typing import Iterable, Sequence
 import numpy as np
 import torch
 
-from .raster import NORMALISATIONS, flatten, half_widths_at, normalising_transform, rasterise, resample_polyline
-from .records import DEFAULT_CLASSES, STROKE_TYPES, StrokeRecords, load_records, resolve_classes
+from calligraphy.data.raster import (
+    NORMALISATIONS,
+    flatten,
+    half_widths_at,
+    normalising_transform,
+    rasterise,
+    resample_polyline,
+)
+from calligraphy.data.records import DEFAULT_CLASSES, STROKE_TYPES, StrokeRecords, load_records, resolve_classes
 
 __all__ = ["SPLITS", "StrokeDataset", "select_strokes", "character_split"]
 
@@ -212,15 +219,6 @@ class StrokeDataset(torch.utils.data.Dataset):
         from envs.env import StrokeSource
 
         return StrokeSource(self.images, self.labels, tuple(self.class_names))
-
-    def fitted_waypoints(self, writer=None, config=None, device="cpu", cache=None) -> torch.Tensor:
-        """(N, n, 3) float32 (u, v, z) in [0, 1]: the waypoints fitted to each image by gradient descent
-        through the differentiable writer (``calligraphy.fit``), from the images alone; fitted once per
-        (data set, robot ``writer``, fit ``config``) and cached (``calligraphy.fit.cache``)."""
-        from ..fit.cache import fitted
-
-        result = fitted(self, writer, config, device, cache)
-        return result.actions.reshape(len(self), -1, 3).float()
 
     def oracle_waypoints(
         self,

@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 import torch
 
-from ..image_file import IMAGE_SUFFIXES
-from .records import STROKE_TYPES, resolve_classes
+from calligraphy.core.image_file import IMAGE_SUFFIXES
+from calligraphy.data.records import STROKE_TYPES, resolve_classes
 
 __all__ = ["IMAGE_SUFFIXES", "PREPROCESS_NORMALISATION", "ImageFolderStrokes", "load_image_folder"]
 

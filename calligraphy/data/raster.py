@@ -11,7 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .records import StrokeRecords
+from calligraphy.data.records import StrokeRecords
 
 NORMALISATIONS = ("crop", "char_box")
 CURVE_SAMPLES = 16  # points per Bézier segment: chord error < 0.1 px even for a crop-scaled dot at 1024 px

@@ -16,7 +16,7 @@ from typing import Iterable, NamedTuple
 
 import numpy as np
 
-from .build import ARRAY_NAMES, DATA_FILE, N_POINTS, decode_path
+from calligraphy.data.build import ARRAY_NAMES, DATA_FILE, N_POINTS, decode_path
 
 DATA_DIR = Path(__file__).resolve().parent / "strokes"
 

@@ -6,8 +6,8 @@ from typing import Iterable
 
 import numpy as np
 
-from .dataset import character_split, select_strokes
-from .records import DEFAULT_CLASSES, STROKE_TYPES, load_records, resolve_classes
+from calligraphy.data.dataset import character_split, select_strokes
+from calligraphy.data.records import DEFAULT_CLASSES, STROKE_TYPES, load_records, resolve_classes
 
 
 def split_stats(

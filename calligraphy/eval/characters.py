@@ -2,7 +2,7 @@
 
 ``python -m calligraphy.eval characters RUN --split test --n 200 --json`` (or ``--method oracle``
 with no run): the first ``n`` characters of the split in code-point order, each stroke planned by
-the stroke method (``calligraphy.stroke_methods``), written by the robot in the character box and
+the stroke method (``calligraphy.writing.stroke_methods``), written by the robot in the character box and
 overlaid; per character and overall, at each resolution:
 
 * ``iou``: the written character (union of its written strokes) against the reference glyph (the
@@ -26,12 +26,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from calligraphy.data import STROKE_TYPES, load_records
+from calligraphy.data.dataset import SPLITS, character_split
+from calligraphy.writing.character import DataStrokes
+from calligraphy.writing.stroke_methods import FALLBACKS, STROKE_METHODS, MethodContext, make_stroke_method
 from envs import RobotWriter, WriterConfig
-
-from ..character import DataStrokes
-from ..data import STROKE_TYPES, load_records
-from ..data.dataset import SPLITS, character_split
-from ..stroke_methods import FALLBACKS, STROKE_METHODS, MethodContext, make_stroke_method
 
 __all__ = ["evaluate_characters", "gallery_png", "split_characters"]
 
@@ -90,8 +89,8 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
     test_fraction, seed, run_info, policy = 0.2, 0, None, None
     writer = WriterConfig()
     if run_dir is not None:
-        from ..factory import make_writer_config
-        from ..write import load_run
+        from calligraphy.config.values import make_writer_config
+        from calligraphy.writing.sources import load_run
 
         policy, run_path = load_run(run_dir, device)
         writer = make_writer_config(policy.cfg.robot)
@@ -166,7 +165,7 @@ def gallery_png(scores: dict, resolution: int, rows: int = 12) -> bytes:
     """Per character a row: reference | the oracle | each other method's writing, black on white."""
     import cv2
 
-    from ..show import grid_image
+    from calligraphy.core.images import grid_image
 
     scores = dict(sorted(scores.items(), key=_column))
     first = next(iter(scores.values()))[resolution]
@@ -199,7 +198,7 @@ def main(argv=None) -> None:
         p.error(f"--method {method} needs a run folder")
     if a.n < 0:
         p.error("--n must be >= 0")
-    from ..write import WriteError
+    from calligraphy.writing.errors import WriteError
 
     try:
         ceilings = tuple(c for c in a.ceilings.split(",") if c)

@@ -13,10 +13,10 @@ from typing import Mapping
 import torch
 from torch import nn
 
-from .inception import InceptionFeatures
-from .metrics import compare, compute_features
-from ..checkpoint import save_atomic
-from .stroke_features import dataset_settings, load_or_train_stroke_features
+from calligraphy.core.checkpoint import save_atomic
+from calligraphy.eval.inception import InceptionFeatures
+from calligraphy.eval.metrics import compare, compute_features
+from calligraphy.eval.stroke_features import dataset_settings, load_or_train_stroke_features
 
 __all__ = ["cached_floor", "evaluate_images", "make_extractors", "real_features"]
 
@@ -74,8 +74,8 @@ def cached_floor(dataset, extractors: Mapping[str, nn.Module], cache_dir: str | 
     """``floor`` (real vs real halves), one extractor at a time, each cached under ``cache_dir`` per
     (data set, extractor, seed): it is the same for every run on that data set, and its 2048-d
     FIDs and KIDs cost about as much as a run's own Inception metrics."""
-    from ..checkpoint import write_json_atomic
-    from .floor import floor
+    from calligraphy.core.checkpoint import write_json_atomic
+    from calligraphy.eval.floor import floor
 
     feats = real_features(dataset, extractors, cache_dir)
     merged: dict = {}

@@ -18,7 +18,7 @@ from typing import Callable
 
 import torch
 
-from calligraphy.oracle import oracle_actions
+from calligraphy.data.oracle import oracle_actions
 from envs import RobotWriter, WriterConfig
 from envs.env import iou
 

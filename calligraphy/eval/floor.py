@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from .metrics import compare, compute_features
+from calligraphy.eval.metrics import compare, compute_features
 
 __all__ = ["floor", "split_halves"]
 

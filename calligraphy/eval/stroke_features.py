@@ -26,8 +26,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from ..checkpoint import save_atomic
-from ..data.settings import dataset_settings  # re-exported: the caches' key of a data set
+from calligraphy.core.checkpoint import save_atomic
+from calligraphy.data.settings import dataset_settings  # re-exported: the caches' key of a data set
 
 __all__ = [
     "StrokeClassifier",

@@ -4,14 +4,14 @@
 starts read off each image's skeleton; ``python -m calligraphy.fit`` is the command line.
 """
 
-from .config import FitConfig
+from calligraphy.config.fit import FitConfig
 
 __all__ = ["FitConfig", "FitResult", "fit_strokes", "hard_iou"]
 
 
 def __getattr__(name):  # the fitter itself loads torch and the writer: on first use
     if name in ("FitResult", "fit_strokes", "hard_iou"):
-        from . import optimise
+        from calligraphy.fit import optimise
 
         return getattr(optimise, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from .optimise import FitConfig, fit_strokes
+from calligraphy.fit.optimise import FitConfig, fit_strokes
 
 
 def _config(args) -> FitConfig:
@@ -40,11 +40,11 @@ def _per_class(classes, names, labels: torch.Tensor, scores: torch.Tensor) -> di
 def _strokes(args):
     """(images, labels, classes, class names, what) of --split or --folder."""
     if args.folder is not None:
-        from ..data import load_image_folder
+        from calligraphy.data import load_image_folder
 
         ds = load_image_folder(args.folder)
         return ds.images, ds.labels, ds.classes, ds.class_names, {"folder": str(Path(args.folder).resolve())}
-    from ..data import StrokeDataset
+    from calligraphy.data import StrokeDataset
 
     kwargs = {} if args.classes is None else {"classes": args.classes.split(",")}
     ds = StrokeDataset(split=args.split, **kwargs)
@@ -58,8 +58,8 @@ def _strokes(args):
 
 
 def fit_many(args) -> dict:
-    from ..factory import make_device
-    from ..machine import describe
+    from calligraphy.config.values import make_device
+    from calligraphy.core.machine import describe
 
     device = make_device(args.device)
     images, labels, classes, names, what = _strokes(args)
@@ -80,7 +80,7 @@ def fit_many(args) -> dict:
         "config": asdict(cfg),
     }
     if args.save is not None:
-        from ..checkpoint import save_atomic
+        from calligraphy.core.checkpoint import save_atomic
 
         save_atomic({"actions": result.actions, "iou": result.iou, "start_iou": result.start_iou, "labels": labels, "classes": list(classes)}, Path(args.save))
         out["saved"] = str(args.save)
@@ -107,7 +107,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.image is not None:
-            from ..write import WriteError, write_stroke
+            from calligraphy.writing.errors import WriteError
+            from calligraphy.writing.stroke import write_stroke
 
             try:
                 out = write_stroke(None, args.image, stroke=args.stroke, out_dir=args.out, device=args.device, method="fit",

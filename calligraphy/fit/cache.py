@@ -12,16 +12,15 @@ from pathlib import Path
 
 import torch
 
+from calligraphy.core.cache import cache_dir
+from calligraphy.fit.optimise import FitConfig, FitResult, fit_strokes
 from envs import WriterConfig
-
-from ..cache import cache_dir
-from .optimise import FitConfig, FitResult, fit_strokes
 
 __all__ = ["fitted"]
 
 
 def _key(dataset, writer: WriterConfig, config: FitConfig) -> str:
-    from ..data.settings import dataset_settings
+    from calligraphy.data.settings import dataset_settings
 
     blob = json.dumps([dataset_settings(dataset), writer.output_settings(), asdict(config)], sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
@@ -29,7 +28,7 @@ def _key(dataset, writer: WriterConfig, config: FitConfig) -> str:
 
 def fitted(dataset, writer: WriterConfig | None = None, config: FitConfig | None = None, device="cpu", cache: str | os.PathLike | None = None) -> FitResult:
     """``fit_strokes`` of every image of ``dataset``, read from the cache when it was fitted before."""
-    from ..checkpoint import save_atomic
+    from calligraphy.core.checkpoint import save_atomic
 
     writer, config = writer or WriterConfig(), config or FitConfig()
     path = Path(cache if cache is not None else cache_dir()) / f"fitted_{_key(dataset, writer, config)}.pt"
@@ -39,3 +38,12 @@ def fitted(dataset, writer: WriterConfig | None = None, config: FitConfig | None
     result = fit_strokes(dataset.images, writer, config, device)
     save_atomic({"actions": result.actions, "iou": result.iou, "start_iou": result.start_iou}, path)
     return result
+
+
+def fitted_waypoints(dataset, writer=None, config=None, device="cpu", cache=None) -> torch.Tensor:
+    """(N, n, 3) float32 (u, v, z) in [0, 1]: the waypoints fitted to each of ``dataset``'s images by
+    gradient descent through the differentiable writer, from the images alone; fitted once per
+    (data set, robot ``writer``, fit ``config``) and cached (``fitted``)."""
+    result = fitted(dataset, writer, config, device, cache)
+    return result.actions.reshape(len(dataset), -1, 3).float()
+

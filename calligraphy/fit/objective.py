@@ -4,7 +4,7 @@
 only where the ink's soft edge meets the target; the chamfer terms (the target's distance transform
 sampled along the brush tip's path, and the distance of each skeleton pixel of the target to that
 path) pull a stroke that is far off towards the ink and along its whole length.  The fitter
-(``calligraphy.fit``) and the pathwise learner's fidelity reward (``calligraphy.pathwise``) share it.
+(``calligraphy.fit``) and the pathwise learner's fidelity reward (``calligraphy.learners.pathwise``) share it.
 """
 
 from __future__ import annotations

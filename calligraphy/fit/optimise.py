@@ -23,12 +23,11 @@ from dataclasses import dataclass, replace
 
 import torch
 
+from calligraphy.config.fit import FitConfig  # noqa: F401  (re-exported)
+from calligraphy.fit.objective import fidelity_loss, skeleton_points
+from calligraphy.fit.skeleton import distance_to_ink, initial_waypoints
 from envs import RobotWriter, WriterConfig
 from envs.brush import render
-
-from .config import FitConfig  # noqa: F401  (re-exported)
-from .objective import fidelity_loss, skeleton_points
-from .skeleton import distance_to_ink, initial_waypoints
 
 __all__ = ["FitConfig", "FitResult", "fit_strokes", "hard_iou"]
 

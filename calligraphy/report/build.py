@@ -6,10 +6,10 @@ import json
 import os
 from pathlib import Path
 
-from .document import Bullets, Heading, Image, Para, Table, render_html, render_markdown
-from .figures import CURVES, curve_png, grid_png, safe_name
-from .runs import ReportError, find_runs, load_run
-from .tables import aggregate, class_names, fmt, table_blocks
+from calligraphy.report.document import Bullets, Heading, Image, Para, Table, render_html, render_markdown
+from calligraphy.report.figures import CURVES, curve_png, grid_png, safe_name
+from calligraphy.report.runs import ReportError, find_runs, load_run
+from calligraphy.report.tables import aggregate, class_names, fmt, table_blocks
 
 __all__ = ["build_report", "group_runs"]
 

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from PIL import Image, ImageDraw, ImageFont
 
-from .runs import Run, read_scalars
+from calligraphy.report.runs import Run, read_scalars
 
 __all__ = ["CURVES", "curve_png", "grid_png", "real_strokes", "safe_name"]
 
@@ -41,7 +41,7 @@ def real_strokes(run: Run):
     if key not in _real_cache:
         from omegaconf import OmegaConf
 
-        from ..factory import make_dataset
+        from calligraphy.data.from_config import make_dataset
 
         _real_cache[key] = make_dataset(OmegaConf.create(run.config["data"]), "train")
     return _real_cache[key]

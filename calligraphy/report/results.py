@@ -15,13 +15,13 @@ from datetime import datetime
 from itertools import combinations
 from pathlib import Path
 
-from .build import _classes, group_runs
-from .document import Bullets, Cell, Heading, Image, Para, Table, render_markdown
-from .figures import safe_name
-from .paper_tables import METHOD_LABELS, STROKE_CLASSES, TABLES
-from .runs import find_runs, load_run
-from .stats import mean_ci
-from .tables import METRICS, Metric, aggregate, class_names, fmt, format_cell
+from calligraphy.report.build import _classes, group_runs
+from calligraphy.report.document import Bullets, Cell, Heading, Image, Para, Table, render_markdown
+from calligraphy.report.figures import safe_name
+from calligraphy.report.paper_tables import METHOD_LABELS, STROKE_CLASSES, TABLES
+from calligraphy.report.runs import find_runs, load_run
+from calligraphy.report.stats import mean_ci
+from calligraphy.report.tables import METRICS, Metric, aggregate, class_names, fmt, format_cell
 
 __all__ = ["WAYPOINT", "build_results", "compare", "ordering", "verdict"]
 

@@ -11,7 +11,8 @@ from omegaconf import OmegaConf
 
 __all__ = ["Run", "ReportError", "find_runs", "load_run", "read_scalars"]
 
-from ..runfolder import ASIDE, CONFIG, EVAL, SCALARS, SUMMARY, WRITTEN, state_of
+from calligraphy.core.run_files import ASIDE, CONFIG, EVAL, SCALARS, SUMMARY, WRITTEN
+from calligraphy.core.run_status import state_of
 
 
 class ReportError(RuntimeError):

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .document import Cell, Heading, Para, Table
-from .stats import mean_ci
+from calligraphy.report.document import Cell, Heading, Para, Table
+from calligraphy.report.stats import mean_ci
 
 __all__ = ["METRICS", "Metric", "aggregate", "class_names", "fmt", "format_cell", "table_blocks"]
 
@@ -59,7 +59,7 @@ def class_names(runs, classes) -> dict[str, str]:
                 break
         if c not in names and c != "all":
             try:
-                from ..data import STROKE_TYPES
+                from calligraphy.data import STROKE_TYPES
 
                 names[c] = STROKE_TYPES[c].name
             except (ImportError, KeyError):

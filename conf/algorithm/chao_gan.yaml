@@ -1,4 +1,4 @@
-# Chao et al.'s GAN calligraphy robot (the paper's section 4.4 baseline; calligraphy/chao.py).
+# Chao et al.'s GAN calligraphy robot (the paper's section 4.4 baseline; calligraphy/learners/chao.py).
 # Table 1's shared values (batch, Adam lr, WGAN constraint) come from paper.yaml, so the comparison
 # differs in the method alone.  Every reading below is a config value.
 defaults:

@@ -1,6 +1,6 @@
 # Algorithm 1 with Table 1's values.  "Epoch" in the paper reads as one mini-batch iteration.
 defaults:
-  - schema      # the keys and their types (calligraphy/schema.py); the values and their readings are here
+  - schema      # the keys and their types (calligraphy/config/schema.py); the values and their readings are here
   - _self_
 
 name: paper
@@ -23,7 +23,7 @@ gan:
   class_mismatch_fraction: 0.0  # not in the paper (0: off): class-conditional D only, share of D's fakes that
                              # are real strokes of another class under the label (GAN-CLS), so D checks the class
 
-cuda_graph: auto         # not in the paper, speed only: on a GPU the actor-critic update (calligraphy/update.py)
+cuda_graph: auto         # not in the paper, speed only: on a GPU the actor-critic update (calligraphy/learn/ac_update.py)
                          # runs as a CUDA graph, the same function as on the CPU; false: uncaptured;
                          # true: fail where a run cannot use one (camera path, servo noise)
 

@@ -1,5 +1,5 @@
 # Not in the paper: the actor trained through the differentiable writer instead of a critic
-# (calligraphy/pathwise.py).  Table 1's shared values come from paper.yaml, so the comparison with the
+# (calligraphy/learners/pathwise.py).  Table 1's shared values come from paper.yaml, so the comparison with the
 # paper's method differs in what carries the reward's gradient to the actor: the exact writer here,
 # a critic that regresses the reward (Eq. 5-6) there.
 defaults:
@@ -18,7 +18,7 @@ pathwise:
   chamfer_weight: 1.0      # fidelity: weight of the chamfer terms at the start ...
   chamfer_until: 0.5       # ... decaying to 0 by this fraction of max_iterations (then the soft IoU alone)
   augment: false           # fidelity: true trains on random variations of the data set's strokes (rotation, scale,
-                           # shift, thinner or thicker: calligraphy/pathwise.py augment_strokes), for strokes of other hands
+                           # shift, thinner or thicker: calligraphy/learners/pathwise.py augment_strokes), for strokes of other hands
   self_written_fraction: 0.0  # fidelity: share of each batch's states that are the robot's own writing of smooth
                            # random strokes, cropped as the data are (any stroke can be a state: the reward needs no label)
   discriminator_weight: 0.0  # fidelity: add this weight x D(written | label) to the reward (0: fidelity alone); > 0 trains

@@ -4,7 +4,7 @@
 # default six.  The three rare ones are left out rather than merged into a parent, whose class they
 # would blur: q 横折折折 (1 stroke), x 竖折撇/竖折折 (10), v 横折折/横折弯 (47).  A character writer
 # falls back for them: fallback=oracle (the default) writes such a stroke by its oracle waypoints and
-# says so in waypoints.json, fallback=error stops (calligraphy/stroke_methods.py).
+# says so in waypoints.json, fallback=error stops (calligraphy/writing/stroke_methods.py).
 defaults:
   - default
   - _self_

@@ -1,6 +1,6 @@
 # The stroke data set (design.md section 2; paper section 4.1).
 defaults:
-  - schema      # the keys and their types (calligraphy/schema.py); the values and their readings are here
+  - schema      # the keys and their types (calligraphy/config/schema.py); the values and their readings are here
   - _self_
 
 classes: [j, l, h, s, e, k]  # 横, 捺, 竖提, 撇, 横撇/横钩, 点: the six strokes of the paper's Fig. 7;

@@ -6,7 +6,7 @@
 recipe: stable
 model:
   critic_arch: conv            # the paper: 5 FC layers on (image, action); that critic cannot fit the
-                               # reward (held-out R^2 0.37, calligraphy.diagnose critic-fit) and the actor
+                               # reward (held-out R^2 0.37, calligraphy.tools.diagnose critic-fit) and the actor
                                # follows its gradient into saturation.  conv: the image through its own
                                # convolutions, the action through its own layers, then joined
 algorithm:

@@ -4,7 +4,7 @@
 # on a 2-core CPU (design.md 7: 64/128 channels and 1,024-wide layers cost 131 ms per actor-critic
 # iteration there); widen them for a GPU run, they are plain overrides (model.critic_hidden=1024).
 defaults:
-  - schema      # the keys and their types (calligraphy/schema.py); the values and their readings are here
+  - schema      # the keys and their types (calligraphy/config/schema.py); the values and their readings are here
   - _self_
 
 noise_dim: 128                   # z (section 3.2)

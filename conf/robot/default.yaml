@@ -1,7 +1,7 @@
 # The simulated robot writing module (paper section 3.4; design.md section 3).  Every value here is
 # a field of envs.WriterConfig; tests/test_config.py checks that this file and the dataclass agree.
 defaults:
-  - schema      # the keys and their types (calligraphy/schema.py); the values and their readings are here
+  - schema      # the keys and their types (calligraphy/config/schema.py); the values and their readings are here
   - _self_
 
 n_waypoints: 6            # i in the paper: the actor outputs 3 * i = 18 numbers
@@ -38,7 +38,7 @@ brush:
   r_min: 0.012
   r_max: 0.2
   shape: teardrop         # or disc
-  # Calibrated with `python -m calligraphy.oracle --calibrate` on the training split: longer or
+  # Calibrated with `python -m calligraphy.tools.oracle --calibrate` on the training split: longer or
   # blunter tails lower the oracle IoU (a 1.6 tail: -0.004); 1.25 keeps a visible pointed entry at
   # 0.0005 below the plain disc.
   tail_length: 1.25       # tail length / radius

@@ -1,0 +1,102 @@
+"""The training config's values checked before anything is built or written: one line per problem.
+
+Hydra checks that keys exist; this checks what their values must be (types, ranges, and the bounds
+that keep a typo from asking for unbounded memory), so a bad value is ``error: ...`` from train.py,
+not a traceback from deep inside the trainer after the run folder was made.
+"""
+
+from __future__ import annotations
+
+import math
+
+# the largest settings a run may ask for: far above any real run, low enough that a typo (an extra
+# zero or three) is refused before it allocates gigabytes
+MAX_BATCH = 65536
+MAX_SAMPLES_PER_CLASS = 100_000
+MAX_RESOLUTION = 512
+
+
+class ConfigError(ValueError):
+    """A config value a run cannot use, named with what it must be."""
+
+
+def _int(cfg, key: str, low: int, high: int | None = None) -> None:
+    from omegaconf import OmegaConf
+
+    value = OmegaConf.select(cfg, key)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{key} must be an integer, got {value!r}")
+    if value < low or (high is not None and value > high):
+        bound = f"between {low} and {high}" if high is not None else f">= {low}"
+        raise ConfigError(f"{key} must be {bound}, got {value}")
+
+
+def _positive(cfg, key: str, allow_none: bool = False) -> None:
+    from omegaconf import OmegaConf
+
+    value = OmegaConf.select(cfg, key)
+    if value is None and allow_none:
+        return
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+    if not ok:
+        raise ConfigError(f"{key} must be a number > 0{' or null' if allow_none else ''}, got {value!r}")
+
+
+def check_schema(cfg) -> None:
+    """Every key of the typed groups (calligraphy/config/schema.py) is one of the schema's, with its type.  Hydra
+    checks each override as it composes, but lets ``+key=value`` add a key; a run never reads such a key,
+    so it is refused here rather than ignored."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from calligraphy.config.schema import SCHEMAS
+
+    for group, schema in SCHEMAS.items():
+        try:
+            OmegaConf.merge(OmegaConf.structured(schema), OmegaConf.to_container(cfg[group], resolve=False))
+        except OmegaConfBaseException as e:
+            what = str(e).splitlines()[0]
+            key = getattr(e, "full_key", None)
+            raise ConfigError(f"{group}.{key}: {what}" if key else f"{group}: {what}") from None
+
+
+def check_config(cfg, schema: bool = True) -> None:
+    """Raise ConfigError for the first value a run cannot use.  ``schema=False`` (a resumed run's own
+    config, which may hold keys of the code of its time) skips ``check_schema``."""
+    if schema:
+        check_schema(cfg)
+    _int(cfg, "seed", 0, 2**63 - 1)
+    _int(cfg, "algorithm.batch_size", 1, MAX_BATCH)
+    _int(cfg, "algorithm.actor_critic.max_iterations", 0)
+    _int(cfg, "algorithm.gan.pretrain_iterations", 0)
+    _positive(cfg, "algorithm.lr")
+    for net in ("actor", "critic", "generator", "discriminator"):
+        _positive(cfg, f"algorithm.{net}_lr", allow_none=True)
+    _int(cfg, "run.log_every", 1)
+    _int(cfg, "run.checkpoint_every", 0)
+    _int(cfg, "run.images_every", 0)
+    _int(cfg, "eval.samples_per_class", 1, MAX_SAMPLES_PER_CLASS)
+    _int(cfg, "robot.resolution", 8, MAX_RESOLUTION)
+    folder = cfg.data.folder
+    if folder:
+        from pathlib import Path
+
+        if not Path(str(folder)).is_dir():
+            raise ConfigError(f"data.folder={folder}: no such folder (one sub-folder of images per stroke class)")
+    fraction = cfg.run.gpu_memory_fraction
+    number = isinstance(fraction, (int, float)) and not isinstance(fraction, bool)
+    if fraction not in (None, "auto") and not (number and 0 < fraction <= 1):
+        raise ConfigError(f"run.gpu_memory_fraction must be a number in (0, 1], auto or null, got {fraction!r}")
+    from omegaconf import OmegaConf
+
+    for key in ("overwrite", "run.flush_denormal"):
+        value = OmegaConf.select(cfg, key, default=False)
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} must be true or false, got {value!r}")
+    from calligraphy.config.values import make_device  # torch: last, so the checks above answer before it loads
+
+    device = cfg.device
+    try:
+        make_device(str(device))
+    except (ValueError, RuntimeError) as e:
+        raise ConfigError(f"device={device!r}: {str(e).splitlines()[0]} (expected auto, cpu, cuda or cuda:N)") from None

@@ -1,0 +1,278 @@
+"""Learners that use the writer's gradient (``algorithm=pathwise``, ``algorithm=supervised``).
+
+``pathwise``: the paper's actor, trained by back-propagating a reward through the differentiable
+writer (``envs``: spline, IK, Warp FK, Warp brush) instead of through a critic that regresses the
+reward (Eq. 5-6).  Rewards (``algorithm.pathwise.reward``):
+
+* ``discriminator``: the paper's D(written | label).  Actor + robot are the generator of a GAN: every
+  iteration D takes ``d_steps`` of Eq. 7 (real strokes against G(z) and the robot's writing), then
+  the actor a step up D's score of what it writes, as a WGAN generator steps;
+* ``pair``: the paired discriminator D(state, written) of ``conditional_reward``, trained the same way;
+* ``fidelity``: how close the written stroke is to the state (soft IoU and chamfer terms, the
+  fitter's own loss, ``calligraphy.fit.objective``); no discriminator, unless
+  ``discriminator_weight`` > 0 adds that weight of D(written | label) to it (D then trains on the
+  robot's writing as for ``discriminator``): the paper's reward kept from collapsing by the stroke shown.
+
+``supervised``: behaviour cloning, the actor regressed on the fitted waypoints of the training split
+(``calligraphy.fit.cache.fitted_waypoints``): a reference that uses labels the paper's method never has.
+
+Everything else (the run folder, GAN pre-training where a discriminator is used, checkpoints and
+resume, evaluation, write.py) is the Trainer's, so these runs are measured exactly as the paper's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch import nn
+
+from calligraphy.fit.cache import fitted_waypoints
+from calligraphy.fit.objective import fidelity_loss, skeleton_points
+from calligraphy.fit.skeleton import distance_to_ink, thin
+from calligraphy.learners.paper import Trainer
+from calligraphy.nets.models import pair
+from losses import BehaviourCloningLoss, PathwiseLoss
+
+REWARDS = ("discriminator", "pair", "fidelity")
+
+
+def stroke_targets(images: torch.Tensor, device) -> dict[str, torch.Tensor]:
+    """What the fidelity reward needs of target images (N, 1, H, W): their distance transforms and skeletons."""
+    pts, mask = skeleton_points(thin(images[:, 0].cpu()), images.shape[-1])
+    return {"target_distance": distance_to_ink(images).to(device), "skeleton_points": pts.to(device), "skeleton_mask": mask.to(device)}
+
+
+def augment_strokes(images: torch.Tensor, gen: torch.Generator, max_degrees: float = 15.0, min_ink: int = 6) -> torch.Tensor:
+    """Random variations of binary strokes (N, 1, H, W): a rotation (+-``max_degrees``), scale (0.85-1.1)
+    and shift (+-2 px), then one of thinner (a 3x3 erosion), thicker (a 3x3 dilation) or as is.  The
+    data set's strokes are one hand's Kai outlines; a policy trained on variations of them writes
+    strokes of other widths and slants too.  A variation that leaves under ``min_ink`` pixels is
+    replaced by the stroke itself."""
+    n, _, h, w = images.shape
+    u = torch.rand(n, 5, generator=gen).to(images.device)
+    angle = (2 * u[:, 0] - 1) * max_degrees * torch.pi / 180
+    scale = 0.85 + 0.25 * u[:, 1]
+    shift = (2 * u[:, 2:4] - 1) * (4.0 / w)  # 2 px in grid units (the grid spans 2)
+    cos, sin = torch.cos(angle) / scale, torch.sin(angle) / scale
+    theta = torch.stack([torch.stack([cos, -sin, shift[:, 0]], 1), torch.stack([sin, cos, shift[:, 1]], 1)], 1)
+    grid = torch.nn.functional.affine_grid(theta, list(images.shape), align_corners=False)
+    out = (torch.nn.functional.grid_sample(images, grid, align_corners=False) >= 0.5).float()
+    dilated = torch.nn.functional.max_pool2d(out, 3, 1, 1)
+    eroded = -torch.nn.functional.max_pool2d(-out, 3, 1, 1)
+    whole = eroded.flatten(1).sum(1) >= 0.5 * out.flatten(1).sum(1)
+    eroded = torch.where(whole[:, None, None, None], eroded, out)
+    pick = u[:, 4:5, None, None]
+    out = torch.where(pick < 1 / 3, eroded, torch.where(pick < 2 / 3, dilated, out))
+    keep = out.flatten(1).sum(1) >= min_ink
+    return torch.where(keep[:, None, None, None], out, images)
+
+
+def random_strokes(n: int, n_waypoints: int, gen: torch.Generator) -> torch.Tensor:
+    """(n, 3 * n_waypoints) actions of smooth random strokes: a start in the writing area, a heading
+    that turns a little at each waypoint, steps of one length per stroke, a press per stroke with a
+    little variation along it."""
+    u = torch.rand(n, 4, generator=gen)
+    start = 0.2 + 0.6 * u[:, :2]
+    heading = 2 * torch.pi * u[:, 2]
+    step = 0.06 + 0.1 * u[:, 3]
+    turns = 0.5 * torch.randn(n, n_waypoints - 1, generator=gen)
+    angles = heading[:, None] + torch.cumsum(turns, dim=1)
+    steps = step[:, None, None] * torch.stack([torch.cos(angles), torch.sin(angles)], dim=-1)
+    uv = torch.cat([start[:, None], start[:, None] + torch.cumsum(steps, dim=1)], dim=1)
+    press = 0.3 * torch.rand(n, 1, generator=gen) + 0.05 * torch.randn(n, n_waypoints, generator=gen)
+    return torch.cat([uv, press[..., None]], dim=-1).clamp(0.02, 0.98).reshape(n, -1)
+
+
+def self_written_states(writer, n: int, margin: float, gen: torch.Generator, device) -> torch.Tensor:
+    """(n, 1, H, W) strokes the robot itself wrote from ``random_strokes``, cropped as the data set is
+    (``crop`` normalisation): states any stroke image could be, with no data behind them."""
+    from dataclasses import replace
+
+    from envs import RobotWriter
+    from envs.preprocess import fit_to_square, resize_binary
+
+    res = writer.config.resolution
+    actions = random_strokes(n, writer.config.n_waypoints, gen).to(device)
+    with torch.no_grad():  # written at twice the resolution, so the crop does not blow up coarse pixels
+        fine = RobotWriter(replace(writer.config, resolution=2 * res))
+        ink = fine.write(actions, check=False).image[:, 0].cpu().numpy()
+    out = [resize_binary(fit_to_square(im, margin), res) if im.any() else im for im in ink]
+    return torch.from_numpy(np.stack(out)).float()[:, None].to(device)
+
+
+class WriterModule(nn.Module):
+    """action -> the robot's writing, differentiable: the binarised image with the soft ink's gradient
+    (straight-through, what a discriminator trained on binary strokes should see), or the soft ink."""
+
+    def __init__(self, writer, straight_through: bool):
+        super().__init__()
+        self.writer, self.straight_through = writer, straight_through
+
+    def forward(self, action: torch.Tensor):
+        w = self.writer.write(action, check=False)
+        written = w.ink + ((w.ink >= 0.5).to(w.ink.dtype) - w.ink).detach() if self.straight_through else w.ink
+        return written, w.ink, w.tip
+
+
+class FidelityReward(nn.Module):
+    """-fidelity_loss(written ink, state): the fitter's objective as a reward (no parameters)."""
+
+    def __init__(self):
+        super().__init__()
+        self.chamfer_weight = 0.0  # set by the trainer each iteration (its schedule)
+
+    def forward(self, ink, tip, target, distance, skel_pts, skel_mask):
+        return -fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, self.chamfer_weight)
+
+
+class FidelityAndScore(nn.Module):
+    """The fidelity reward plus ``weight`` x D(written | label): the stroke shown keeps ink on the page
+    and the shape, D asks that it look like a real stroke of its class."""
+
+    def __init__(self, fidelity: FidelityReward, discriminator: nn.Module, weight: float):
+        super().__init__()
+        self.fidelity, self.discriminator, self.weight = fidelity, discriminator, weight
+
+    def forward(self, ink, tip, target, distance, skel_pts, skel_mask, written, label):
+        return self.fidelity(ink, tip, target, distance, skel_pts, skel_mask) + self.weight * self.discriminator(written, label).reshape(-1)
+
+
+class PairedScore(nn.Module):
+    """D(state, written | label) for the paired discriminator."""
+
+    def __init__(self, discriminator: nn.Module):
+        super().__init__()
+        self.discriminator = discriminator
+
+    def forward(self, written, state, label):
+        return self.discriminator(pair(state, written), label)
+
+
+class PathwiseTrainer(Trainer):
+    """The actor trained through the writer; a discriminator (if any) trained on the robot's writing."""
+
+    graphed_update = False
+
+    @property
+    def reward_kind(self) -> str:
+        kind = self.cfg.algorithm.pathwise.reward
+        if kind not in REWARDS:
+            raise ValueError(f"unknown algorithm.pathwise.reward {kind!r}; expected one of {REWARDS}")
+        return kind
+
+    @property
+    def paired(self) -> bool:
+        return self.reward_kind == "pair"
+
+    @property
+    def uses_discriminator(self) -> bool:
+        return self.reward_kind in ("discriminator", "pair") or self.discriminator_weight > 0
+
+    @property
+    def discriminator_weight(self) -> float:
+        """The weight of D's score beside the fidelity reward (0 for the other rewards: D is their reward)."""
+        return float(self.cfg.algorithm.pathwise.discriminator_weight) if self.reward_kind == "fidelity" else 0.0
+
+    def build_networks(self) -> None:
+        super().build_networks()
+        for table in (self.nets, self.modules, self.opt):
+            table.pop("critic")  # no critic: the writer's gradient replaces it
+        self.losses = {k: v for k, v in self.losses.items() if k in ("discriminator", "discriminator_mixed", "generator")}
+        p = self.cfg.algorithm.pathwise
+        writer = TensorDictModule(WriterModule(self.env.writer, bool(p.straight_through)), in_keys=["action"], out_keys=["written", "ink", "tip"])
+        if self.reward_kind == "fidelity":
+            self.fidelity_reward = FidelityReward()
+            fidelity_keys = ["ink", "tip", "observation", "target_distance", "skeleton_points", "skeleton_mask"]
+            if self.discriminator_weight > 0:
+                both = FidelityAndScore(self.fidelity_reward, self.nets["discriminator"], self.discriminator_weight)
+                reward = TensorDictModule(both, in_keys=[*fidelity_keys, "written", "label"], out_keys=["reward"])
+            else:
+                reward = TensorDictModule(self.fidelity_reward, in_keys=fidelity_keys, out_keys=["reward"])
+            self._targets()
+        elif self.paired:
+            reward = TensorDictModule(PairedScore(self.nets["discriminator"]), in_keys=["written", "observation", "label"], out_keys=["reward"])
+        else:
+            reward = TensorDictModule(self.nets["discriminator"], in_keys=["written", "label"], out_keys=["reward"])
+        self.losses["actor"] = PathwiseLoss(self.modules["actor"], writer, reward, logits_penalty=float(self.cfg.algorithm.actor_critic.logits_penalty))
+
+    def _targets(self) -> None:
+        """The training strokes' distance transforms and skeletons, once (the fidelity reward's targets)."""
+        if self.cfg.algorithm.actor_critic.state != "dataset":
+            raise ValueError("algorithm.pathwise.reward=fidelity needs data set states (algorithm.actor_critic.state=dataset)")
+        self.target_parts = stroke_targets(self.train_ds.images, self.device)
+
+    def sample_states(self) -> TensorDict:
+        if self.reward_kind != "fidelity":
+            state, labels = self.sampler.states(self.batch)
+            return TensorDict({"observation": state, "label": labels}, batch_size=[self.batch])
+        idx = self.sampler.sample_index(self.batch)
+        p = self.cfg.algorithm.pathwise
+        if p.augment or p.self_written_fraction > 0:
+            images = augment_strokes(self.sampler.images[idx], self.sampler.rng) if p.augment else self.sampler.images[idx]
+            k = int(round(p.self_written_fraction * self.batch))
+            if k:  # the label of a self-written stroke is that of the data stroke it replaces (a random class)
+                images = torch.cat([self_written_states(self.env.writer, k, float(self.cfg.data.margin), self.sampler.rng, self.device), images[k:]])
+            return TensorDict({"observation": images, "label": self.sampler.labels[idx], **stroke_targets(images, self.device)}, batch_size=[self.batch])
+        td = {"observation": self.sampler.images[idx], "label": self.sampler.labels[idx], **{k: v[idx] for k, v in self.target_parts.items()}}
+        return TensorDict(td, batch_size=[self.batch])
+
+    def train_discriminator(self, written: torch.Tensor, states: torch.Tensor, labels: torch.Tensor) -> None:
+        """Eq. 7 on the robot's latest writing: real strokes against G(z) and what the actor wrote, every
+        row of the three under the one label of its state (a real stroke of that class), as D is scored."""
+        for _ in range(int(self.cfg.algorithm.pathwise.d_steps)):
+            real = self.sampler.real_of_class(labels)
+            fake = pair(states, written) if self.paired else written
+            td = TensorDict(
+                {"real": self.sampler.real_pairs(real), "generated": self.sampler.fakes(labels), "written": fake.detach(), "label": labels}, batch_size=[self.batch]
+            )
+            self.step("discriminator", self.losses["discriminator_mixed"](td))
+
+    def ac_iteration_step(self) -> bool:
+        """One actor step through the writer (and D's steps on its writing); the run stops at max_iterations."""
+        p = self.cfg.algorithm.pathwise
+        t = self.ac_iteration + 1
+        td = self.sample_states()
+        if self.reward_kind == "fidelity":
+            frac = t / max(int(self.cfg.algorithm.actor_critic.max_iterations), 1)
+            self.fidelity_reward.chamfer_weight = float(p.chamfer_weight) * max(0.0, 1.0 - frac / float(p.chamfer_until))
+        out = self.losses["actor"](td)
+        written = out.pop("written")  # what the actor wrote before its step: D's fakes (Eq. 7)
+        self.step("actor", out)
+        if self.uses_discriminator:
+            self.train_discriminator(written, td["observation"], td["label"])
+        self.ac_iteration = t
+        self.metrics["train/reward"] = float(out["reward"])
+        return False
+
+
+class SupervisedTrainer(PathwiseTrainer):
+    """Behaviour cloning on the training split's fitted waypoints (privileged labels)."""
+
+    needs_gan = False
+    uses_discriminator = False
+    paired = False
+
+    def build_networks(self) -> None:
+        Trainer.build_networks(self)
+        for table in (self.nets, self.modules, self.opt):
+            table.pop("critic")
+        self.losses = {"actor": BehaviourCloningLoss(self.modules["actor"])}
+        if self.cfg.algorithm.actor_critic.state != "dataset":
+            raise ValueError("algorithm=supervised clones the fitted waypoints of data set strokes: algorithm.actor_critic.state must be 'dataset'")
+        from calligraphy.config.values import make_writer_config, plain
+        from calligraphy.fit import FitConfig
+
+        fit_cfg = FitConfig(**plain(self.cfg.algorithm.fit))
+        fitted = fitted_waypoints(self.train_ds, make_writer_config(self.cfg.robot), fit_cfg, device=self.device)
+        self.fitted = fitted.reshape(len(self.train_ds), -1).to(self.device)
+
+    def ac_iteration_step(self) -> bool:
+        idx = self.sampler.sample_index(self.batch)
+        td = TensorDict({"observation": self.sampler.images[idx], "label": self.sampler.labels[idx], "target_action": self.fitted[idx]}, batch_size=[self.batch])
+        out = self.losses["actor"](td)
+        self.step("actor", out)
+        self.ac_iteration += 1
+        self.metrics["train/reward"] = -float(out["loss_actor"].detach())
+        return False

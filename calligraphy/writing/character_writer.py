@@ -1,0 +1,256 @@
+"""Write whole characters: strokes in order, each by a stroke method, as one arm trajectory.
+
+``write_character(character=..., method=...)`` (or ``strokes=<folder>`` or ``strokes=<file>.svg``
+for a character the data lacks) gets each stroke's waypoints in the character box from a stroke method
+(``calligraphy.writing.stroke_methods``), has the simulated robot write them, joins them into one arm
+trajectory (``envs.trajectory.character_trajectory``: pen lifted between strokes) and saves, in one
+out folder:
+
+* ``joints.csv``: as write_stroke's, plus ``pen`` (1 on the paper, 0 in the air);
+* ``waypoints.json``: per stroke, in order, its type, the method that wrote it, its waypoints in
+  every frame, its IoU against its reference stroke, notes (a width outside the brush's range, a
+  fallback), and where it lies in the trajectory; the character's IoU; the time law;
+* ``preview.png``: reference | written (each stroke its colour, numbered at its start);
+* ``writing.gif``: the brush writing it along the trajectory.
+
+Everything is computed before anything is written; the files are staged and moved into place
+together (``calligraphy.writing.stroke._stage_and_publish``), so an error leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from calligraphy.data import STROKE_TYPES
+from calligraphy.writing.animation import writing_gif
+from calligraphy.writing.character import CharacterError, character_strokes, user_strokes
+from calligraphy.writing.errors import WriteError, as_write_error, check_number, check_settings
+from calligraphy.writing.outputs import (
+    FRAMES,
+    JOINTS,
+    PREVIEW,
+    WAYPOINTS,
+    joints_csv,
+    stage_and_publish,
+    waypoint_records,
+)
+from calligraphy.writing.sources import load_run
+from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
+from envs import RobotWriter, UnreachableWaypointError, WriterConfig
+from envs.trajectory import TimeLaw, Travel, character_trajectory
+
+__all__ = ["ANIMATION", "CHARACTER_OUTPUTS", "write_character", "write_text"]
+
+ANIMATION = "writing.gif"
+CHARACTER_OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW, ANIMATION)
+PANEL = 384  # preview panel side in pixels
+PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
+           (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]  # RGB, one per stroke in turn
+
+
+def iou(a: torch.Tensor, b: torch.Tensor) -> float:
+    a, b = a >= 0.5, b >= 0.5
+    union = float((a | b).sum())
+    return float((a & b).sum()) / union if union else 1.0
+
+
+def _label(img: np.ndarray, text: str, at: tuple[float, float], colour) -> None:
+    x = int(np.clip(at[0] * PANEL, 8, PANEL - 20))
+    y = int(np.clip(at[1] * PANEL, 16, PANEL - 6))
+    for c, t in (((255, 255, 255), 4), (colour, 1)):  # a white halo keeps the number readable on ink
+        cv2.putText(img, text, (x, y), cv2.FONT_HERSHEY_SIMPLEX, 0.55, c, t, cv2.LINE_AA)
+
+
+def preview_png(reference: torch.Tensor, written: torch.Tensor, starts: np.ndarray) -> bytes:
+    """reference | written: (K, R, R) stroke images each, numbered at ``starts`` (K, 2) in order."""
+    def panel(strokes: torch.Tensor, coloured: bool) -> np.ndarray:
+        img = np.full((PANEL, PANEL, 3), 255, np.uint8)
+        big = torch.nn.functional.interpolate(strokes[:, None].float(), size=(PANEL, PANEL), mode="nearest")[:, 0].numpy() >= 0.5
+        for k, mask in enumerate(big):
+            img[mask] = PALETTE[k % len(PALETTE)] if coloured else (40, 40, 40)
+        for k, (u, v) in enumerate(starts):
+            _label(img, str(k + 1), (u, v), PALETTE[k % len(PALETTE)] if coloured else (200, 30, 30))
+        return img
+
+    gap = np.full((PANEL, 16, 3), 128, np.uint8)
+    rgb = np.concatenate([panel(reference, False), gap, panel(written, True)], axis=1)
+    ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise WriteError("could not encode the preview PNG")
+    return png.tobytes()
+
+
+def _source(character, strokes, invert):
+    try:
+        if (character is None) == (strokes is None):
+            raise WriteError("give one of character=<one character> or strokes=<folder of its stroke images, or an .svg file>")
+        return character_strokes(character) if strokes is None else user_strokes(strokes, invert)
+    except CharacterError as e:
+        raise WriteError(str(e)) from None
+
+
+def compose_character(source, name: str, method: str, ctx: MethodContext, paper: WriterConfig, law: TimeLaw, travel: Travel,
+                      run_info: dict | None, gif_fps: float, seed: int) -> tuple[dict[str, bytes], dict]:
+    """One character's files (name -> bytes) and its summary, nothing written yet."""
+    try:
+        plan = make_stroke_method(method, ctx).plan(source)
+    except CharacterError as e:
+        raise WriteError(str(e)) from None
+    k, n = plan.waypoints.shape[:2]
+    try:
+        written = RobotWriter(paper, seed=seed).write(plan.waypoints.reshape(k, 3 * n), torch.Generator().manual_seed(seed))
+    except UnreachableWaypointError as e:
+        raise WriteError(f"the robot cannot write {name}: {e}") from None
+    strokes = written.image[:, 0].float().cpu()
+    reference = source.reference(paper.resolution)
+    waypoints = plan.waypoints.double().numpy()
+    traj = as_write_error(character_trajectory, list(waypoints), paper, law, travel)
+    stroke_ious = [iou(strokes[i], reference[i]) for i in range(k)]
+    char_iou = iou(strokes.amax(0), reference.amax(0))
+    spans = {}
+    for seg in traj.segments:
+        if seg["kind"] == "stroke":
+            spans[seg["stroke"]] = (seg["start_s"], seg["end_s"])
+    types = source.types
+    record = {
+        "character": name,
+        "source": "built-in data" if source.has_oracle else str(Path(source.folder).resolve()),
+        "method": method,
+        "strokes": [
+            {
+                "order": i + 1,
+                "type": {"letter": t, "name": STROKE_TYPES[t].name, "english": STROKE_TYPES[t].english},
+                "by": plan.by[i],
+                "notes": plan.notes[i],
+                "iou": round(stroke_ious[i], 4),
+                "written_s": list(spans[i]),
+                "waypoints": waypoint_records(waypoints[i], paper),
+            }
+            for i, t in enumerate(types)
+        ],
+        "frames": {**FRAMES, "normalized": FRAMES["normalized"] + "; the writing area is the character's box"},
+        "written": {
+            "iou": round(char_iou, 4),
+            "stroke_iou_in_order": round(float(np.mean(stroke_ious)), 4),
+            "resolution": paper.resolution,
+            "clamped": bool(written.flagged.any()) or traj.clamped_samples > 0,
+            "flagged_strokes": [i + 1 for i in range(k) if plan.notes[i]],
+            "seed": seed,
+        },
+        "trajectory": {
+            "file": JOINTS,
+            "control_rate_hz": float(law.control_rate_hz),
+            "samples": len(traj.t),
+            "duration_s": round(traj.duration_s, 6),
+            "path_length_m": round(traj.path_length_m, 6),
+            "profile": law.profile,
+            "speed_m_s": law.speed_m_s,
+            "travel": {"lift_m": travel.lift_m, "speed_m_s": travel.speed_m_s, "profile": travel.profile},
+            "max_joint_speed_rad_s": [round(float(v), 4) for v in traj.joint_speeds.max(axis=0)],
+            "joint_speed_limit_rad_s": round(float(np.radians(paper.geometry.max_joint_speed_deg_s)), 4),
+            "clamped_samples": traj.clamped_samples,
+            "pen": "joints.csv's pen column: 1 while the brush touches the paper (each stroke, with its press and rise), "
+                   "0 in the air (lift, travel at lift_m above the paper, lower)",
+            "segments": traj.segments,
+        },
+        "run": run_info,
+        "preview": f"{PREVIEW}: reference | written, strokes numbered in order",
+        "animation": f"{ANIMATION}: the brush along the trajectory, {gif_fps:g} frames per second of arm time",
+    }
+    files = {
+        WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
+        JOINTS: joints_csv(traj),
+        PREVIEW: preview_png(reference, strokes, waypoints[:, 0, :2]),
+        ANIMATION: writing_gif(traj, paper, fps=gif_fps),
+    }
+    summary = {"character": name, "method": method, "strokes": k, "iou": record["written"]["iou"],
+               "stroke_iou_in_order": record["written"]["stroke_iou_in_order"], "flagged_strokes": record["written"]["flagged_strokes"],
+               "written_by": {m: plan.by.count(m) for m in sorted(set(plan.by))}, "samples": len(traj.t), "duration_s": record["trajectory"]["duration_s"]}
+    return files, summary
+
+
+def _context(method, checkpoint, device, fallback):
+    if method not in STROKE_METHODS:
+        raise WriteError(f"unknown method {method!r}; expected one of {', '.join(STROKE_METHODS)}")
+    from calligraphy.config.values import make_device, make_writer_config
+
+    if checkpoint is None:
+        try:
+            dev = str(make_device(device))
+        except (ValueError, RuntimeError) as e:
+            raise WriteError(f"device: {e}") from None
+        return MethodContext(WriterConfig(), None, fallback, device=dev), None
+
+    policy, run_dir = load_run(checkpoint, device)
+    cfg = policy.cfg
+    run_info = {"run_dir": str(run_dir.resolve()), "fingerprint": policy.fingerprint, "experiment": cfg.experiment,
+                "classes": list(policy.classes), "normalisation": cfg.data.normalisation, "seed": cfg.seed}
+    return MethodContext(make_writer_config(cfg.robot), policy, fallback, device=str(policy.device)), run_info
+
+
+def _settings(control_rate_hz, speed_m_s, duration_s, profile, lift_m, travel_speed_m_s, travel_profile, resolution, gif_fps, invert):
+    rate, speed, duration = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
+    if travel_profile not in ("minimum_jerk", "constant"):
+        raise WriteError(f"unknown travel_profile {travel_profile!r}; expected minimum_jerk or constant")
+    travel = Travel(check_number("lift_m", lift_m), check_number("travel_speed_m_s", travel_speed_m_s), travel_profile)
+    if int(check_number("resolution", resolution)) != resolution or resolution < 16:
+        raise WriteError(f"resolution must be an integer >= 16, got {resolution!r}")
+    return TimeLaw(rate, speed, duration, profile), travel, check_number("gif_fps", gif_fps)
+
+
+def write_text(text: str | None = None, *, strokes: str | Path | None = None, method: str = "oracle", checkpoint=None,
+               out_dir: str | Path | None = None, control_rate_hz: float = 100.0, speed_m_s: float = 0.04, duration_s=None,
+               profile: str = "minimum_jerk", lift_m: float = 0.02, travel_speed_m_s: float = 0.1,
+               travel_profile: str = "minimum_jerk", resolution: int = 128, gif_fps: float = 20.0, device: str = "cpu",
+               fallback: str = "oracle", invert="auto", seed: int = 0) -> list[dict]:
+    """Write each character of ``text`` (or the folder or SVG file ``strokes``) into its own out folder.
+
+    One character: ``out_dir`` (default ``./<character>_write/``); several: ``out_dir/<nn>_<character>/``
+    (default ``./<text>_write/``).  Every character is composed before any is written, so an error
+    in any of them writes nothing.  Returns one summary per character.
+    """
+    law, travel, gif_fps = _settings(control_rate_hz, speed_m_s, duration_s, profile, lift_m, travel_speed_m_s, travel_profile,
+                                     resolution, gif_fps, invert)
+    if strokes is not None:
+        if text is not None:
+            raise WriteError("give one of character=/text= or strokes=<folder>, not both")
+        source = _source(None, strokes, invert)
+        sources = [(source, source.name)]
+    else:
+        if not isinstance(text, str) or not text.strip():
+            raise WriteError("give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>")
+        chars = [c for c in text if not c.isspace()]
+        sources = [(_source(c, None, invert), c) for c in chars]  # every character checked before the run loads
+    ctx, run_info = _context(method, checkpoint, device, fallback)
+    paper = replace(ctx.writer, resolution=int(resolution))
+    composed = [compose_character(src, name, method, ctx, paper, law, travel, run_info, gif_fps, seed) for src, name in sources]
+    if len(composed) == 1:
+        targets = [Path(out_dir) if out_dir is not None else Path(f"{sources[0][1]}_write")]
+    else:
+        root = Path(out_dir) if out_dir is not None else Path(f"{''.join(n for _, n in sources)}_write")
+        targets = [root / f"{i + 1:02d}_{name}" for i, (_, name) in enumerate(sources)]
+    for target in targets:
+        if target.exists() and not target.is_dir():
+            raise WriteError(f"out: {target} exists and is not a folder")
+    results = []
+    for target, (files, summary) in zip(targets, composed):
+        try:
+            stage_and_publish(target, files)
+        except OSError as e:
+            raise WriteError(f"out: could not write to {target}: {e}") from None
+        results.append({"out_dir": str(target), "files": [str(target / n) for n in CHARACTER_OUTPUTS], **summary})
+    return results
+
+
+def write_character(character: str | None = None, **kwargs) -> dict:
+    """Write one character (from the data, or ``strokes=<folder>`` or ``<file>.svg``); see ``write_text`` for the settings."""
+    if character is not None and (not isinstance(character, str) or len(character) != 1):
+        raise WriteError(f"character must be one character, got {character!r} (several: text=...)")
+    (result,) = write_text(character, **kwargs)
+    return result

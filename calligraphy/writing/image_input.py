@@ -1,0 +1,84 @@
+"""A user's stroke image read and preprocessed exactly as a user data folder's would be (``calligraphy.data.load_image_folder``)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from calligraphy.core.image_file import ImageFileError, check_image_file
+
+# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
+# given here is treated exactly as the same PNG in a user data folder
+from calligraphy.data.folder import PREPROCESS_NORMALISATION
+from calligraphy.writing.errors import WriteError
+from envs.preprocess import binarize, preprocess_image
+
+# what a stroke image must hold: smaller images, or less ink (a speck of dust, which crop
+# normalisation would blow up into a block), make no stroke
+MIN_SIDE_PX = 16
+
+
+MIN_INK_PX = 16
+
+
+MIN_INK_FRACTION = 5e-4  # of the image's pixels: 8,000 of a 4000x4000 scan
+
+
+# ---- the image -----------------------------------------------------------------------------------
+def read_stroke_image(path: str | Path) -> np.ndarray:
+    """The image file -> HxW uint8 grey, as the folder loader reads it (plus transparency on white)."""
+    try:
+        path = check_image_file(path)
+    except ImageFileError as e:
+        raise WriteError(str(e)) from None
+    gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if gray is None or gray.size == 0:
+        raise WriteError(f"image {path} is not a readable image (OpenCV cannot decode it: corrupt, or not a {path.suffix} file)")
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is not None and raw.ndim == 3 and raw.shape[2] == 4:
+        # a drawing tool's transparent background is usually black with alpha 0: put it on white
+        # paper, or the whole background would read as ink
+        alpha = raw[..., 3].astype(np.float64) / np.iinfo(raw.dtype).max
+        if alpha.min() < 1.0:
+            gray = np.clip(alpha * gray + (1.0 - alpha) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    return gray
+
+
+def detect_ink_is_dark(gray: np.ndarray) -> bool:
+    """Dark ink on light paper, or the reverse: the border of a stroke image is mostly paper."""
+    ring = np.concatenate([gray[0], gray[-1], gray[:, 0], gray[:, -1]])
+    level, _ = cv2.threshold(gray, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+    return float(np.median(ring)) > level
+
+
+def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert="auto", where="image") -> tuple[np.ndarray, bool]:
+    """Grey image -> ((R, R) float32 target in {0, 1}, 1 = ink; whether the ink was dark)."""
+    if min(gray.shape[:2]) < MIN_SIDE_PX:
+        raise WriteError(f"{where} is {gray.shape[1]}x{gray.shape[0]} px: too small for a stroke (each side must be >= {MIN_SIDE_PX} px)")
+    if int(gray.max()) == int(gray.min()):
+        raise WriteError(f"{where} is one flat grey level ({int(gray.min())}): no stroke in it (empty image)")
+    if invert == "auto":
+        ink_dark = detect_ink_is_dark(gray)
+    elif isinstance(invert, bool):
+        ink_dark = not invert  # invert=true: light ink on dark paper
+    else:
+        raise WriteError(f"invert must be auto, true or false, got {invert!r}")
+    ink = binarize(gray, ink_is_dark=ink_dark)
+    if not ink.any():
+        raise WriteError(f"{where} holds no ink after binarisation (empty image)")
+    if ink.all():
+        raise WriteError(f"{where} is ink everywhere after binarisation (no paper: empty image; wrong invert?)")
+    need = max(MIN_INK_PX, int(math.ceil(MIN_INK_FRACTION * ink.size)))
+    if int(ink.sum()) < need:
+        raise WriteError(f"{where} holds {int(ink.sum())} ink pixels after binarisation, less than a stroke's minimum of {need} "
+                         f"(>= {MIN_INK_PX} px and >= {MIN_INK_FRACTION:.2%} of the image): dust or noise, no stroke")
+    norm = data_cfg["normalisation"]
+    target = preprocess_image(gray, size=resolution, normalisation=PREPROCESS_NORMALISATION[norm], margin=data_cfg["margin"], ink_is_dark=ink_dark)
+    if not target.any():
+        raise WriteError(f"{where}: the ink is too small to survive the resize to {resolution}x{resolution} (empty image)")
+    if target.all():
+        raise WriteError(f"{where} is ink everywhere at {resolution}x{resolution} (no paper left: empty image)")
+    return target.astype(np.float32), ink_dark

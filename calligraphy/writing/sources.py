@@ -1,0 +1,108 @@
+"""Where a stroke's waypoints come from: a trained run's policy (``load_run``, ``class_label``) or the per-image fitter."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+from calligraphy.data import STROKE_TYPES, resolve_classes
+
+# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
+# given here is treated exactly as the same PNG in a user data folder
+from calligraphy.writing.errors import WriteError
+from calligraphy.writing.image_input import (
+    preprocess_stroke,
+)
+from envs import WriterConfig
+from envs.writer import check_action
+
+
+# ---- the run -------------------------------------------------------------------------------------
+def load_run(run_dir: str | Path, device: str = "cpu"):
+    """A run folder (or its checkpoint.pt) -> its Policy (calligraphy/nets/policy.py), every failure as a WriteError naming it."""
+    from calligraphy.core.checkpoint import CHECKPOINT
+    from calligraphy.core.run_files import CONFIG, RunFolderError, check_run_folder
+    from calligraphy.nets.policy import load_policy
+
+    try:
+        run_dir = check_run_folder(run_dir, need=(CONFIG, CHECKPOINT))
+        policy = load_policy(run_dir, device)
+    except RunFolderError as e:
+        raise WriteError(f"checkpoint: {e}") from None
+    return policy, run_dir
+
+
+def class_label(policy, stroke) -> tuple[int, str | None]:
+    """The label index the policy wants and the class letter (None for an unconditional model)."""
+    letters = policy.classes
+    listing = ", ".join(f"{c} ({STROKE_TYPES[c].name})" for c in letters)
+    conditional = policy.conditional
+    if stroke is None:
+        if len(letters) == 1:
+            return 0, letters[0]
+        if conditional:
+            raise WriteError(f"this model writes {len(letters)} stroke classes: say which with stroke=<class>, one of {listing}")
+        return 0, None  # the networks ignore the label
+    try:
+        (letter,) = resolve_classes([str(stroke)])
+    except ValueError:
+        raise WriteError(f"unknown stroke class {stroke!r}; this model writes {listing}") from None
+    if letter not in letters:
+        raise WriteError(f"stroke class {stroke!r} ({letter}) is not one this model was trained on; it writes {listing}")
+    return letters.index(letter), letter
+
+
+def policy_source(run_dir, gray, image_path, stroke, invert, device):
+    """The run's trained actor: its robot, its data preprocessing, its class label."""
+    policy, run_dir = load_run(run_dir, device)
+    from calligraphy.config.values import make_writer_config, plain
+    from calligraphy.core.run_status import state_of, status_note
+
+    cfg = policy.cfg
+    writer_cfg = make_writer_config(cfg.robot)
+    target, ink_dark = preprocess_stroke(gray, plain(cfg.data), writer_cfg.resolution, invert, where=f"image {image_path}")
+    label, letter = class_label(policy, stroke)
+    actions = policy(torch.from_numpy(target)[None, None], torch.tensor([label])).float()
+    try:
+        check_action(actions, writer_cfg.n_waypoints)
+    except ValueError as e:
+        raise WriteError(f"checkpoint: the policy of {run_dir} does not give {writer_cfg.n_waypoints} waypoints in [0, 1]: {e}") from None
+    record = {
+        "run_dir": str(run_dir.resolve()),
+        "fingerprint": policy.fingerprint,
+        "experiment": cfg.experiment,
+        "method": cfg.algorithm.name,
+        "seed": cfg.seed,
+        "gan_iterations": policy.gan_iteration,
+        "ac_iterations": policy.ac_iteration,
+        "state": state_of(run_dir),  # finished, or how far from it (calligraphy/run/folder.py)
+        "warning": status_note(run_dir),  # None for a finished run
+    }
+    return actions, writer_cfg, target, ink_dark, label, letter, record, cfg.data.normalisation
+
+
+def fit_source(run_dir, gray, image_path, stroke, invert, device, fit_config=None):
+    """Waypoints fitted to the image itself (no run): the default robot and data preprocessing."""
+    from calligraphy.config.values import make_device
+    from calligraphy.fit import FitConfig, fit_strokes
+
+    if run_dir is not None:
+        raise WriteError("method=fit uses no checkpoint: leave checkpoint= out (or use method=policy)")
+    try:
+        dev = make_device(device)
+    except (ValueError, RuntimeError) as e:
+        raise WriteError(f"device: {e}") from None
+    writer_cfg, data_cfg = WriterConfig(), {"normalisation": "crop", "margin": 0.125}
+    target, ink_dark = preprocess_stroke(gray, data_cfg, writer_cfg.resolution, invert, where=f"image {image_path}")
+    letter = None
+    if stroke is not None:
+        try:
+            (letter,) = resolve_classes([str(stroke)])
+        except ValueError:
+            raise WriteError(f"unknown stroke class {stroke!r}; expected one of cnchar's letters or names ({', '.join(STROKE_TYPES)})") from None
+    fit_config = fit_config or FitConfig()
+    fitted = fit_strokes(torch.from_numpy(target)[None, None], writer_cfg, fit_config, dev)
+    record = {"fit": {"iou": round(float(fitted.iou[0]), 4), "start_iou": round(float(fitted.start_iou[0]), 4), **asdict(fit_config)}}
+    return fitted.actions.to(dev), writer_cfg, target, ink_dark, None, letter, record, data_cfg["normalisation"]

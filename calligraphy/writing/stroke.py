@@ -1,0 +1,150 @@
+"""Write a given stroke image with a trained run: image -> actor -> waypoints -> arm trajectory.
+
+``write_stroke(run_dir, image_path, stroke=...)`` reads a user's PNG exactly as a user data folder
+(``calligraphy.data.load_image_folder``) would, runs the run's trained policy on it, has the
+simulated robot write the result, and saves three files in one out folder:
+
+* ``waypoints.json``: the class, the waypoints in action space [0, 1], on the writing area (m), in
+  the arm's base frame (m) with their joint angles, the run's provenance, the IoU of target and
+  written stroke, and the time law of the trajectory;
+* ``joints.csv``: the commanded joint angles (radians) at the control rate, with the brush tip that
+  forward kinematics puts there (metres, base frame) and the pen state (1 on the paper), every sample
+  checked against the joint limits and the arm's maximum joint speed (``envs/trajectory.py``);
+* ``preview.png``: original | preprocessed target | what the simulated robot wrote, upscaled.
+
+Every input is checked before anything touches the disk, the outputs are staged in a hidden
+temporary folder beside the out folder and moved into place only once all of them are written, so
+an error (``WriteError``) leaves no partial output.  ``write.py`` is the command-line front end.
+Whole characters (``write_character``, ``write_text``) are in ``calligraphy/writing/character_writer.py``.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from calligraphy.data import STROKE_TYPES
+
+# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
+# given here is treated exactly as the same PNG in a user data folder
+from calligraphy.writing.errors import WriteError, check_settings
+from calligraphy.writing.image_input import (
+    read_stroke_image,
+)
+from calligraphy.writing.outputs import (
+    FRAMES,
+    JOINTS,
+    OUTPUTS,
+    PREVIEW,
+    PREVIEW_SCALE,
+    WAYPOINTS,
+    default_out_dir,
+    joint_trajectory,
+    joints_csv,
+    preview_png,
+    stage_and_publish,
+    waypoint_records,
+)
+from calligraphy.writing.sources import fit_source, policy_source
+from envs import RobotWriter, UnreachableWaypointError
+
+METHODS = ("policy", "fit")
+
+
+def write_stroke(
+    run_dir: str | Path | None,
+    image_path: str | Path,
+    stroke: str | None = None,
+    out_dir: str | Path | None = None,
+    control_rate_hz: float = 100.0,
+    speed_m_s: float = 0.04,
+    duration_s: float | None = None,
+    profile: str = "minimum_jerk",
+    device: str = "cpu",
+    invert="auto",
+    seed: int = 0,
+    method: str = "policy",
+    fit_config=None,
+) -> dict:
+    """Write the stroke in ``image_path`` with the run in ``run_dir``; returns a summary (paths, class, IoU).
+
+    ``method="fit"`` needs no run: the waypoints are fitted to the image by gradient descent through
+    the differentiable writer (``calligraphy.fit``), with the default robot and data settings
+    (``fit_config``: a ``calligraphy.fit.FitConfig``, default its defaults).
+
+    ``out_dir`` defaults to ``<image folder>/<image stem>_write/``; files of an earlier write there
+    are replaced.  Raises ``WriteError`` (and writes nothing) for any input it cannot use.
+    """
+    image_path = Path(image_path)
+    out_dir = Path(out_dir) if out_dir is not None else default_out_dir(image_path)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise WriteError(f"out: {out_dir} exists and is not a folder")
+    control_rate_hz, speed_m_s, duration_s = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
+    if method not in METHODS:
+        raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
+    gray = read_stroke_image(image_path)  # before the (slower) run: a typo in the path fails at once
+    source = policy_source if method == "policy" else functools.partial(fit_source, fit_config=fit_config)
+    actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = source(run_dir, gray, image_path, stroke, invert, device)
+    try:
+        written = RobotWriter(writer_cfg, seed=seed).write(actions, torch.Generator(device=actions.device).manual_seed(seed))
+    except UnreachableWaypointError as e:
+        raise WriteError(f"the robot cannot write this stroke: {e}") from None
+    written_img = written.image[0, 0].float().cpu().numpy()
+    waypoints = actions[0].double().cpu().numpy().reshape(writer_cfg.n_waypoints, 3)
+    traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile)
+
+    inter, union = float((target * written_img).sum()), float(np.maximum(target, written_img).sum())
+    speeds = traj.joint_speeds if len(traj.t) > 1 else np.zeros((1, 4))
+    info = STROKE_TYPES[letter] if letter is not None else None
+    record = {
+        "class": None if info is None else {"letter": letter, "name": info.name, "english": info.english, "label": label},
+        "waypoints": waypoint_records(waypoints, writer_cfg),
+        "frames": FRAMES,
+        "written": {
+            "iou": round(inter / union, 4) if union else 0.0,
+            "clamped": bool(written.flagged.any()) or traj.clamped_samples > 0,
+            "path": writer_cfg.path,
+            "seed": seed,
+        },
+        "trajectory": {
+            "file": JOINTS,
+            "control_rate_hz": float(control_rate_hz),
+            "samples": len(traj.t),
+            "duration_s": round(traj.duration_s, 6),
+            "path_length_m": round(traj.path_length_m, 6),
+            "profile": profile,
+            "mean_speed_m_s": round(traj.path_length_m / traj.duration_s, 6),
+            "max_joint_speed_rad_s": [round(float(v), 4) for v in speeds.max(axis=0)],
+            "pen": "joints.csv's pen column: 1 while the brush touches the paper (all of a single stroke)",
+            "clamped_samples": traj.clamped_samples,
+            "interpolation": writer_cfg.interpolation,
+        },
+        "image": {"path": str(image_path.resolve()), "ink_is_dark": bool(ink_dark), "resolution": writer_cfg.resolution,
+                  "normalisation": data_norm},
+        "method": method,
+        "run": run_record,
+        "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",
+    }
+    files = {
+        WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
+        JOINTS: joints_csv(traj),
+        PREVIEW: preview_png(gray, ink_dark, target, written_img),
+    }
+    try:
+        stage_and_publish(out_dir, files)
+    except OSError as e:
+        raise WriteError(f"out: could not write to {out_dir}: {e}") from None
+    return {
+        "out_dir": str(out_dir),
+        "files": [str(out_dir / name) for name in OUTPUTS],
+        "class": letter,
+        "iou": record["written"]["iou"],
+        "clamped": record["written"]["clamped"],
+        "samples": len(traj.t),
+        "duration_s": record["trajectory"]["duration_s"],
+        "warning": run_record.get("warning"),  # None for a finished run (or a fit, which has no run)
+    }
