@@ -19,15 +19,30 @@ from calligraphy.report import ReportError, build_report
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python report.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python report.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("folders", nargs="+")
     p.add_argument("--out", default=None, help="output folder (default: FOLDER/report of the first folder)")
-    p.add_argument("--screenshot", default=None, metavar="PNG", help="also a headless-Chromium screenshot of report.html")
+    p.add_argument(
+        "--screenshot", default=None, metavar="PNG", help="also a headless-Chromium screenshot of report.html"
+    )
     p.add_argument("--window", default="1200,2000", help="screenshot window W,H in pixels (default 1200,2000)")
-    p.add_argument("--results", default=None, metavar="PATH", help="also write this results document (Markdown), e.g. RESULTS.md")
-    p.add_argument("--machine", default=None, metavar="TEXT", help='the machine, for the results header, e.g. "NVIDIA H100 80GB"')
-    p.add_argument("--notes", default=None, metavar="FILE", help="Markdown inserted verbatim under the results' Discussion")
-    p.add_argument("--figures", default=None, metavar="DIR", help="where the results' figure is copied (default: docs/results beside PATH)")
+    p.add_argument(
+        "--results", default=None, metavar="PATH", help="also write this results document (Markdown), e.g. RESULTS.md"
+    )
+    p.add_argument(
+        "--machine", default=None, metavar="TEXT", help='the machine, for the results header, e.g. "NVIDIA H100 80GB"'
+    )
+    p.add_argument(
+        "--notes", default=None, metavar="FILE", help="Markdown inserted verbatim under the results' Discussion"
+    )
+    p.add_argument(
+        "--figures",
+        default=None,
+        metavar="DIR",
+        help="where the results' figure is copied (default: docs/results beside PATH)",
+    )
     argv = sys.argv[1:] if argv is None else list(argv)
     a = p.parse_args(argv)
     notes = None
@@ -48,8 +63,15 @@ def main(argv=None) -> int:
     if a.results:
         from calligraphy.report.results import build_results
 
-        res = build_results(a.folders, a.results, paths, command="python report.py " + shlex.join(argv),
-                            machine=a.machine, notes=notes, figures_dir=a.figures)
+        res = build_results(
+            a.folders,
+            a.results,
+            paths,
+            command="python report.py " + shlex.join(argv),
+            machine=a.machine,
+            notes=notes,
+            figures_dir=a.figures,
+        )
         print(f"results -> {res['results']}" + "".join(f", {f}" for f in res["figures"]))
     if a.screenshot:
         from calligraphy.report.browser import screenshot

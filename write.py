@@ -55,15 +55,31 @@ def write_characters(cfg: DictConfig) -> list[dict] | dict:
         raise WriteError(f"give one of {', '.join(f'{k}=...' for k in CHARACTER_MODE)}, not {' and '.join(given)}")
     method = STROKE_METHODS.get(cfg.method)
     if method is not None and method.needs_run and _value(cfg, "checkpoint") is None:
-        raise WriteError(f"method={cfg.method} writes with a trained run: give checkpoint=<run folder> (or method=oracle, which needs none)")
+        raise WriteError(
+            f"method={cfg.method} writes with a trained run: give checkpoint=<run folder> (or method=oracle, which needs none)"
+        )
     text = cfg.character if cfg.character is not None else cfg.text
     if cfg.character is not None and len(str(cfg.character)) != 1:
         raise WriteError(f"character must be one character, got {cfg.character!r} (several: text=...)")
     results = write_text(
-        None if text is None else str(text), strokes=cfg.strokes, method=cfg.method, checkpoint=_value(cfg, "checkpoint"),
-        out_dir=cfg.out, control_rate_hz=cfg.control_rate_hz, speed_m_s=cfg.speed_m_s, duration_s=cfg.duration_s,
-        profile=cfg.profile, lift_m=cfg.travel.lift_m, travel_speed_m_s=cfg.travel.speed_m_s, travel_profile=cfg.travel.profile,
-        resolution=cfg.resolution, gif_fps=cfg.gif_fps, device=cfg.device, fallback=cfg.fallback, invert=cfg.invert, seed=cfg.seed,
+        None if text is None else str(text),
+        strokes=cfg.strokes,
+        method=cfg.method,
+        checkpoint=_value(cfg, "checkpoint"),
+        out_dir=cfg.out,
+        control_rate_hz=cfg.control_rate_hz,
+        speed_m_s=cfg.speed_m_s,
+        duration_s=cfg.duration_s,
+        profile=cfg.profile,
+        lift_m=cfg.travel.lift_m,
+        travel_speed_m_s=cfg.travel.speed_m_s,
+        travel_profile=cfg.travel.profile,
+        resolution=cfg.resolution,
+        gif_fps=cfg.gif_fps,
+        device=cfg.device,
+        fallback=cfg.fallback,
+        invert=cfg.invert,
+        seed=cfg.seed,
     )
     return results if cfg.text is not None else results[0]
 
@@ -75,8 +91,11 @@ def main(cfg: DictConfig):
         needs = ("checkpoint", "image") if cfg.method == "policy" else ("image",)
         missing = [k for k in needs if OmegaConf.is_missing(cfg, k)]
         if missing:
-            print(f"error: give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
-                  "or method=fit image=<png>), or character=<character> (see conf/write.yaml)", file=sys.stderr)
+            print(
+                f"error: give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
+                "or method=fit image=<png>), or character=<character> (see conf/write.yaml)",
+                file=sys.stderr,
+            )
             sys.exit(1)
         from calligraphy.core.image_file import ImageFileError, check_image_file
 
@@ -93,9 +112,18 @@ def main(cfg: DictConfig):
             result = write_characters(cfg)
         else:
             result = write_stroke(
-                None if OmegaConf.is_missing(cfg, "checkpoint") else cfg.checkpoint, cfg.image, stroke=cfg.stroke,
-                out_dir=cfg.out, control_rate_hz=cfg.control_rate_hz, speed_m_s=cfg.speed_m_s, duration_s=cfg.duration_s,
-                profile=cfg.profile, device=cfg.device, invert=cfg.invert, seed=cfg.seed, method=cfg.method,
+                None if OmegaConf.is_missing(cfg, "checkpoint") else cfg.checkpoint,
+                cfg.image,
+                stroke=cfg.stroke,
+                out_dir=cfg.out,
+                control_rate_hz=cfg.control_rate_hz,
+                speed_m_s=cfg.speed_m_s,
+                duration_s=cfg.duration_s,
+                profile=cfg.profile,
+                device=cfg.device,
+                invert=cfg.invert,
+                seed=cfg.seed,
+                method=cfg.method,
             )
     except WriteError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -112,11 +112,15 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     no_arg = torch.empty((0, 0, 0), device=device, dtype=torch.int32)
 
     def capsules():
-        warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=device)
+        warp_bridge.launch(
+            k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=device
+        )
 
     capsules()
     image = torch.empty_like(ink)
-    blocks = ink_launch(brush, device, s, size, path.dtype) == "blocks"  # computes its capsules itself, and needs no tiles
+    blocks = (
+        ink_launch(brush, device, s, size, path.dtype) == "blocks"
+    )  # computes its capsules itself, and needs no tiles
     tiles = None if blocks else _culling(k, caps, s, brush.tile_px, size)
     no_caps = caps[:0, :0]
 
@@ -124,7 +128,12 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
         if blocks:
             ink_blocks(path, bbox, brush, edge, ink, image, no_arg, no_caps)
         else:
-            warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=ink_inputs(k, caps, tiles, bbox, edge, ink, no_arg, image), device=device)
+            warp_bridge.launch(
+                k.brush_ink,
+                dim=ink_launch_dim(k, tiles),
+                inputs=ink_inputs(k, caps, tiles, bbox, edge, ink, no_arg, image),
+                device=device,
+            )
 
     import envs.arm as arm
 
@@ -140,7 +149,9 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
         "tip_path_ops": _median_ms(ops_tip_path, device, repeats),
         "brush_inputs": _median_ms(lambda: stroke_inputs(tip, brush), device, repeats),
         "brush_capsules": 0.0 if blocks else _median_ms(capsules, device, repeats),
-        "brush_tiles": 0.0 if blocks else _median_ms(lambda: _culling(k, caps, s, brush.tile_px, size), device, repeats),
+        "brush_tiles": 0.0
+        if blocks
+        else _median_ms(lambda: _culling(k, caps, s, brush.tile_px, size), device, repeats),
         "brush_ink": _median_ms(brush_ink, device, repeats),
         "write": _median_ms(lambda: writer.write(actions, check=False), device, repeats),
     }
@@ -160,7 +171,11 @@ def _launches(text: str, groups: str, threads: str) -> list[dict]:
     out = []
     for item in text.split(","):
         if item == "blocks":
-            out += [{"ink_launch": "blocks", "group": int(g), "threads": int(t)} for g in groups.split(",") for t in threads.split(",")]
+            out += [
+                {"ink_launch": "blocks", "group": int(g), "threads": int(t)}
+                for g in groups.split(",")
+                for t in threads.split(",")
+            ]
         else:
             out.append({"ink_launch": "tiles", "tile_px": _tiles(item)[0]})
     return out
@@ -182,15 +197,30 @@ def bench_brush(args) -> None:
         for launch in _launches(args.tiles, args.block_group, args.block_threads):
             settings = {"ink_launch": launch["ink_launch"], "tile_px": launch.get("tile_px", base.brush.tile_px)}
             writer = RobotWriter(replace(base, brush=replace(base.brush, **settings)))
-            row = {"bench": "brush", "device": str(device), "machine": machine, "batch": batch, "resolution": base.resolution}
+            row = {
+                "bench": "brush",
+                "device": str(device),
+                "machine": machine,
+                "batch": batch,
+                "resolution": base.resolution,
+            }
             if launch["ink_launch"] == "blocks":
                 brush_module.BLOCK_GROUP[device.type] = launch["group"] or defaults[0][device.type]
                 brush_module.BLOCK_THREADS = launch["threads"] or defaults[1]
-                row.update(ink_launch="blocks", group=brush_module.BLOCK_GROUP[device.type], block_threads=brush_module.BLOCK_THREADS)
+                row.update(
+                    ink_launch="blocks",
+                    group=brush_module.BLOCK_GROUP[device.type],
+                    block_threads=brush_module.BLOCK_THREADS,
+                )
             else:
-                row.update(ink_launch="tiles", tile_px=list(settings["tile_px"]), group=brush_module.PIXEL_GROUP[device.type])
+                row.update(
+                    ink_launch="tiles", tile_px=list(settings["tile_px"]), group=brush_module.PIXEL_GROUP[device.type]
+                )
             try:
-                row.update(strokes_per_s=round(time_writes(writer, actions, args.min_seconds), 1), stages_ms=stage_times(writer, actions))
+                row.update(
+                    strokes_per_s=round(time_writes(writer, actions, args.min_seconds), 1),
+                    stages_ms=stage_times(writer, actions),
+                )
             finally:
                 brush_module.BLOCK_GROUP.update(defaults[0])
                 brush_module.BLOCK_THREADS = defaults[1]
@@ -210,9 +240,13 @@ def _kernels_at(rev: str):
         text = Path(rev).read_text()
     else:
         try:
-            text = subprocess.run(["git", "show", f"{rev}:envs/kernels/brush.py"], cwd=root, check=True, capture_output=True, text=True).stdout
+            text = subprocess.run(
+                ["git", "show", f"{rev}:envs/kernels/brush.py"], cwd=root, check=True, capture_output=True, text=True
+            ).stdout
         except (OSError, subprocess.CalledProcessError) as e:
-            raise SystemExit(f"--rev {rev}: not a file, and git in {root} cannot show envs/kernels/brush.py at that commit ({e})")
+            raise SystemExit(
+                f"--rev {rev}: not a file, and git in {root} cannot show envs/kernels/brush.py at that commit ({e})"
+            )
     path = Path(tempfile.mkdtemp()) / "brush_at_rev.py"
     path.write_text(text)
     spec = importlib.util.spec_from_file_location("brush_at_rev", path)
@@ -261,7 +295,9 @@ def bench_ink_against(args) -> None:
     b, s = path.shape[:2]
     edge = float(brush.edge_px / size)
     caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS), device=device, dtype=path.dtype)
-    warp_bridge.launch(new.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(new, path, brush, edge, caps), device=device)
+    warp_bridge.launch(
+        new.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(new, path, brush, edge, caps), device=device
+    )
     no_arg = torch.empty((0, 0, 0), device=device, dtype=torch.int32)
     for tile in _tiles(args.tiles):
         tiles = _culling(new, caps, s, tile, size)
@@ -276,9 +312,18 @@ def bench_ink_against(args) -> None:
             # image takes fewer; an image of shape (0, 0, 0) is not written
             k, wrap = (new if which == "new" else old), warp_bridge.as_warp
             named = {
-                "caps": wrap(caps, k.capsule), "boxes": capsule_boxes(k, caps), "ranges": wrap(tiles.ranges, wp.vec4i), "lists": wrap(tiles.lists),
-                "counts": wrap(tiles.counts), "tile_w": tw, "tile_h": th, "bbox": wrap(bbox), "edge": edge, "ink": wrap(ink[which]),
-                "image": wrap(ink[which].new_empty((0, 0, 0))), "arg": wrap(out_arg),
+                "caps": wrap(caps, k.capsule),
+                "boxes": capsule_boxes(k, caps),
+                "ranges": wrap(tiles.ranges, wp.vec4i),
+                "lists": wrap(tiles.lists),
+                "counts": wrap(tiles.counts),
+                "tile_w": tw,
+                "tile_h": th,
+                "bbox": wrap(bbox),
+                "edge": edge,
+                "ink": wrap(ink[which]),
+                "image": wrap(ink[which].new_empty((0, 0, 0))),
+                "arg": wrap(out_arg),
             }
             return [named[a.label] for a in k.brush_ink.adj.args]
 
@@ -294,10 +339,22 @@ def bench_ink_against(args) -> None:
         for w in ("old", "new"):
             launch(w, True)
         _sync(device)
-        row = {"bench": "ink_against", "device": str(device), "machine": describe(device), "batch": args.batch, "tile_px": list(tile), "rev": args.rev, "launch": args.launch,
-               "group": BLOCK_GROUP[device.type] if args.launch == "blocks" else new.group, "old_group": old_group, **{k: round(v, 3) for k, v in times.items()},
-               "same_ink": bool(torch.equal(ink["old"], ink["new"])), "same_image": bool(torch.equal(ink["old"] >= 0.5, ink["new"] >= 0.5)),
-               "max_ink_difference": float((ink["old"] - ink["new"]).abs().max()), "same_arg_min": bool(torch.equal(arg["old"], arg["new"]))}
+        row = {
+            "bench": "ink_against",
+            "device": str(device),
+            "machine": describe(device),
+            "batch": args.batch,
+            "tile_px": list(tile),
+            "rev": args.rev,
+            "launch": args.launch,
+            "group": BLOCK_GROUP[device.type] if args.launch == "blocks" else new.group,
+            "old_group": old_group,
+            **{k: round(v, 3) for k, v in times.items()},
+            "same_ink": bool(torch.equal(ink["old"], ink["new"])),
+            "same_image": bool(torch.equal(ink["old"] >= 0.5, ink["new"] >= 0.5)),
+            "max_ink_difference": float((ink["old"] - ink["new"]).abs().max()),
+            "same_arg_min": bool(torch.equal(arg["old"], arg["new"])),
+        }
         print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
 
@@ -312,7 +369,9 @@ def bench_writing(args) -> None:
     device = torch.device(args.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise SystemExit("--device cuda asked for, but torch sees no CUDA device")
-    defaults = {"cpu": {"fast": [256, 4096], "camera": [64]}, "cuda": {"fast": [4096, 65536], "camera": [64]}}[device.type]
+    defaults = {"cpu": {"fast": [256, 4096], "camera": [64]}, "cuda": {"fast": [4096, 65536], "camera": [64]}}[
+        device.type
+    ]
     machine = describe(device)
     paths = "fast" if args.backward else args.paths  # the camera path has no gradient (OpenCV)
     for path in paths.split(","):
@@ -329,7 +388,9 @@ def bench_writing(args) -> None:
                     "batch": batch,
                     "resolution": base.resolution,
                     "forward_strokes_per_s": round(warp_rate, 1),
-                    "forward_backward_strokes_per_s": round(time_backward(RobotWriter(base), actions, args.min_seconds), 1),
+                    "forward_backward_strokes_per_s": round(
+                        time_backward(RobotWriter(base), actions, args.min_seconds), 1
+                    ),
                     "what": "write (spline, IK, Warp FK, Warp brush) + backward of a weighted sum of the soft ink to the actions",
                 }
                 print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
@@ -380,7 +441,9 @@ def bench_iterations(args) -> None:
             "p10_ms": round(times[len(times) // 10], 3),
             "p90_ms": round(times[(9 * len(times)) // 10], 3),
             "iterations": args.iterations,
-            "cuda_graph": trainer.graph_note if phase == "actor_critic" else trainer.gan_graph_note,  # "captured" or why not
+            "cuda_graph": trainer.graph_note
+            if phase == "actor_critic"
+            else trainer.gan_graph_note,  # "captured" or why not
         }
         print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
@@ -429,24 +492,44 @@ def main(argv=None) -> None:
     w.add_argument("--reference-batch", type=int, default=None, help="cap the torch reference's batch (memory)")
     w.add_argument("--min-seconds", type=float, default=2.0)
     w.add_argument("--json", action="store_true", help="one JSON object per line")
-    w.add_argument("--backward", action="store_true", help="forward + backward through the differentiable writer (fast path)")
+    w.add_argument(
+        "--backward", action="store_true", help="forward + backward through the differentiable writer (fast path)"
+    )
     br = sub.add_parser("brush", help="writing speed and per-stage times for several culling tile sizes")
     br.add_argument("--device", default="cpu")
     br.add_argument("--batch", default="4096", help="comma list of batch sizes")
-    br.add_argument("--tiles", default="blocks,0x0,8x8,4x4,32x2", help="comma list of WxH tiles (0x0: no tiles) and blocks (a thread block per stroke)")
+    br.add_argument(
+        "--tiles",
+        default="blocks,0x0,8x8,4x4,32x2",
+        help="comma list of WxH tiles (0x0: no tiles) and blocks (a thread block per stroke)",
+    )
     br.add_argument("--block-group", default="0", help="for blocks: comma list of pixels per thread (0: the device's)")
     br.add_argument("--block-threads", default="0", help="for blocks: comma list of threads per block (0: the default)")
     br.add_argument("--min-seconds", type=float, default=2.0)
     br.add_argument("--json", action="store_true")
     ia = sub.add_parser("ink-against", help="brush_ink against an earlier commit's: same ink, and both times")
-    ia.add_argument("--rev", required=True, help="the commit whose envs/kernels/brush.py to load (git show), or a copy of that file")
+    ia.add_argument(
+        "--rev", required=True, help="the commit whose envs/kernels/brush.py to load (git show), or a copy of that file"
+    )
     ia.add_argument("--device", default="cpu")
     ia.add_argument("--batch", type=int, default=4096)
     ia.add_argument("--tiles", default="4x4,8x8,0x0", help="comma list of WxH tiles (0x0: no tiles)")
     ia.add_argument("--repeats", type=int, default=20)
-    ia.add_argument("--group", type=int, default=0, help="pixels per brush_ink thread of the working tree's tiled kernel (0: the device's)")
-    ia.add_argument("--launch", choices=("tiles", "blocks"), default="tiles", help="the working tree's kernel in tiles (the same tiles as the old) or in blocks")
-    ia.add_argument("--old-group", type=int, default=0, help="the same for the earlier kernel, where it takes one (0: the device's)")
+    ia.add_argument(
+        "--group",
+        type=int,
+        default=0,
+        help="pixels per brush_ink thread of the working tree's tiled kernel (0: the device's)",
+    )
+    ia.add_argument(
+        "--launch",
+        choices=("tiles", "blocks"),
+        default="tiles",
+        help="the working tree's kernel in tiles (the same tiles as the old) or in blocks",
+    )
+    ia.add_argument(
+        "--old-group", type=int, default=0, help="the same for the earlier kernel, where it takes one (0: the device's)"
+    )
     ia.add_argument("--json", action="store_true")
     it = sub.add_parser("iteration", help="median time of one GAN and one actor-critic iteration")
     it.add_argument("--device", default="cpu")

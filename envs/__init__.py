@@ -24,8 +24,14 @@ __all__ = [
 # the settings (envs.config) load with `import envs`; the parts that do the work load on first use:
 # torch, Warp and OpenCV for the writer, TorchRL for the env.  A config can then be composed and
 # checked (calligraphy/config/schema.py) before any of them is imported.
-_LAZY = {"Arm": "arm", "UnreachableWaypointError": "arm", "Camera": "camera", "RobotWriter": "writer", "Written": "writer",
-         "CalligraphyEnv": "env"}
+_LAZY = {
+    "Arm": "arm",
+    "UnreachableWaypointError": "arm",
+    "Camera": "camera",
+    "RobotWriter": "writer",
+    "Written": "writer",
+    "CalligraphyEnv": "env",
+}
 
 
 def __getattr__(name):

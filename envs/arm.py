@@ -95,21 +95,38 @@ def _fk_launch(joints: torch.Tensor, geo: ArmGeometry, tips: torch.Tensor, adj: 
     lengths = [float(v) for v in (geo.shoulder_height, geo.upper_arm, geo.forearm, geo.tool_offset, geo.brush_length)]
     wrap = warp_bridge.as_warp
     adj_inputs = None if adj is None else [wrap(adj[0], vec3), *[0.0] * len(lengths), wrap(adj[1], vec3)]
-    warp_bridge.launch(kernel, dim=joints.shape[:2], inputs=[wrap(joints, vec3), *lengths, wrap(tips, vec3)], device=joints.device, adj_inputs=adj_inputs)
+    warp_bridge.launch(
+        kernel,
+        dim=joints.shape[:2],
+        inputs=[wrap(joints, vec3), *lengths, wrap(tips, vec3)],
+        device=joints.device,
+        adj_inputs=adj_inputs,
+    )
 
 
 def _arm_path_constants(geo: ArmGeometry, board: BoardFrame, device: torch.device, dtype: torch.dtype) -> tuple:
     lengths = (geo.shoulder_height, geo.upper_arm, geo.forearm, geo.tool_offset, geo.brush_length)
     frame = (board.centre[0], board.centre[1], board.side, board.press_max)
-    return _constants(tuple(map(float, lengths)), tuple(map(float, frame)), (*geo.j1_limits, *geo.j2_limits, *geo.j3_limits), device, dtype)
+    return _constants(
+        tuple(map(float, lengths)),
+        tuple(map(float, frame)),
+        (*geo.j1_limits, *geo.j2_limits, *geo.j3_limits),
+        device,
+        dtype,
+    )
 
 
 @functools.lru_cache(maxsize=32)
 def _constants(lengths: tuple, frame: tuple, limits_deg: tuple, device: torch.device, dtype: torch.dtype) -> tuple:
     # made once per arm, device and dtype: a host-to-device copy on every write would break CUDA-graph capture
-    limits = _limits_tensor(*(tuple(limits_deg[i : i + 2]) for i in (0, 2, 4)), device)  # the radians clamp_joints compares with
-    return (torch.tensor(lengths, dtype=dtype, device=device), torch.tensor(frame, dtype=dtype, device=device),
-            limits.to(dtype).flatten())
+    limits = _limits_tensor(
+        *(tuple(limits_deg[i : i + 2]) for i in (0, 2, 4)), device
+    )  # the radians clamp_joints compares with
+    return (
+        torch.tensor(lengths, dtype=dtype, device=device),
+        torch.tensor(frame, dtype=dtype, device=device),
+        limits.to(dtype).flatten(),
+    )
 
 
 def _arm_path_launch(uvz, geo, board, tips, bad, adj=None) -> None:
@@ -166,7 +183,9 @@ class _ForwardKinematics(torch.autograd.Function):
     def backward(ctx, grad_tips):
         (joints,) = ctx.saved_tensors
         grad_joints = torch.zeros_like(joints)
-        _fk_launch(joints, ctx.geo, torch.empty_like(joints), adj=(grad_joints, grad_tips.to(joints.dtype).contiguous()))
+        _fk_launch(
+            joints, ctx.geo, torch.empty_like(joints), adj=(grad_joints, grad_tips.to(joints.dtype).contiguous())
+        )
         return grad_joints, None
 
 
@@ -213,7 +232,13 @@ class Arm:
         it replaces some forty small kernels.  The CPU keeps the op-by-op path (and its numbers)."""
         return FUSED_ON_GPU and uvz.is_cuda and self.servo.noise_deg == 0 and self.servo.backlash_deg == 0
 
-    def tip_path(self, uvz: torch.Tensor, generator: torch.Generator | None = None, samples_per_waypoint: int = 1, check: bool = True):
+    def tip_path(
+        self,
+        uvz: torch.Tensor,
+        generator: torch.Generator | None = None,
+        samples_per_waypoint: int = 1,
+        check: bool = True,
+    ):
         """(B, S, 3) board targets -> (B, S, 3) the brush tip's real path (u, v, z) and the clamp flag."""
         if self.fused(uvz):
             tips, bad = arm_path_warp(uvz, self.geometry, self.board)

@@ -82,7 +82,9 @@ BLOCK_GROUP = {"cpu": 4, "cuda": 2}
 BLOCK_THREADS = 64
 
 
-def ink_launch(brush: BrushConfig, device: torch.device, samples: int | None = None, size: int | None = None, dtype=torch.float32) -> str:
+def ink_launch(
+    brush: BrushConfig, device: torch.device, samples: int | None = None, size: int | None = None, dtype=torch.float32
+) -> str:
     """The launch ``brush`` asks for on ``device``: "tiles" or "blocks".  Given the path's ``samples`` and
     the image ``size``: "auto" falls back to tiles where a stroke's capsules and cell masks would not fit
     a block's shared memory (a large image), and "blocks" there is an error that says so."""
@@ -113,7 +115,17 @@ def ink_blocks(path: torch.Tensor, bbox: torch.Tensor, brush: BrushConfig, edge:
     k = ink_kernels(path.dtype, dev)
     kernel = block_kernel(path.dtype, dev, 2 * path.shape[1] - 1, ink.shape[-1])
     wrap = warp_bridge.as_warp
-    inputs = [wrap(path, k.vec3), float(brush.tail), float(brush.tail_tip), wrap(bbox), edge, wrap(ink), wrap(image), wrap(arg), wrap(caps, k.capsule)]
+    inputs = [
+        wrap(path, k.vec3),
+        float(brush.tail),
+        float(brush.tail_tip),
+        wrap(bbox),
+        edge,
+        wrap(ink),
+        wrap(image),
+        wrap(arg),
+        wrap(caps, k.capsule),
+    ]
     warp_bridge.launch(kernel, dim=(path.shape[0],), inputs=inputs, device=dev, block_dim=BLOCK_THREADS)
 
 
@@ -135,9 +147,16 @@ def _culling(k, caps: torch.Tensor, samples: int, tile_px: tuple, size: int) -> 
     if tw == 0 or (tw, th) == (size, size):
         full = torch.tensor([0, samples - 2, samples - 1, 2 * samples - 2], dtype=torch.int32, device=dev)
         no_list = torch.empty((b, 1, 0), dtype=torch.int16, device=dev)
-        return Tiles(full.expand(b, 1, 1, 4).contiguous(), no_list, torch.zeros((b, 1, 1), dtype=torch.int32, device=dev), (size, size))
+        return Tiles(
+            full.expand(b, 1, 1, 4).contiguous(),
+            no_list,
+            torch.zeros((b, 1, 1), dtype=torch.int32, device=dev),
+            (size, size),
+        )
     if 2 * samples - 1 > torch.iinfo(torch.int16).max:
-        raise ValueError(f"the brush's tile lists index capsules as int16: {2 * samples - 1} capsules (2 x {samples} path samples - 1) are too many")
+        raise ValueError(
+            f"the brush's tile lists index capsules as int16: {2 * samples - 1} capsules (2 x {samples} path samples - 1) are too many"
+        )
     nx, ny = -(-size // tw), -(-size // th)
     tiles = Tiles(
         torch.empty((b, ny, nx, 4), dtype=torch.int32, device=dev),
@@ -149,7 +168,17 @@ def _culling(k, caps: torch.Tensor, samples: int, tile_px: tuple, size: int) -> 
     warp_bridge.launch(
         k.brush_tiles,
         dim=(b, ny, nx),
-        inputs=[capsule_boxes(k, caps), samples - 1, tw, th, size, size, wrap(tiles.ranges, _vec4i()), wrap(tiles.lists), wrap(tiles.counts)],
+        inputs=[
+            capsule_boxes(k, caps),
+            samples - 1,
+            tw,
+            th,
+            size,
+            size,
+            wrap(tiles.ranges, _vec4i()),
+            wrap(tiles.lists),
+            wrap(tiles.counts),
+        ],
         device=dev,
     )
     return tiles
@@ -181,7 +210,16 @@ def ink_inputs(k, caps, tiles: Tiles, bbox, edge: float, ink, arg, image=None) -
     wrap = warp_bridge.as_warp
     culling = [wrap(tiles.ranges, _vec4i()), wrap(tiles.lists), wrap(tiles.counts), *tiles.size]
     image = ink.new_empty((0, 0, 0)) if image is None else image
-    return [wrap(caps, k.capsule), capsule_boxes(k, caps), *culling, wrap(bbox), edge, wrap(ink), wrap(image), wrap(arg)]
+    return [
+        wrap(caps, k.capsule),
+        capsule_boxes(k, caps),
+        *culling,
+        wrap(bbox),
+        edge,
+        wrap(ink),
+        wrap(image),
+        wrap(arg),
+    ]
 
 
 class _BrushInk(torch.autograd.Function):
@@ -200,13 +238,20 @@ class _BrushInk(torch.autograd.Function):
         edge = float(brush.edge_px / size)
         grad = ctx.needs_input_grad[0]
         arg = torch.empty((b, size, size) if grad else (0, 0, 0), device=path.device, dtype=torch.int32)
-        blocks = ink_launch(brush, path.device, s, size, path.dtype) == "blocks"  # computes its capsules, kept only for the gradient
+        blocks = (
+            ink_launch(brush, path.device, s, size, path.dtype) == "blocks"
+        )  # computes its capsules, kept only for the gradient
         n_caps = (b, 2 * s - 1) if grad or not blocks else (0, 0)
         caps = torch.empty((*n_caps, CAPSULE_FIELDS), device=path.device, dtype=path.dtype)
         if blocks:
             ink_blocks(path, bbox, brush, edge, ink, image, arg, caps)
         else:
-            warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, brush, edge, caps), device=path.device)
+            warp_bridge.launch(
+                k.brush_capsules,
+                dim=(b, 2 * s - 1),
+                inputs=capsule_inputs(k, path, brush, edge, caps),
+                device=path.device,
+            )
             tiles = _culling(k, caps, s, brush.tile_px, size)
             inputs = ink_inputs(k, caps, tiles, bbox, edge, ink, arg, image)
             warp_bridge.launch(k.brush_ink, dim=ink_launch_dim(k, tiles), inputs=inputs, device=path.device)

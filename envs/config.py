@@ -48,7 +48,9 @@ class ArmGeometry:
 
         from envs.arm import _limits_tensor
 
-        return _limits_tensor(tuple(self.j1_limits), tuple(self.j2_limits), tuple(self.j3_limits), torch.device(device or "cpu"))
+        return _limits_tensor(
+            tuple(self.j1_limits), tuple(self.j2_limits), tuple(self.j3_limits), torch.device(device or "cpu")
+        )
 
 
 @dataclass
@@ -125,7 +127,9 @@ class BrushConfig:
             raise ValueError(f"unknown brush ink_launch {self.ink_launch!r}; expected one of {INK_LAUNCHES}")
         tile = (self.tile_px, self.tile_px) if isinstance(self.tile_px, int) else tuple(int(t) for t in self.tile_px)
         if len(tile) != 2 or min(tile) < 0 or (0 in tile and tile != (0, 0)):
-            raise ValueError(f"brush tile_px must be (width, height) in pixels, both > 0, or (0, 0) for no tiles; got {self.tile_px!r}")
+            raise ValueError(
+                f"brush tile_px must be (width, height) in pixels, both > 0, or (0, 0) for no tiles; got {self.tile_px!r}"
+            )
         self.tile_px = tile
         if not 0 <= self.r_min < self.r_max:
             raise ValueError(f"brush needs 0 <= r_min < r_max, got r_min={self.r_min}, r_max={self.r_max}")
@@ -181,7 +185,13 @@ class WriterConfig:
     def from_dict(cls, d: dict) -> "WriterConfig":
         """Build from plain nested dicts (a resolved Hydra config); unknown keys are errors."""
         d = dict(d)
-        parts = {"geometry": ArmGeometry, "board": BoardFrame, "servo": ServoModel, "brush": BrushConfig, "camera": CameraConfig}
+        parts = {
+            "geometry": ArmGeometry,
+            "board": BoardFrame,
+            "servo": ServoModel,
+            "brush": BrushConfig,
+            "camera": CameraConfig,
+        }
         for key, kind in parts.items():
             if key in d:
                 d[key] = _dataclass_from(kind, d[key], key)

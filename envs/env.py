@@ -110,7 +110,9 @@ class CalligraphyEnv(EnvBase):
             shape=self.batch_size,
             device=self.device,
         )
-        self.action_spec = Bounded(0.0, 1.0, shape=(batch_size, cfg.action_size), dtype=torch.float32, device=self.device)
+        self.action_spec = Bounded(
+            0.0, 1.0, shape=(batch_size, cfg.action_size), dtype=torch.float32, device=self.device
+        )
         self.reward_spec = Unbounded(shape=(batch_size, 1), dtype=torch.float32, device=self.device)
         self._set_seed(seed)
 
@@ -153,9 +155,13 @@ class CalligraphyEnv(EnvBase):
         if tensordict is not None and "observation" in tensordict.keys():
             obs = tensordict.get("observation").to(self.device).float()
             if obs.shape != (b, 1, *obs.shape[-2:]) or obs.shape[-1] != self.writer.config.resolution:
-                raise ValueError(f"given observation must be {tuple(self.observation_spec['observation'].shape)}, got {tuple(obs.shape)}")
+                raise ValueError(
+                    f"given observation must be {tuple(self.observation_spec['observation'].shape)}, got {tuple(obs.shape)}"
+                )
             label = tensordict.get("label", None)
-            label = torch.zeros(b, dtype=torch.long, device=self.device) if label is None else label.to(self.device).long()
+            label = (
+                torch.zeros(b, dtype=torch.long, device=self.device) if label is None else label.to(self.device).long()
+            )
         else:
             idx = torch.randint(len(self._images), (b,), generator=self._rng).to(self.device)
             obs, label = self._images[idx], self._labels[idx]
@@ -177,8 +183,10 @@ class CalligraphyEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         for key in ("observation", "action"):
             if key not in tensordict.keys():
-                raise ValueError(f"step needs {key!r} in the tensordict: td = env.reset(); td['action'] = actions "
-                                 f"({self.batch_size[0]}, {self.writer.config.action_size}) in [0, 1]; env.step(td)")
+                raise ValueError(
+                    f"step needs {key!r} in the tensordict: td = env.reset(); td['action'] = actions "
+                    f"({self.batch_size[0]}, {self.writer.config.action_size}) in [0, 1]; env.step(td)"
+                )
         written = self.write(tensordict.get("action").to(self.device))
         obs = tensordict.get("observation")
         done = torch.ones(self.batch_size[0], 1, dtype=torch.bool, device=self.device)

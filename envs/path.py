@@ -12,7 +12,9 @@ import torch
 from envs.config import INTERPOLATIONS
 
 
-def dense_path(waypoints: torch.Tensor, samples_per_segment: int = 8, interpolation: str = "catmull_rom") -> torch.Tensor:
+def dense_path(
+    waypoints: torch.Tensor, samples_per_segment: int = 8, interpolation: str = "catmull_rom"
+) -> torch.Tensor:
     """(B, N, D) waypoints -> (B, (N - 1) * samples_per_segment + 1, D) points, waypoints included."""
     if interpolation not in INTERPOLATIONS:
         raise ValueError(f"unknown interpolation {interpolation!r}; expected one of {INTERPOLATIONS}")

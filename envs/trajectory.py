@@ -28,8 +28,17 @@ from envs.path import dense_path
 from envs.writer import WriterConfig
 
 __all__ = [
-    "PEN_DOWN", "PEN_UP", "PROFILES", "JointSpeedError", "TimeLaw", "Trajectory", "Travel",
-    "character_trajectory", "check_joint_limits", "check_joint_speed", "stroke_trajectory",
+    "PEN_DOWN",
+    "PEN_UP",
+    "PROFILES",
+    "JointSpeedError",
+    "TimeLaw",
+    "Trajectory",
+    "Travel",
+    "character_trajectory",
+    "check_joint_limits",
+    "check_joint_speed",
+    "stroke_trajectory",
 ]
 
 PROFILES = ("minimum_jerk", "constant")
@@ -122,11 +131,16 @@ def _timed(fine: np.ndarray, duration: float, rate: float, profile: str) -> tupl
     if not samples <= MAX_SAMPLES:  # refused before anything of that size is allocated
         raise TrajectoryTooLongError(
             f"the trajectory would have {samples:.3g} samples ({duration:.3g} s at {rate:g} Hz), over the limit of "
-            f"{MAX_SAMPLES:,}: raise speed_m_s (the path is {length:.4f} m), or set duration_s, or lower control_rate_hz")
+            f"{MAX_SAMPLES:,}: raise speed_m_s (the path is {length:.4f} m), or set duration_s, or lower control_rate_hz"
+        )
     n = int(math.ceil(samples - 1e-9))
     t = np.arange(n + 1) / rate
     s = _progress(np.clip(t / duration, 0.0, 1.0), profile) * length
-    xyz = np.stack([np.interp(s, cum, fine[:, k]) for k in range(3)], axis=1) if length > 0 else np.repeat(fine[:1], len(t), 0)
+    xyz = (
+        np.stack([np.interp(s, cum, fine[:, k]) for k in range(3)], axis=1)
+        if length > 0
+        else np.repeat(fine[:1], len(t), 0)
+    )
     return t, xyz
 
 
@@ -152,8 +166,10 @@ def check_joint_limits(joints: np.ndarray, writer_cfg: WriterConfig) -> None:
     low, high = joints[:, :3] < lim[:, 0] - LIMIT_TOL, joints[:, :3] > lim[:, 1] + LIMIT_TOL
     if low.any() or high.any():
         s, j = (int(i) for i in np.argwhere(low | high)[0])
-        raise UnreachableWaypointError(f"joint j{j + 1} = {math.degrees(joints[s, j]):.2f} deg at sample {s} is outside its limits "
-                                       f"{tuple(round(math.degrees(v), 2) for v in lim[j])} deg")
+        raise UnreachableWaypointError(
+            f"joint j{j + 1} = {math.degrees(joints[s, j]):.2f} deg at sample {s} is outside its limits "
+            f"{tuple(round(math.degrees(v), 2) for v in lim[j])} deg"
+        )
 
 
 def _peak_speed(joints: np.ndarray, rate: float) -> float:
@@ -190,16 +206,22 @@ class _Move:
     end: np.ndarray  # base-frame point where it ends
 
 
-def _stroke_move(fine: np.ndarray, k: int, law: TimeLaw, writer_cfg: WriterConfig, kind: str = "stroke", what: str = "stroke") -> _Move:
+def _stroke_move(
+    fine: np.ndarray, k: int, law: TimeLaw, writer_cfg: WriterConfig, kind: str = "stroke", what: str = "stroke"
+) -> _Move:
     length = float(_arc(fine)[-1])
     # a stroke that does not move still gets one control period, so it has a start and an end
-    duration = max(float(law.duration_s) if law.duration_s is not None and kind == "stroke" else length / law.speed_m_s, law.period)
+    duration = max(
+        float(law.duration_s) if law.duration_s is not None and kind == "stroke" else length / law.speed_m_s, law.period
+    )
     t, xyz = _timed(fine, duration, law.control_rate_hz, law.profile)
     joints, clamped = _joints(xyz, t, writer_cfg, what)
     return _Move(kind, k, PEN_DOWN, t, joints, clamped, length, fine[-1])
 
 
-def _air_move(a: np.ndarray, b: np.ndarray, kind: str, k: int, travel: Travel, law: TimeLaw, writer_cfg: WriterConfig) -> _Move:
+def _air_move(
+    a: np.ndarray, b: np.ndarray, kind: str, k: int, travel: Travel, law: TimeLaw, writer_cfg: WriterConfig
+) -> _Move:
     """A straight move in the air from ``a`` to ``b`` (base frame), slowed until every joint keeps
     under the arm's maximum speed (joint speed scales as 1 / duration on a fixed path)."""
     fine = np.stack([a, b])
@@ -230,8 +252,16 @@ def _assemble(moves: list[_Move], writer_cfg: WriterConfig, law: TimeLaw) -> Tra
         qs.append(m.joints[skip:])
         pens.append(pen[skip:])
         strokes.append(np.full(len(m.t) - skip, m.stroke, np.int64))
-        segments.append({"kind": m.kind, "stroke": m.stroke, "pen": m.pen, "start_s": round(offset, 6),
-                         "end_s": round(offset + float(m.t[-1]), 6), "length_m": round(m.length, 6)})
+        segments.append(
+            {
+                "kind": m.kind,
+                "stroke": m.stroke,
+                "pen": m.pen,
+                "start_s": round(offset, 6),
+                "end_s": round(offset + float(m.t[-1]), 6),
+                "length_m": round(m.length, 6),
+            }
+        )
         offset += float(m.t[-1])
         clamped += m.clamped
     t = np.round(np.concatenate(ts) * law.control_rate_hz) / law.control_rate_hz  # exact k / rate
@@ -241,7 +271,9 @@ def _assemble(moves: list[_Move], writer_cfg: WriterConfig, law: TimeLaw) -> Tra
     joints = np.concatenate([joints3, j4], axis=1)
     check_joint_limits(joints, writer_cfg)  # every sample the arm is sent, whatever IK said
     on_paper = sum(m.length for m in moves if m.kind == "stroke")
-    traj = Trajectory(t, joints, tip, on_paper, float(t[-1]), clamped, np.concatenate(pens), np.concatenate(strokes), segments)
+    traj = Trajectory(
+        t, joints, tip, on_paper, float(t[-1]), clamped, np.concatenate(pens), np.concatenate(strokes), segments
+    )
     check_joint_speed(traj, writer_cfg)
     return traj
 
@@ -256,8 +288,9 @@ def stroke_trajectory(waypoints: np.ndarray, writer_cfg: WriterConfig, law: Time
     return _assemble([_stroke_move(_stroke_path(waypoints, writer_cfg), 0, law, writer_cfg)], writer_cfg, law)
 
 
-def character_trajectory(strokes: list[np.ndarray], writer_cfg: WriterConfig, law: TimeLaw | None = None,
-                         travel: Travel | None = None) -> Trajectory:
+def character_trajectory(
+    strokes: list[np.ndarray], writer_cfg: WriterConfig, law: TimeLaw | None = None, travel: Travel | None = None
+) -> Trajectory:
     """Several strokes, in the order given, as one trajectory that starts and ends in the air.
 
     Per stroke: lower from the safe height to the paper above its first waypoint, press to that
@@ -277,9 +310,13 @@ def character_trajectory(strokes: list[np.ndarray], writer_cfg: WriterConfig, la
             moves.append(_air_move(moves[-1].end, surface_in + up, "travel", k, travel, law, writer_cfg))
         moves.append(_air_move(surface_in + up, surface_in, "lower", k, travel, law, writer_cfg))
         if start[2] < 0:
-            moves.append(_stroke_move(np.stack([surface_in, start]), k, law, writer_cfg, "press", f"press into stroke {k}"))
+            moves.append(
+                _stroke_move(np.stack([surface_in, start]), k, law, writer_cfg, "press", f"press into stroke {k}")
+            )
         moves.append(_stroke_move(fine, k, law, writer_cfg, what=f"stroke {k}"))
         if end[2] < 0:
-            moves.append(_stroke_move(np.stack([end, surface_out]), k, law, writer_cfg, "rise", f"rise out of stroke {k}"))
+            moves.append(
+                _stroke_move(np.stack([end, surface_out]), k, law, writer_cfg, "rise", f"rise out of stroke {k}")
+            )
         moves.append(_air_move(surface_out, surface_out + up, "lift", k, travel, law, writer_cfg))
     return _assemble(moves, writer_cfg, law)

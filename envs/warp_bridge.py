@@ -36,7 +36,14 @@ def as_warp(t: torch.Tensor, dtype=None):
     return wp.from_torch(t, dtype=dtype) if dtype is not None else wp.from_torch(t)
 
 
-def launch(kernel, dim: Sequence[int], inputs: Sequence, device: torch.device, adj_inputs: Sequence | None = None, block_dim: int | None = None) -> None:
+def launch(
+    kernel,
+    dim: Sequence[int],
+    inputs: Sequence,
+    device: torch.device,
+    adj_inputs: Sequence | None = None,
+    block_dim: int | None = None,
+) -> None:
     """Launch ``kernel`` over ``dim`` on ``device``; tensors in ``inputs`` must already be wrapped.
 
     With ``block_dim`` this is a tiled launch (``wp.launch_tiled``): ``block_dim`` threads per entry of

@@ -44,7 +44,14 @@ class DeterministicPolicyGradientLoss(LossModule):
     critic_network_params: TensorDictParams
     out_keys = ["loss_actor", "pred_value"]
 
-    def __init__(self, actor_network: TensorDictModule, critic_network: TensorDictModule, *, logits_penalty: float = 0.0, invert_gradients: bool = False):
+    def __init__(
+        self,
+        actor_network: TensorDictModule,
+        critic_network: TensorDictModule,
+        *,
+        logits_penalty: float = 0.0,
+        invert_gradients: bool = False,
+    ):
         super().__init__()
         self.logits_penalty, self.invert_gradients = float(logits_penalty), bool(invert_gradients)
         convert_without_target(self, actor_network, "actor_network")

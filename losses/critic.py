@@ -44,5 +44,6 @@ class RewardRegressionLoss(LossModule):
         target = tensordict.get(self.tensor_keys.reward).detach().reshape(pred.shape)
         loss = ((pred - target) ** 2).mean()
         return TensorDict(
-            {"loss_critic": loss, **detached_metadata(pred_value=pred.mean(), target_value=target.mean())}, batch_size=[]
+            {"loss_critic": loss, **detached_metadata(pred_value=pred.mean(), target_value=target.mean())},
+            batch_size=[],
         )

@@ -35,7 +35,14 @@ class PathwiseLoss(LossModule):
     reward_network_params: TensorDictParams
     out_keys = ["loss_actor", "reward", "written"]
 
-    def __init__(self, actor_network: TensorDictModule, writer_network: TensorDictModule, reward_network: TensorDictModule, *, logits_penalty: float = 0.0):
+    def __init__(
+        self,
+        actor_network: TensorDictModule,
+        writer_network: TensorDictModule,
+        reward_network: TensorDictModule,
+        *,
+        logits_penalty: float = 0.0,
+    ):
         super().__init__()
         self.logits_penalty = float(logits_penalty)
         self.writer_network = writer_network
@@ -61,7 +68,10 @@ class PathwiseLoss(LossModule):
             td = self.reward_network(td)
         reward = td.get(self.tensor_keys.reward)
         # the written strokes too (detached): a discriminator reward trains D on them next
-        out = {"loss_actor": -reward.mean(), **detached_metadata(reward=reward.mean(), written=td.get(self.tensor_keys.written))}
+        out = {
+            "loss_actor": -reward.mean(),
+            **detached_metadata(reward=reward.mean(), written=td.get(self.tensor_keys.written)),
+        }
         if self.logits_penalty > 0:
             out["loss_logits_penalty"] = self.logits_penalty * td.get(self.tensor_keys.action_logits).pow(2).mean()
         return TensorDict(out, batch_size=[])

@@ -47,7 +47,14 @@ class PolicyGradientLoss(LossModule):
     policy_network_params: TensorDictParams
     out_keys = ["loss_policy", "loss_entropy", "advantage_abs", "log_prob", "entropy", "baseline"]
 
-    def __init__(self, policy_network: TensorDictModule, coordinate_bins: list[int], *, baseline: str = "batch_mean", entropy_coef: float = 0.0):
+    def __init__(
+        self,
+        policy_network: TensorDictModule,
+        coordinate_bins: list[int],
+        *,
+        baseline: str = "batch_mean",
+        entropy_coef: float = 0.0,
+    ):
         super().__init__()
         if baseline not in BASELINES:
             raise ValueError(f"unknown baseline {baseline!r}; expected one of {BASELINES}")
@@ -67,7 +74,9 @@ class PolicyGradientLoss(LossModule):
         index = tensordict.get(self.tensor_keys.action_index).long()
         reward = tensordict.get(self.tensor_keys.reward).detach().reshape(-1).float()
         if index.shape != (*logits.shape[:-1], len(self.coordinate_bins)):
-            raise ValueError(f"action_index has shape {tuple(index.shape)}; expected (N, {len(self.coordinate_bins)}) bin indices")
+            raise ValueError(
+                f"action_index has shape {tuple(index.shape)}; expected (N, {len(self.coordinate_bins)}) bin indices"
+            )
         log_p, entropy = [], []
         for j, chunk in enumerate(logits.split(self.coordinate_bins, dim=-1)):
             lp = chunk.log_softmax(-1)
@@ -78,7 +87,12 @@ class PolicyGradientLoss(LossModule):
         advantage = reward - b
         out = {
             "loss_policy": -(advantage * log_prob).mean(),
-            **detached_metadata(advantage_abs=advantage.abs().mean(), log_prob=log_prob.mean(), entropy=entropy.mean(), baseline=b.mean()),
+            **detached_metadata(
+                advantage_abs=advantage.abs().mean(),
+                log_prob=log_prob.mean(),
+                entropy=entropy.mean(),
+                baseline=b.mean(),
+            ),
         }
         if self.entropy_coef > 0:
             out["loss_entropy"] = -self.entropy_coef * entropy.mean()

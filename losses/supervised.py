@@ -40,4 +40,6 @@ class BehaviourCloningLoss(LossModule):
             action = self.actor_network(td).get(self.tensor_keys.action)
         target = tensordict.get(self.tensor_keys.target_action).detach()
         err = (action - target).pow(2)
-        return TensorDict({"loss_actor": err.mean(), **detached_metadata(action_error=err.sum(-1).sqrt().mean())}, batch_size=[])
+        return TensorDict(
+            {"loss_actor": err.mean(), **detached_metadata(action_error=err.sum(-1).sqrt().mean())}, batch_size=[]
+        )

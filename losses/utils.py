@@ -38,4 +38,6 @@ def require_in_keys(loss: LossModule, tensordict: TensorDictBase) -> None:
     present = set(tensordict.keys(True, True))
     missing = [k for k in loss.in_keys if k not in present]
     if missing:
-        raise KeyError(f"{type(loss).__name__} needs {missing} in its input TensorDict (its in_keys: {list(loss.in_keys)})")
+        raise KeyError(
+            f"{type(loss).__name__} needs {missing} in its input TensorDict (its in_keys: {list(loss.in_keys)})"
+        )

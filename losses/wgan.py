@@ -142,7 +142,9 @@ class WGANGeneratorLoss(LossModule):
     discriminator_network_params: TensorDictParams
     out_keys = ["loss_generator", "score_generated"]
 
-    def __init__(self, generator_network: TensorDictModule, discriminator_network: TensorDictModule, *, conditional: bool = True):
+    def __init__(
+        self, generator_network: TensorDictModule, discriminator_network: TensorDictModule, *, conditional: bool = True
+    ):
         super().__init__()
         convert_without_target(self, generator_network, "generator_network")
         convert_without_target(self, discriminator_network, "discriminator_network")

@@ -11,12 +11,22 @@ if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
 ROOT = Path(__file__).resolve().parents[1]
 # the smallest run that is still a real run folder of train.py: tests that need a checkpoint, not skill
 TINY = [
-    "+experiment=smoke", "device=cpu", "run.progress=false", "eval.at_end=false", "logger=none",
-    "run.images_every=0", "data.max_per_class=10", "algorithm.gan.pretrain_iterations=2",
-    "algorithm.actor_critic.max_iterations=2", "algorithm.stop.min_iterations=1000",
+    "+experiment=smoke",
+    "device=cpu",
+    "run.progress=false",
+    "eval.at_end=false",
+    "logger=none",
+    "run.images_every=0",
+    "data.max_per_class=10",
+    "algorithm.gan.pretrain_iterations=2",
+    "algorithm.actor_critic.max_iterations=2",
+    "algorithm.stop.min_iterations=1000",
 ]
 
-DEVICES = ["cpu", pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device"))]
+DEVICES = [
+    "cpu",
+    pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")),
+]
 
 
 @pytest.fixture(params=DEVICES)

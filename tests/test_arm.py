@@ -45,7 +45,9 @@ def test_unreachable_waypoint_is_an_error_naming_it():
     far = BoardFrame(centre=(0.6, 0.0))  # beyond upper arm + forearm + tool offset
     robot = RobotWriter(WriterConfig(board=far))
     action = torch.full((2, 18), 0.5)
-    with pytest.raises(UnreachableWaypointError, match=r"stroke 0: brush target at waypoint 0 .*outside the arm's reach"):
+    with pytest.raises(
+        UnreachableWaypointError, match=r"stroke 0: brush target at waypoint 0 .*outside the arm's reach"
+    ):
         robot.write(action)
 
 
@@ -121,7 +123,10 @@ def test_fk_kernel_gradcheck():
     assert ok
 
 
-@pytest.mark.parametrize("device", ["cpu", pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device"))])
+@pytest.mark.parametrize(
+    "device",
+    ["cpu", pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device"))],
+)
 def test_fused_arm_path_is_the_op_by_op_path(device):
     """envs.kernels.arm_path (the GPU's one-kernel arm) against IK -> clamp -> Warp FK op by op: the same
     tip path to float32 rounding, the same out-of-reach samples (some targets here are out of reach),
@@ -146,7 +151,9 @@ def test_fused_arm_path_is_the_op_by_op_path(device):
     y = targets.double().requires_grad_(True)
     w = torch.randn(tips.shape, generator=gen, dtype=torch.float64).to(device)
     (arm_path_warp(x, arm.geometry, arm.board)[0] * w).sum().backward()
-    (arm.board.from_base(forward_kinematics_warp(arm.joints_for(y, 8, check=False)[0], arm.geometry)) * w).sum().backward()
+    (
+        arm.board.from_base(forward_kinematics_warp(arm.joints_for(y, 8, check=False)[0], arm.geometry)) * w
+    ).sum().backward()
     # relative as well: near a stretched arm the gradient reaches the hundreds, where CUDA's float64 (FMA
     # contraction) differs from the op-by-op path by 1.2e-9 absolute, 8e-12 relative (H100)
     torch.testing.assert_close(x.grad, y.grad, rtol=1e-10, atol=1e-10)

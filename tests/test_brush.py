@@ -55,8 +55,12 @@ def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
     full_loop = replace(base.brush, tile_px=(0, 0), ink_launch="tiles")
     full = RobotWriter(replace(base, brush=full_loop)).write(actions, check=False)
     small = actions[:64].clone().requires_grad_(True)
-    full_grad = torch.autograd.grad(RobotWriter(replace(base, brush=full_loop)).write(small, check=False).ink.square().sum(), small)[0]
-    launches = [dict(tile_px=t, ink_launch="tiles") for t in [(8, 8), (4, 4), (32, 1), (5, 3), (16, 64)]] + [dict(ink_launch="blocks")]
+    full_grad = torch.autograd.grad(
+        RobotWriter(replace(base, brush=full_loop)).write(small, check=False).ink.square().sum(), small
+    )[0]
+    launches = [dict(tile_px=t, ink_launch="tiles") for t in [(8, 8), (4, 4), (32, 1), (5, 3), (16, 64)]] + [
+        dict(ink_launch="blocks")
+    ]
     for launch in launches:
         writer = RobotWriter(replace(base, brush=replace(base.brush, **launch)))
         out = writer.write(actions, check=False)
@@ -69,7 +73,9 @@ def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
         if device == "cpu":
             assert torch.equal(grad, full_grad), launch
         else:
-            torch.testing.assert_close(grad, full_grad, rtol=1e-5, atol=1e-5 * float(full_grad.abs().max()), msg=lambda m: f"{launch}: {m}")
+            torch.testing.assert_close(
+                grad, full_grad, rtol=1e-5, atol=1e-5 * float(full_grad.abs().max()), msg=lambda m: f"{launch}: {m}"
+            )
     assert full.image.sum() > 0.05 * full.image.numel()  # strokes that ink the page, not empty images
 
 
@@ -90,7 +96,12 @@ def test_tile_lists_hold_exactly_the_capsules_that_reach_the_tile(tile):
     size = base.resolution
     k = ink_kernels(path.dtype, path.device)
     caps = torch.empty((b, 2 * s - 1, CAPSULE_FIELDS))
-    warp_bridge.launch(k.brush_capsules, dim=(b, 2 * s - 1), inputs=capsule_inputs(k, path, base.brush, base.brush.edge_px / size, caps), device=path.device)
+    warp_bridge.launch(
+        k.brush_capsules,
+        dim=(b, 2 * s - 1),
+        inputs=capsule_inputs(k, path, base.brush, base.brush.edge_px / size, caps),
+        device=path.device,
+    )
     tiles = _culling(k, caps, s, tile, size)
     ny, nx = tiles.counts.shape[1:]
     box = caps[..., 10:14]
@@ -217,4 +228,7 @@ def test_blocks_fall_back_to_tiles_where_shared_memory_is_too_small():
     with pytest.raises(ValueError, match="1024 x 1024 image of 41 path samples needs .* bytes of shared memory"):
         ink_launch(BrushConfig(ink_launch="blocks"), "cpu", 41, 1024)
     tips = random_tips(2)
-    assert torch.equal(render(tips, BrushConfig(), 1024)[:, ::32, ::32], render(tips, BrushConfig(ink_launch="tiles"), 1024)[:, ::32, ::32])
+    assert torch.equal(
+        render(tips, BrushConfig(), 1024)[:, ::32, ::32],
+        render(tips, BrushConfig(ink_launch="tiles"), 1024)[:, ::32, ::32],
+    )

@@ -72,7 +72,11 @@ def char_svg(tmp_path: Path, char: str, typed_by: str = "id", shuffle: bool = Fa
     paths = []
     for k, (i, letter) in enumerate(zip(strokes.record_indices.tolist(), strokes.types)):
         d = recs.path(i) if k % 2 == 0 else relative(recs.path(i))
-        typ = f'id="{k + 1:02d}_{letter}"' if typed_by == "id" else f'id="stroke-{k}" data-type="{STROKE_TYPES[letter].name}"'
+        typ = (
+            f'id="{k + 1:02d}_{letter}"'
+            if typed_by == "id"
+            else f'id="stroke-{k}" data-type="{STROKE_TYPES[letter].name}"'
+        )
         paths.append(f'    <path {typ} d="{d}"/>')
     if shuffle:
         paths = paths[1::2] + paths[::2]
@@ -80,7 +84,10 @@ def char_svg(tmp_path: Path, char: str, typed_by: str = "id", shuffle: bool = Fa
     file.write_text(
         '<?xml version="1.0" encoding="UTF-8"?>\n<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512">\n'
         '  <g transform="matrix(0.5,0,0,0.5,0,0)"><g transform="scale(1, -1) translate(0 -900)">\n'
-        + "\n".join(paths) + "\n  </g></g>\n</svg>\n", encoding="utf-8")
+        + "\n".join(paths)
+        + "\n  </g></g>\n</svg>\n",
+        encoding="utf-8",
+    )
     return file
 
 
@@ -96,7 +103,9 @@ def test_a_crop_frame_stroke_mapped_back_lands_on_its_reference_place():
     _, transforms = strokes.crop(32)
     mapped, outside = resolve_press(crop_wps, transforms, WRITER)
     truth = strokes.oracle(6, B.r_min, B.r_max)  # the same medians and widths measured in the character box
-    assert transforms[:, 0].min() > 1.1 and transforms[:, 0].max() > 5  # the crop frame blows strokes up: the mapping matters
+    assert (
+        transforms[:, 0].min() > 1.1 and transforms[:, 0].max() > 5
+    )  # the crop frame blows strokes up: the mapping matters
     assert torch.allclose(mapped[..., :2], truth[..., :2], atol=1e-4)
     inside = (truth[..., 2] > 0) & (truth[..., 2] < 1)
     # the press re-solved through the width law: the width on paper is the character's, not the crop's
@@ -134,7 +143,9 @@ def test_write_character_writes_one_trajectory_and_four_files(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == sorted(CHARACTER_OUTPUTS)
     record = json.loads((out / WAYPOINTS).read_text())
     assert [s["type"]["letter"] for s in record["strokes"]] == character_strokes("永").types
-    assert [s["order"] for s in record["strokes"]] == [1, 2, 3, 4, 5] and result["iou"] == record["written"]["iou"] > 0.7
+    assert [s["order"] for s in record["strokes"]] == [1, 2, 3, 4, 5] and result["iou"] == record["written"][
+        "iou"
+    ] > 0.7
     starts = [s["written_s"][0] for s in record["strokes"]]
     assert starts == sorted(starts)
     with open(out / JOINTS) as f:
@@ -153,19 +164,27 @@ def test_write_character_writes_one_trajectory_and_four_files(tmp_path):
 def test_a_user_folder_is_written_by_the_policy(tiny_run, tmp_path):
     folder = stroke_folder(tmp_path, "八")  # 撇 and 捺: both among the tiny run's six classes
     out = tmp_path / "ba"
-    result = write_character(strokes=folder, method="policy", checkpoint=tiny_run, out_dir=out, resolution=64, gif_fps=5)
+    result = write_character(
+        strokes=folder, method="policy", checkpoint=tiny_run, out_dir=out, resolution=64, gif_fps=5
+    )
     assert sorted(p.name for p in out.iterdir()) == sorted(CHARACTER_OUTPUTS)
     record = json.loads((out / WAYPOINTS).read_text())
     assert [s["by"] for s in record["strokes"]] == ["policy", "policy"] and result["written_by"] == {"policy": 2}
     assert record["source"] == str(folder.resolve()) and record["run"]["run_dir"] == str(tiny_run.resolve())
     # a type the run does not write (永's 横折钩): the oracle writes it and says so, or it is an error
-    result = write_character("永", method="policy", checkpoint=tiny_run, out_dir=tmp_path / "yong", resolution=64, gif_fps=5)
+    result = write_character(
+        "永", method="policy", checkpoint=tiny_run, out_dir=tmp_path / "yong", resolution=64, gif_fps=5
+    )
     assert result["written_by"] == {"oracle": 1, "policy": 4}
     with pytest.raises(WriteError, match="stroke 2 of 永 is of type r, which the run does not write"):
         write_character("永", method="policy", checkpoint=tiny_run, fallback="error", out_dir=tmp_path / "no")
     assert nothing_written(tmp_path / "no")
-    with pytest.raises(WriteError, match="stroke 2 of 永_strokes is of type r.*a stroke folder has no oracle to fall back on"):
-        write_character(strokes=stroke_folder(tmp_path, "永"), method="policy", checkpoint=tiny_run, out_dir=tmp_path / "folder")
+    with pytest.raises(
+        WriteError, match="stroke 2 of 永_strokes is of type r.*a stroke folder has no oracle to fall back on"
+    ):
+        write_character(
+            strokes=stroke_folder(tmp_path, "永"), method="policy", checkpoint=tiny_run, out_dir=tmp_path / "folder"
+        )
     assert nothing_written(tmp_path / "folder")
 
 
@@ -184,13 +203,16 @@ def test_a_character_the_data_lacks_is_an_error_naming_it(tmp_path, monkeypatch,
     assert nothing_written(tmp_path / "text")
 
 
-@pytest.mark.parametrize("kind, message", [
-    ("empty", "is empty"),
-    ("unknown_type", "unknown stroke class 'zz'"),
-    ("unreadable", "not a readable image"),
-    ("misnamed", "is not named <order>_<type>"),
-    ("sizes", "must show the same character box"),
-])
+@pytest.mark.parametrize(
+    "kind, message",
+    [
+        ("empty", "is empty"),
+        ("unknown_type", "unknown stroke class 'zz'"),
+        ("unreadable", "not a readable image"),
+        ("misnamed", "is not named <order>_<type>"),
+        ("sizes", "must show the same character box"),
+    ],
+)
 def test_bad_stroke_folders_are_errors_and_write_nothing(tmp_path, kind, message):
     folder = tmp_path / "strokes"
     folder.mkdir()
@@ -227,7 +249,9 @@ def test_an_svg_file_of_a_characters_outlines_gives_the_datas_strokes(tmp_path, 
     data = character_strokes("永")
     user = user_strokes(char_svg(tmp_path, "永", typed_by, shuffle))
     assert isinstance(user, SvgStrokes) and user.types == data.types and user.name == "永"
-    assert user.ink.shape == (5, 256, 256) and [f.name for f in user.files][:2] == (["永.svg#3", "永.svg#1"] if shuffle else ["永.svg#1", "永.svg#2"])
+    assert user.ink.shape == (5, 256, 256) and [f.name for f in user.files][:2] == (
+        ["永.svg#3", "永.svg#1"] if shuffle else ["永.svg#1", "永.svg#2"]
+    )
     for resolution in (64, 128):
         ours, theirs = user.reference(resolution), data.reference(resolution)
         assert min(iou(a, b) for a, b in zip(ours, theirs)) > 0.95
@@ -238,7 +262,12 @@ def test_an_svg_file_of_a_characters_outlines_gives_the_datas_strokes(tmp_path, 
 
 def test_svg_path_data_and_transforms_in_all_their_forms():
     square = flatten_path("M 10 10 H 50 V 50 H 10 Z")
-    for d in ("m10,10h40v40h-40z", "M10 10L50 10 50 50 10 50z", "M 10,10 l 40,0 0,40 -40,0 Z", "M10-0 0 0 m10 10 40 0V50H10"):
+    for d in (
+        "m10,10h40v40h-40z",
+        "M10 10L50 10 50 50 10 50z",
+        "M 10,10 l 40,0 0,40 -40,0 Z",
+        "M10-0 0 0 m10 10 40 0V50H10",
+    ):
         got = flatten_path(d)
         assert len(got) == 1 and np.allclose(got[0], square[0]), d
     q = flatten_path("M0 0 Q 10 20 20 0 T 40 0 Z")[0]
@@ -258,7 +287,8 @@ def test_an_svg_box_that_is_not_square_is_centred_and_undrawn_paths_are_not_stro
         '<svg xmlns="http://www.w3.org/2000/svg" width="200" height="100">'
         '<defs><path id="guide" d="M0 0 H 200 V 100 Z"/></defs>'
         '<g fill="none"><path d="M0 50 H 200 V 60 H 0 Z"/></g>'
-        '<g transform="translate(100, 0)"><path id="1_h" fill="black" d="M -100 0 H 100 V 100 H -100 Z"/></g></svg>')
+        '<g transform="translate(100, 0)"><path id="1_h" fill="black" d="M -100 0 H 100 V 100 H -100 Z"/></g></svg>'
+    )
     (path,) = read_svg(file)
     assert path.index == 3 and path.label == "path 3 (id '1_h')"
     assert np.allclose(path.polys[0].min(0), [0, 0.25]) and np.allclose(path.polys[0].max(0), [1, 0.75])
@@ -268,8 +298,18 @@ def test_an_svg_box_that_is_not_square_is_centred_and_undrawn_paths_are_not_stro
 
 
 def test_write_py_writes_a_character_and_prints_its_summary(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(sys, "argv", [str(ROOT / "write.py"), "character=永", "method=oracle", "resolution=64", "gif_fps=2",
-                                      f"out={tmp_path / 'yong'}"])
+    monkeypatch.setattr(
+        sys,
+        "argv",
+        [
+            str(ROOT / "write.py"),
+            "character=永",
+            "method=oracle",
+            "resolution=64",
+            "gif_fps=2",
+            f"out={tmp_path / 'yong'}",
+        ],
+    )
     runpy.run_path(str(ROOT / "write.py"), run_name="__main__")
     summary = json.loads(capsys.readouterr().out)
     assert summary["character"] == "永" and summary["written_by"] == {"oracle": 5}
@@ -281,9 +321,14 @@ def test_an_svg_file_is_written_by_the_fitter(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     result = write_character(strokes=file, method="fit", resolution=64, gif_fps=5)
     out = tmp_path / "八_write"  # named by the file's stem
-    assert Path(result["out_dir"]) == Path("八_write") and sorted(p.name for p in out.iterdir()) == sorted(CHARACTER_OUTPUTS)
+    assert Path(result["out_dir"]) == Path("八_write") and sorted(p.name for p in out.iterdir()) == sorted(
+        CHARACTER_OUTPUTS
+    )
     record = json.loads((out / WAYPOINTS).read_text())
-    assert record["source"] == str(file.resolve()) and [s["type"]["letter"] for s in record["strokes"]] == character_strokes("八").types
+    assert (
+        record["source"] == str(file.resolve())
+        and [s["type"]["letter"] for s in record["strokes"]] == character_strokes("八").types
+    )
     assert result["written_by"] == {"fit": 2} and result["iou"] > 0.8
 
 
@@ -291,22 +336,39 @@ SVG = '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">{}</svg>'
 LINE = 'd="M 10 40 H 90 V 50 H 10 Z"'
 
 
-@pytest.mark.parametrize("kind, text, message", [
-    ("no_type", SVG.format(f'<path data-type="h" {LINE}/><path id="second" {LINE}/>'),
-     r"path 2 \(id 'second'\) has no stroke type: give it data-type=\"k\""),
-    ("unknown_type", SVG.format(f'<path data-type="zz" {LINE}/>'), r"path 1 \(no id\), its data-type: unknown stroke class 'zz'"),
-    ("arc", SVG.format(f'<path id="1_h" {LINE}/><path id="2_d" d="M 10 10 A 5 5 0 0 1 20 20 Z"/>'),
-     r"path 2 \(id '2_d'\): it uses an arc \(A or a\)"),
-    ("empty", "", "is empty"),
-    ("no_paths", SVG.format('<rect width="10" height="10"/>'), "holds no <path> to write"),
-    ("bad_xml", '<svg viewBox="0 0 100 100"><path d="M 0 0 L 1 1 Z"></svg>', "is not valid XML"),
-    ("missing", None, "does not exist"),
-    ("outside", SVG.format('<path id="1_h" d="M 200 200 H 300 V 300 Z"/>'), r"path 1 \(id '1_h'\) covers no pixel"),
-    ("same_order", SVG.format(f'<path id="1_h" {LINE}/><path id="1_s" {LINE}/>'), "same order number 1"),
-    ("some_numbered", SVG.format(f'<path id="1_h" {LINE}/><path data-type="s" {LINE}/>'), "number every path"),
-    ("no_box", f'<svg xmlns="http://www.w3.org/2000/svg" width="10cm" height="10cm"><path data-type="h" {LINE}/></svg>', "has no viewBox"),
-    ("bad_path", SVG.format('<path data-type="h" d="M 10 10 L 20 Z"/>'), r"path 1 \(no id\): L needs 2 numbers"),
-])
+@pytest.mark.parametrize(
+    "kind, text, message",
+    [
+        (
+            "no_type",
+            SVG.format(f'<path data-type="h" {LINE}/><path id="second" {LINE}/>'),
+            r"path 2 \(id 'second'\) has no stroke type: give it data-type=\"k\"",
+        ),
+        (
+            "unknown_type",
+            SVG.format(f'<path data-type="zz" {LINE}/>'),
+            r"path 1 \(no id\), its data-type: unknown stroke class 'zz'",
+        ),
+        (
+            "arc",
+            SVG.format(f'<path id="1_h" {LINE}/><path id="2_d" d="M 10 10 A 5 5 0 0 1 20 20 Z"/>'),
+            r"path 2 \(id '2_d'\): it uses an arc \(A or a\)",
+        ),
+        ("empty", "", "is empty"),
+        ("no_paths", SVG.format('<rect width="10" height="10"/>'), "holds no <path> to write"),
+        ("bad_xml", '<svg viewBox="0 0 100 100"><path d="M 0 0 L 1 1 Z"></svg>', "is not valid XML"),
+        ("missing", None, "does not exist"),
+        ("outside", SVG.format('<path id="1_h" d="M 200 200 H 300 V 300 Z"/>'), r"path 1 \(id '1_h'\) covers no pixel"),
+        ("same_order", SVG.format(f'<path id="1_h" {LINE}/><path id="1_s" {LINE}/>'), "same order number 1"),
+        ("some_numbered", SVG.format(f'<path id="1_h" {LINE}/><path data-type="s" {LINE}/>'), "number every path"),
+        (
+            "no_box",
+            f'<svg xmlns="http://www.w3.org/2000/svg" width="10cm" height="10cm"><path data-type="h" {LINE}/></svg>',
+            "has no viewBox",
+        ),
+        ("bad_path", SVG.format('<path data-type="h" d="M 10 10 L 20 Z"/>'), r"path 1 \(no id\): L needs 2 numbers"),
+    ],
+)
 def test_bad_svg_files_are_errors_naming_the_problem_and_write_nothing(tmp_path, kind, text, message):
     file = tmp_path / "char.svg"
     if text is not None:
@@ -324,10 +386,17 @@ def test_character_evaluation_agrees_with_the_writer(tmp_path):
     out = evaluate_characters("oracle", n=3)
     assert [r["char"] for r in out["characters"]] == chars and out["written_by"] == {"oracle": out["strokes"]}
     for row in out["characters"]:
-        written = write_character(row["char"], method="oracle", out_dir=tmp_path / row["code"], resolution=64, gif_fps=2)
+        written = write_character(
+            row["char"], method="oracle", out_dir=tmp_path / row["code"], resolution=64, gif_fps=2
+        )
         assert written["iou"] == pytest.approx(row["iou_64"], abs=1e-4)
         assert written["stroke_iou_in_order"] == pytest.approx(row["stroke_iou_64"], abs=1e-4)
-    assert 0.5 < out["overall"]["iou_64"] <= 1 and set(out["overall"]) == {"iou_64", "stroke_iou_64", "iou_128", "stroke_iou_128"}
+    assert 0.5 < out["overall"]["iou_64"] <= 1 and set(out["overall"]) == {
+        "iou_64",
+        "stroke_iou_64",
+        "iou_128",
+        "stroke_iou_128",
+    }
 
 
 def test_all_types_data_covers_every_type_with_enough_strokes():
@@ -341,9 +410,14 @@ def test_all_types_data_covers_every_type_with_enough_strokes():
 def test_a_runs_character_scores_come_with_the_oracle_ceiling_and_a_gallery(tiny_run):
     out, scores = _evaluate("policy", tiny_run, "test", 2, (64,), "cpu", "oracle", 1024)
     assert list(out["ceilings"]) == ["oracle"] and set(scores) == {"policy", "oracle"}
-    assert out["ceilings"]["oracle"]["iou_64"] == pytest.approx(evaluate_characters("oracle", n=2, resolutions=(64,))["overall"]["iou_64"])
+    assert out["ceilings"]["oracle"]["iou_64"] == pytest.approx(
+        evaluate_characters("oracle", n=2, resolutions=(64,))["overall"]["iou_64"]
+    )
     gallery = cv2.imdecode(np.frombuffer(gallery_png(scores, 64), np.uint8), cv2.IMREAD_GRAYSCALE)
-    assert gallery.shape == (2 * (2 * (64 + 2) + 2), 2 * (3 * (64 + 2) + 2))  # 2 characters x (reference | oracle | policy), x2
+    assert gallery.shape == (
+        2 * (2 * (64 + 2) + 2),
+        2 * (3 * (64 + 2) + 2),
+    )  # 2 characters x (reference | oracle | policy), x2
     oracle_panel = gallery[4:132:2, 136:264:2]
     assert np.array_equal(oracle_panel < 128, scores["oracle"][64]["written"][0].numpy() >= 0.5)
 

@@ -11,7 +11,10 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_robot_yaml_matches_the_dataclass_defaults():
     """conf/robot/default.yaml documents every value; it must be the code's defaults, not drift from them."""
     values = OmegaConf.to_container(OmegaConf.load(ROOT / "conf/robot/default.yaml"), resolve=True)
-    assert values.pop("defaults") == ["schema", "_self_"]  # typed by the dataclass itself (calligraphy/config/schema.py)
+    assert values.pop("defaults") == [
+        "schema",
+        "_self_",
+    ]  # typed by the dataclass itself (calligraphy/config/schema.py)
     assert WriterConfig.from_dict(values) == WriterConfig()
     schema = OmegaConf.to_container(OmegaConf.structured(WriterConfig))
     assert OmegaConf.to_container(OmegaConf.merge(schema, values)) == schema | values  # no key left out or added
@@ -25,8 +28,14 @@ def test_typed_configs_refuse_a_misspelt_key_or_a_wrong_type():
     from calligraphy.config.check import ConfigError, check_config
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        for bad in ("algorithm.batch_size=sixty", "algorithm.gan.d_step=2", "model.embed_dim=1.5", "robot.brush.r_min=wide",
-                    "data.max_per_class=many", "algorithm.replay_buffer.enabled=maybe"):
+        for bad in (
+            "algorithm.batch_size=sixty",
+            "algorithm.gan.d_step=2",
+            "model.embed_dim=1.5",
+            "robot.brush.r_min=wide",
+            "data.max_per_class=many",
+            "algorithm.replay_buffer.enabled=maybe",
+        ):
             with pytest.raises(ConfigCompositionException):
                 compose("config", overrides=[bad])
         for added in ("+algorithm.actor_critic.warmup=5", "+robot.brush.bristles=100"):  # Hydra lets "+" add a key ...

@@ -77,7 +77,10 @@ def test_default_stats_six_by_600():
 def test_stats_cli_json():
     out = subprocess.run(
         [sys.executable, "-m", "calligraphy.data", "stats", "--json", "--classes", "j,撇", "--seed", "1"],
-        cwd=REPO, capture_output=True, text=True, check=True,
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
         env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"},
     ).stdout
     stats = json.loads(out)

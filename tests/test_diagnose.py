@@ -21,7 +21,14 @@ def test_action_embedding_critic_shape():
 def test_learning_probe_rows():
     from calligraphy.tools.diagnose import learning_probe
 
-    rows = list(learning_probe(["+experiment=ablation_cosine_ddpg", "learner=stable", "budget=smoke", "device=cpu"], iterations=4, every=2, strokes=20))
+    rows = list(
+        learning_probe(
+            ["+experiment=ablation_cosine_ddpg", "learner=stable", "budget=smoke", "device=cpu"],
+            iterations=4,
+            every=2,
+            strokes=20,
+        )
+    )
     assert [r["iteration"] for r in rows] == [0, 2, 4]
     assert all(0 <= r["iou"] <= 1 and 0 <= r["saturated"] <= 1 for r in rows)
     assert rows[0]["critic_loss"] != rows[0]["critic_loss"]  # NaN: the untrained actor has no critic loss yet
@@ -35,7 +42,9 @@ def test_discriminator_labels_rows(tmp_path):
     from calligraphy.tools.diagnose import discriminator_labels
 
     def smoke_run(name, *overrides):
-        cfg = compose_config([*overrides, "budget=smoke", "device=cpu", "logger=none", "eval.at_end=false", "run.progress=false"])
+        cfg = compose_config(
+            [*overrides, "budget=smoke", "device=cpu", "logger=none", "eval.at_end=false", "run.progress=false"]
+        )
         train(cfg, tmp_path / name)
         return tmp_path / name
 

@@ -14,9 +14,8 @@ from calligraphy.data.oracle import oracle_actions
 from calligraphy.eval import inception as inception_mod
 from envs import WriterConfig
 
-pytestmark = pytest.mark.filterwarnings(
-    "ignore::UserWarning", "ignore::scipy.linalg.LinAlgWarning"
-)
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::scipy.linalg.LinAlgWarning")
+
 
 def _weights_ok() -> bool:
     try:
@@ -253,7 +252,14 @@ def test_evaluate_images_with_inception(stroke_extractor, tmp_path):
     assert set(res) == {"j", "k", "all"}
     row = res["j"]
     assert row["name"] == small.class_names[0] and row["n_real"] == row["n_fake"] == int((labels == 0).sum())
-    for key in ("fid_stroke", "fid_inception", "kid_stroke_mean", "kid_stroke_std", "kid_inception_mean", "kid_inception_std"):
+    for key in (
+        "fid_stroke",
+        "fid_inception",
+        "kid_stroke_mean",
+        "kid_stroke_std",
+        "kid_inception_mean",
+        "kid_inception_std",
+    ):
         assert row[key] is not None and np.isfinite(row[key])
     assert res["all"]["fid_inception"] > 50 and res["all"]["kid_inception_mean"] > 0
 
@@ -306,13 +312,20 @@ def test_add_inception_keeps_the_other_numbers(tmp_path, monkeypatch):
     (run / "eval.json").write_text(json.dumps(before))
     gen = torch.Generator().manual_seed(0)
     labels = torch.tensor([0] * 4 + [1] * 4)
-    torch.save({"end": {"images": (torch.rand(8, 1, 32, 32, generator=gen) > 0.8).to(torch.uint8), "labels": labels}}, run / "written.pt")
+    torch.save(
+        {"end": {"images": (torch.rand(8, 1, 32, 32, generator=gen) > 0.8).to(torch.uint8), "labels": labels}},
+        run / "written.pt",
+    )
     with pytest.raises(ValueError, match=r"holds \['end'\], not \['start'\]"):
         add_inception(run, parts=("start",))
     out = add_inception(run, parts=("end",))
     again = json.loads((run / "eval.json").read_text())
     assert again == out
-    assert again["end"]["j"]["fid_stroke"] == 1.5 and again["end"]["all"]["fid_stroke"] == 2.5 and again["fidelity_iou"] == 0.3
+    assert (
+        again["end"]["j"]["fid_stroke"] == 1.5
+        and again["end"]["all"]["fid_stroke"] == 2.5
+        and again["fidelity_iou"] == 0.3
+    )
     assert again["end"]["all"]["fid_inception"] > 0 and "kid_inception_mean" in again["end"]["k"]
     assert "fid_inception" in again["floor"]["all"] and "inception" in again["extractors"]
 

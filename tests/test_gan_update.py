@@ -19,7 +19,10 @@ def reference_gan_iteration(tr: Trainer) -> None:
     g = tr.cfg.algorithm.gan
     for _ in range(g.d_steps):
         real, labels = tr.sampler.sample_real(tr.batch)
-        td = TensorDict({"real": tr.sampler.real_pairs(real), "generated": tr.sampler.fakes(labels), "label": labels}, batch_size=[tr.batch])
+        td = TensorDict(
+            {"real": tr.sampler.real_pairs(real), "generated": tr.sampler.fakes(labels), "label": labels},
+            batch_size=[tr.batch],
+        )
         tr.step("discriminator", tr.losses["discriminator"](td))
     for _ in range(g.g_steps):
         labels = tr.sampler.sample_labels(tr.batch)

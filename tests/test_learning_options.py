@@ -18,7 +18,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def config(*overrides):
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        return compose("config", overrides=["+experiment=smoke", "device=cpu", "run.progress=false", "eval.at_end=false", "logger=none", *overrides])
+        return compose(
+            "config",
+            overrides=[
+                "+experiment=smoke",
+                "device=cpu",
+                "run.progress=false",
+                "eval.at_end=false",
+                "logger=none",
+                *overrides,
+            ],
+        )
 
 
 def test_gaussian_noise_is_per_stroke_and_clamped():
@@ -60,14 +70,20 @@ def test_class_mismatch_fakes_are_real_strokes_of_another_class(tmp_path):
         else:
             assert not same.any(), i  # a generated image, not a training stroke
     plain = Trainer(config(), tmp_path / "b")
-    assert not any(((plain.sampler.images.flatten(1) == f.flatten()).all(dim=1)).any() for f in plain.sampler.fakes(labels))
+    assert not any(
+        ((plain.sampler.images.flatten(1) == f.flatten()).all(dim=1)).any() for f in plain.sampler.fakes(labels)
+    )
 
 
 def test_options_run_and_count_critic_steps(tmp_path):
     cfg = config(
-        "model.critic_arch=conv", "algorithm.exploration.type=gaussian", "algorithm.replay_buffer.enabled=true",
-        "algorithm.actor_critic.critic_every=1", "algorithm.actor_critic.critic_steps=3",
-        "algorithm.actor_critic.max_iterations=6", "algorithm.stop.min_iterations=1000",
+        "model.critic_arch=conv",
+        "algorithm.exploration.type=gaussian",
+        "algorithm.replay_buffer.enabled=true",
+        "algorithm.actor_critic.critic_every=1",
+        "algorithm.actor_critic.critic_steps=3",
+        "algorithm.actor_critic.max_iterations=6",
+        "algorithm.stop.min_iterations=1000",
     )
     summary = run_loop(Trainer(cfg, tmp_path), progress=False)
     assert summary["counts"]["critic"] == 3 * 6
@@ -76,8 +92,11 @@ def test_options_run_and_count_critic_steps(tmp_path):
 
 def test_replay_rescore_runs_with_the_discriminator_reward(tmp_path):
     cfg = config(
-        "algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.rescore=true", "algorithm.actor_critic.critic_every=1",
-        "algorithm.actor_critic.max_iterations=6", "algorithm.stop.min_iterations=1000",
+        "algorithm.replay_buffer.enabled=true",
+        "algorithm.replay_buffer.rescore=true",
+        "algorithm.actor_critic.critic_every=1",
+        "algorithm.actor_critic.max_iterations=6",
+        "algorithm.stop.min_iterations=1000",
     )
     trainer = Trainer(cfg, tmp_path)
     run_loop(trainer, progress=False)

@@ -119,7 +119,10 @@ def test_eq7_mixes_generated_and_written_scores():
     assert torch.allclose(out["loss_discriminator"], expect)
     eq4 = WGANDiscriminatorLoss(d, lipschitz="weight_clipping")(td)
     assert torch.allclose(eq4["loss_discriminator"], m("generated") - m("real"))
-    assert torch.allclose(WGANDiscriminatorLoss(d, mix_lambda=1.0, lipschitz="weight_clipping")(td)["loss_discriminator"], eq4["loss_discriminator"])
+    assert torch.allclose(
+        WGANDiscriminatorLoss(d, mix_lambda=1.0, lipschitz="weight_clipping")(td)["loss_discriminator"],
+        eq4["loss_discriminator"],
+    )
 
 
 def test_weight_clipping():
@@ -183,11 +186,21 @@ def test_discriminator_loss_honours_renamed_keys_end_to_end(mix):
 
     def renamed():
         loss = WGANDiscriminatorLoss(d_renamed, mix_lambda=mix)
-        loss.set_keys(real="pixels", generated=("fake", "images"), written="robot", label="cls", image=("d", "x"), score="critique")
+        loss.set_keys(
+            real="pixels",
+            generated=("fake", "images"),
+            written="robot",
+            label="cls",
+            image=("d", "x"),
+            score="critique",
+        )
         return loss, list(n["d"].parameters())
 
-    run_both(lambda: (WGANDiscriminatorLoss(m["d"], mix_lambda=mix), list(n["d"].parameters())), renamed,
-             {"real": "pixels", "generated": ("fake", "images"), "written": "robot", "label": "cls"})
+    run_both(
+        lambda: (WGANDiscriminatorLoss(m["d"], mix_lambda=mix), list(n["d"].parameters())),
+        renamed,
+        {"real": "pixels", "generated": ("fake", "images"), "written": "robot", "label": "cls"},
+    )
 
 
 def test_generator_loss_honours_renamed_keys_end_to_end():
@@ -200,8 +213,11 @@ def test_generator_loss_honours_renamed_keys_end_to_end():
         loss.set_keys(noise="z", label="cls", generated=("g", "out"), image="x", score="critique")
         return loss, list(n["g"].parameters())
 
-    td = run_both(lambda: (WGANGeneratorLoss(m["g"], m["d"]), list(n["g"].parameters())), renamed,
-                  {"noise": "z", "label": "cls", "generated": "old_generated"})
+    td = run_both(
+        lambda: (WGANGeneratorLoss(m["g"], m["d"]), list(n["g"].parameters())),
+        renamed,
+        {"noise": "z", "label": "cls", "generated": "old_generated"},
+    )
     assert td["g", "out"].shape == (B, 1, 32, 32) and not td["g", "out"].requires_grad
 
 
@@ -214,8 +230,11 @@ def test_critic_loss_honours_renamed_keys_end_to_end():
         loss.set_keys(reward=("next", "r"), state_action_value="q")
         return loss, list(n["c"].parameters())
 
-    run_both(lambda: (RewardRegressionLoss(m["c"]), list(n["c"].parameters())), renamed,
-             {"observation": "obs", "action": "act", "label": "cls", ("next", "reward"): ("next", "r")})
+    run_both(
+        lambda: (RewardRegressionLoss(m["c"]), list(n["c"].parameters())),
+        renamed,
+        {"observation": "obs", "action": "act", "label": "cls", ("next", "reward"): ("next", "r")},
+    )
 
 
 def test_actor_loss_honours_renamed_keys_end_to_end():
@@ -237,8 +256,11 @@ def test_actor_loss_honours_renamed_keys_end_to_end():
 
     out = DeterministicPolicyGradientLoss(a_default, m["c"], **options)(data())
     assert "loss_logits_penalty" in out.keys()
-    run_both(lambda: (DeterministicPolicyGradientLoss(a_default, m["c"], **options), actor_params), renamed,
-             {"observation": "obs", "label": "cls"})
+    run_both(
+        lambda: (DeterministicPolicyGradientLoss(a_default, m["c"], **options), actor_params),
+        renamed,
+        {"observation": "obs", "label": "cls"},
+    )
 
 
 class CriticWithBias(torch.nn.Module):
@@ -254,7 +276,9 @@ class CriticWithBias(torch.nn.Module):
 
 def in_keys_cases():
     n, m = nets()
-    biased = TensorDictModule(CriticWithBias(n["c"]), ["observation", "action", "label", "bias"], ["state_action_value"])
+    biased = TensorDictModule(
+        CriticWithBias(n["c"]), ["observation", "action", "label", "bias"], ["state_action_value"]
+    )
     return {
         "discriminator": WGANDiscriminatorLoss(m["d"]),
         "discriminator_mixed": WGANDiscriminatorLoss(m["d"], mix_lambda=0.05),

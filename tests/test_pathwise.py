@@ -22,7 +22,9 @@ B, K = 6, 3
 
 def config(experiment, *overrides):
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        return compose("config", overrides=[f"+experiment={experiment}", "budget=smoke", "device=cpu", *FAST, *overrides])
+        return compose(
+            "config", overrides=[f"+experiment={experiment}", "budget=smoke", "device=cpu", *FAST, *overrides]
+        )
 
 
 class ToyWriter(nn.Module):
@@ -45,9 +47,16 @@ def nets():
 
 def batch():
     g = torch.Generator().manual_seed(1)
-    return TensorDict({"observation": torch.rand(B, 1, 32, 32, generator=g), "label": torch.randint(0, K, (B,), generator=g),
-                       "real": (torch.rand(B, 1, 32, 32, generator=g) > 0.7).float(), "generated": torch.rand(B, 1, 32, 32, generator=g),
-                       "target_action": torch.rand(B, 18, generator=g)}, batch_size=[B])
+    return TensorDict(
+        {
+            "observation": torch.rand(B, 1, 32, 32, generator=g),
+            "label": torch.randint(0, K, (B,), generator=g),
+            "real": (torch.rand(B, 1, 32, 32, generator=g) > 0.7).float(),
+            "generated": torch.rand(B, 1, 32, 32, generator=g),
+            "target_action": torch.rand(B, 18, generator=g),
+        },
+        batch_size=[B],
+    )
 
 
 def test_pathwise_loss_trains_the_actor_alone_and_d_trains_only_d():
@@ -66,14 +75,22 @@ def test_pathwise_loss_trains_the_actor_alone_and_d_trains_only_d():
     # D's own loss on that writing (Eq. 7) reaches D and not the actor
     a.zero_grad(set_to_none=True)
     td["written"] = out["written"]
-    WGANDiscriminatorLoss(TensorDictModule(d, ["image", "label"], ["score"]), mix_lambda=0.05)(td)["loss_discriminator"].backward()
-    assert all(p.grad is not None for p in d.fc1.parameters()) and all(p.grad is None for p in list(a.fc1.parameters()) + list(a.fc2.parameters()))
+    WGANDiscriminatorLoss(TensorDictModule(d, ["image", "label"], ["score"]), mix_lambda=0.05)(td)[
+        "loss_discriminator"
+    ].backward()
+    assert all(p.grad is not None for p in d.fc1.parameters()) and all(
+        p.grad is None for p in list(a.fc1.parameters()) + list(a.fc2.parameters())
+    )
 
 
 def test_pathwise_loss_follows_the_rewards_gradient():
     """One step of the actor on -reward raises the reward (the writer's gradient is the true one)."""
     d, a, actor = nets()
-    loss = PathwiseLoss(actor, TensorDictModule(ToyWriter(), ["action"], ["written"]), TensorDictModule(d, ["written", "label"], ["reward"]))
+    loss = PathwiseLoss(
+        actor,
+        TensorDictModule(ToyWriter(), ["action"], ["written"]),
+        TensorDictModule(d, ["written", "label"], ["reward"]),
+    )
     td = batch()
     before = loss(td)["reward"]
     opt = torch.optim.SGD([p for n, p in a.named_parameters() if not n.startswith("trunk.")], lr=1e-2)
@@ -122,7 +139,11 @@ def test_d_sees_each_real_stroke_under_its_own_class(tmp_path, experiment):
     seen, loss = [], trainer.losses["discriminator_mixed"]
     trainer.losses["discriminator_mixed"] = lambda td: seen.append(td.clone()) or loss(td)
     td = trainer.sample_states()
-    trainer.train_discriminator(trainer.env.writer.write(trainer.nets["actor"](td["observation"], td["label"]), check=False).image, td["observation"], td["label"])
+    trainer.train_discriminator(
+        trainer.env.writer.write(trainer.nets["actor"](td["observation"], td["label"]), check=False).image,
+        td["observation"],
+        td["label"],
+    )
     images, labels = trainer.sampler.images, trainer.sampler.labels
     for row in seen:
         real = row["real"][:, :1]  # a paired D's real pair is (x, x)
@@ -133,7 +154,14 @@ def test_d_sees_each_real_stroke_under_its_own_class(tmp_path, experiment):
 
 def test_tiny_fidelity_and_discriminator_run_trains_both(tmp_path):
     """pathwise_fidelity_adversarial: the reward is the fidelity plus w x D's score, and D trains on the writing."""
-    trainer = make_trainer(config("pathwise_fidelity_adversarial", "algorithm.gan.pretrain_iterations=3", "algorithm.actor_critic.max_iterations=4"), tmp_path)
+    trainer = make_trainer(
+        config(
+            "pathwise_fidelity_adversarial",
+            "algorithm.gan.pretrain_iterations=3",
+            "algorithm.actor_critic.max_iterations=4",
+        ),
+        tmp_path,
+    )
     reward = trainer.losses["actor"].reward_network.module
     assert type(reward).__name__ == "FidelityAndScore" and reward.weight == 0.02
     td = trainer.sample_states()
@@ -148,18 +176,33 @@ def test_tiny_fidelity_and_discriminator_run_trains_both(tmp_path):
 
 def test_tiny_supervised_run_clones_the_fitted_waypoints(tmp_path, monkeypatch):
     monkeypatch.setenv("CALLIGRAPHY_CACHE", str(tmp_path / "cache"))
-    trainer = make_trainer(config("supervised", "algorithm.actor_critic.max_iterations=60", "algorithm.fit.steps=15"), tmp_path)
+    trainer = make_trainer(
+        config("supervised", "algorithm.actor_critic.max_iterations=60", "algorithm.fit.steps=15"), tmp_path
+    )
     assert list((tmp_path / "cache").glob("fitted_*.pt"))  # the fitted training split is cached
-    first = trainer.losses["actor"](TensorDict({"observation": trainer.sampler.images, "label": trainer.sampler.labels, "target_action": trainer.fitted}, batch_size=[len(trainer.sampler.images)]))
+    first = trainer.losses["actor"](
+        TensorDict(
+            {"observation": trainer.sampler.images, "label": trainer.sampler.labels, "target_action": trainer.fitted},
+            batch_size=[len(trainer.sampler.images)],
+        )
+    )
     run_loop(trainer, progress=False)
-    last = trainer.losses["actor"](TensorDict({"observation": trainer.sampler.images, "label": trainer.sampler.labels, "target_action": trainer.fitted}, batch_size=[len(trainer.sampler.images)]))
+    last = trainer.losses["actor"](
+        TensorDict(
+            {"observation": trainer.sampler.images, "label": trainer.sampler.labels, "target_action": trainer.fitted},
+            batch_size=[len(trainer.sampler.images)],
+        )
+    )
     assert float(last["loss_actor"]) < 0.7 * float(first["loss_actor"])
 
 
 def test_actor_init_warm_starts_the_papers_actor_critic(tmp_path):
     donor = make_trainer(config("pathwise_fidelity", "algorithm.actor_critic.max_iterations=5"), tmp_path / "donor")
     run_loop(donor, progress=False)
-    trainer = make_trainer(config("smoke", f"actor_init={tmp_path / 'donor'}", "algorithm.actor_critic.max_iterations=3"), tmp_path / "warm")
+    trainer = make_trainer(
+        config("smoke", f"actor_init={tmp_path / 'donor'}", "algorithm.actor_critic.max_iterations=3"),
+        tmp_path / "warm",
+    )
     assert trainer.nets["actor"].trunk is not trainer.nets["discriminator"].trunk
     for k, v in donor.nets["actor"].state_dict().items():
         assert torch.equal(trainer.nets["actor"].state_dict()[k], v), k

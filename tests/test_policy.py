@@ -16,10 +16,16 @@ def test_policy_acts_as_the_trained_actor_without_building_training(tiny_run, mo
     trainer = load_trainer(tiny_run)
     images, labels = trainer.train_ds.images[:8], trainer.train_ds.labels[:8]
     expected = trainer.policy(images, labels)
+
     def refuse(*a, **k):
         raise AssertionError("loading a policy built a data set, an env or the optimisers")
 
-    for module, name in ((from_config, "make_dataset"), (factory, "make_env"), (factory, "make_optimizers"), (factory, "make_replay_buffer")):
+    for module, name in (
+        (from_config, "make_dataset"),
+        (factory, "make_env"),
+        (factory, "make_optimizers"),
+        (factory, "make_replay_buffer"),
+    ):
         monkeypatch.setattr(module, name, refuse)
     policy = load_policy(tiny_run)
     assert policy.classes == tuple(trainer.train_ds.classes) and policy.fingerprint == trainer.fingerprint
@@ -32,7 +38,10 @@ def test_run_folder_without_policy_file_reads_the_checkpoint(tiny_run, tmp_path)
     shutil.copytree(tiny_run, old, ignore=shutil.ignore_patterns(".lock"))
     (old / POLICY).unlink()  # a run folder written before policy.pt existed
     images = torch.zeros(2, 1, 32, 32)
-    torch.testing.assert_close(load_policy(old)(images, torch.zeros(2, dtype=torch.long)), load_policy(tiny_run)(images, torch.zeros(2, dtype=torch.long)))
+    torch.testing.assert_close(
+        load_policy(old)(images, torch.zeros(2, dtype=torch.long)),
+        load_policy(tiny_run)(images, torch.zeros(2, dtype=torch.long)),
+    )
 
 
 def test_unreadable_policy_file_is_named(tiny_run, tmp_path):

@@ -22,7 +22,9 @@ def test_policy_has_804_outputs_per_waypoint_by_default():
 
 def _loss(baseline="batch_mean", entropy_coef=0.0):
     torch.manual_seed(0)
-    policy = CategoricalWaypointPolicy(bins=(5, 5, 2), n_waypoints=2, channels=(4, 8), hidden=16, n_classes=K, embed_dim=4)
+    policy = CategoricalWaypointPolicy(
+        bins=(5, 5, 2), n_waypoints=2, channels=(4, 8), hidden=16, n_classes=K, embed_dim=4
+    )
     module = TensorDictModule(PolicyLogits(policy), ["observation", "label"], ["policy_logits"])
     return policy, PolicyGradientLoss(module, policy.coordinate_bins, baseline=baseline, entropy_coef=entropy_coef)
 
@@ -31,12 +33,16 @@ def _data(policy):
     torch.manual_seed(1)
     obs, label = torch.rand(B, 1, 32, 32), torch.randint(0, K, (B,))
     index = gumbel_argmax(policy.logits(obs, label).detach(), policy.coordinate_bins)
-    return TensorDict({"observation": obs, "label": label, "action_index": index, ("next", "reward"): torch.randn(B, 1)}, [B])
+    return TensorDict(
+        {"observation": obs, "label": label, "action_index": index, ("next", "reward"): torch.randn(B, 1)}, [B]
+    )
 
 
 def test_loss_grads_only_the_policy():
     policy, loss = _loss(entropy_coef=0.01)
-    other = Discriminator((4, 8), 16, n_classes=K, embed_dim=4)  # Chao's D scores the reward; the loss must not touch it
+    other = Discriminator(
+        (4, 8), 16, n_classes=K, embed_dim=4
+    )  # Chao's D scores the reward; the loss must not touch it
     td = _data(policy)
     td["next", "reward"] = other(td["observation"], td["label"])  # a reward with a graph behind it
     out = loss(td)
@@ -50,10 +56,16 @@ def test_renamed_keys_give_the_same_loss():
     """Data and network keys renamed (the policy reads ``obs``/``cls`` and writes nested logits):
     the same loss and gradients as with the default keys, and every in_key is needed."""
     policy, loss = _loss(entropy_coef=0.01)
-    renamed = PolicyGradientLoss(TensorDictModule(PolicyLogits(policy), ["obs", "cls"], [("pi", "logits")]), policy.coordinate_bins, entropy_coef=0.01)
+    renamed = PolicyGradientLoss(
+        TensorDictModule(PolicyLogits(policy), ["obs", "cls"], [("pi", "logits")]),
+        policy.coordinate_bins,
+        entropy_coef=0.01,
+    )
     renamed.set_keys(action_index="bins", reward="r", logits=("pi", "logits"))
     td = _data(policy)
-    td_renamed = TensorDict({"obs": td["observation"], "cls": td["label"], "bins": td["action_index"], "r": td["next", "reward"]}, [B])
+    td_renamed = TensorDict(
+        {"obs": td["observation"], "cls": td["label"], "bins": td["action_index"], "r": td["next", "reward"]}, [B]
+    )
     assert set(renamed.in_keys) == {"obs", "cls", "bins", "r"}
     outs, grads = [], []
     for lo, t in ((loss, td), (renamed, td_renamed)):
@@ -62,7 +74,9 @@ def test_renamed_keys_give_the_same_loss():
         (out["loss_policy"] + out["loss_entropy"]).backward()
         outs.append(out)
         grads.append([p.grad.clone() for p in policy.parameters()])
-    assert torch.equal(outs[0]["loss_policy"], outs[1]["loss_policy"]) and torch.equal(outs[0]["loss_entropy"], outs[1]["loss_entropy"])
+    assert torch.equal(outs[0]["loss_policy"], outs[1]["loss_policy"]) and torch.equal(
+        outs[0]["loss_entropy"], outs[1]["loss_entropy"]
+    )
     assert all(torch.equal(a, b) for a, b in zip(*grads))
     for key in renamed.in_keys:
         with pytest.raises(KeyError, match="PolicyGradientLoss needs"):
@@ -104,7 +118,14 @@ def test_baseline_reduces_variance_on_a_bandit_and_keeps_the_mean():
         gen = torch.Generator().manual_seed(3)
         for _ in range(400):
             index = torch.multinomial(torch.full((4,), 0.25), 16, replacement=True, generator=gen)
-            td = TensorDict({"observation": torch.zeros(16, 1), "action_index": index[:, None], ("next", "reward"): arm_reward[index, None]}, [16])
+            td = TensorDict(
+                {
+                    "observation": torch.zeros(16, 1),
+                    "action_index": index[:, None],
+                    ("next", "reward"): arm_reward[index, None],
+                },
+                [16],
+            )
             logits.grad = None
             loss(td)["loss_policy"].backward()
             g.append(logits.grad.clone())

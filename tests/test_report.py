@@ -24,8 +24,12 @@ ROOT = Path(__file__).resolve().parents[1]
 # smaller than the smoke budget still: the report needs files, not a trained actor (8 strokes per
 # class is exactly one grid row); the CSV logger stays on for the curves
 TINY = [
-    "run.progress=false", "device=cpu", "run.images_every=0", "run.log_every=2",
-    "algorithm.gan.pretrain_iterations=4", "algorithm.actor_critic.max_iterations=10",
+    "run.progress=false",
+    "device=cpu",
+    "run.images_every=0",
+    "run.log_every=2",
+    "algorithm.gan.pretrain_iterations=4",
+    "algorithm.actor_critic.max_iterations=10",
     "eval.samples_per_class=8",
 ]
 CLASSES = ["j", "l", "h", "s", "e", "k"]
@@ -102,15 +106,20 @@ def test_mean_ci_is_the_student_t_interval():
 
 
 def _run(method, seed, fid, floor, start=None):
-    ev = {"end": {c: {"fid_stroke": fid} for c in ["j", "all"]}, "floor": {c: {"fid_stroke": floor} for c in ["j", "all"]}}
+    ev = {
+        "end": {c: {"fid_stroke": fid} for c in ["j", "all"]},
+        "floor": {c: {"fid_stroke": floor} for c in ["j", "all"]},
+    }
     if start is not None:
         ev["start"] = {c: {"fid_stroke": start} for c in ["j", "all"]}
     return Run(Path(f"/x/{method}{seed}"), {"experiment": method, "seed": seed}, ev)
 
 
 def test_aggregate_cells_best_and_floor():
-    by = {"a": [_run("a", s, v, 0.1 * s, start=50.0) for s, v in enumerate([1.0, 2.0, 3.0])],
-          "b": [_run("b", 0, 5.0, 0.3)]}
+    by = {
+        "a": [_run("a", s, v, 0.1 * s, start=50.0) for s, v in enumerate([1.0, 2.0, 3.0])],
+        "b": [_run("b", 0, 5.0, 0.3)],
+    }
     agg = aggregate(by, ["j", "all"])
     fid = agg["fid_stroke"]
     assert format_cell(fid["end"]["a"]["j"], 3) == "2.00 ± 2.48"  # 4.3027 / sqrt(3)
@@ -139,7 +148,9 @@ def test_report_tables_and_files(runs, report):
     assert set(report["grids"]) == {"smoke"} and len(report["curves"]) == 4
     # report.json holds the numbers the tables show, read from the eval.json files
     data = json.loads(report["json"].read_text())
-    vals = [json.loads((runs / f / "eval.json").read_text())["end"]["all"]["fid_stroke"] for f in ("0_seed=0", "1_seed=1")]
+    vals = [
+        json.loads((runs / f / "eval.json").read_text())["end"]["all"]["fid_stroke"] for f in ("0_seed=0", "1_seed=1")
+    ]
     cell = data["metrics"]["fid_stroke"]["end"]["smoke"]["all"]
     assert cell["n"] == 2 and cell["mean"] == pytest.approx(sum(vals) / 2)
     assert data["metrics"]["fid_stroke"]["best"]["all"] == ["smoke"]  # "other" has FID + 100
@@ -195,7 +206,12 @@ def test_chromium_renders_it(request, tmp_path):
     report = request.getfixturevalue("report")  # after the skip: no training runs for nothing
     shot = tmp_path / "shot.png"
     out = tmp_path / "again"
-    assert report_main([str(report["out_dir"].parent), "--out", str(out), "--screenshot", str(shot), "--window", "1000,1400"]) == 0
+    assert (
+        report_main(
+            [str(report["out_dir"].parent), "--out", str(out), "--screenshot", str(shot), "--window", "1000,1400"]
+        )
+        == 0
+    )
     img = Image.open(shot)
     assert img.size == (1000, 1400)
     assert ImageStat.Stat(img.convert("L")).stddev[0] > 10  # text and tables, not a blank page

@@ -20,7 +20,13 @@ ROOT = Path(__file__).resolve().parents[1]
 METHODS = ["paper", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward"]
 JITTER = (-0.1, 0.0, 0.1)  # seeds 0, 1, 2: tight intervals
 # end stroke FID per method; Stroke 2 (l) reversed, Stroke 3 (h) our method and no-noise overlapping
-FID = {"paper": 10.0, "ablation_nonoise": 20.0, "ablation_cosine_ddpg": 30.0, "baseline_chao_gan": 5.0, "conditional_reward": 15.0}
+FID = {
+    "paper": 10.0,
+    "ablation_nonoise": 20.0,
+    "ablation_cosine_ddpg": 30.0,
+    "baseline_chao_gan": 5.0,
+    "conditional_reward": 15.0,
+}
 FID_L = {"paper": 30.0, "ablation_nonoise": 20.0, "ablation_cosine_ddpg": 10.0}
 WIDE = {"paper": (8.0, 10.0, 12.0), "ablation_nonoise": (10.0, 12.0, 14.0)}  # 10 ± 4.97, 12 ± 4.97
 START = {"paper": 50.0, "ablation_cosine_ddpg": 5.0}  # nonoise: start = end + 0.05; chao: no start actor
@@ -85,8 +91,17 @@ def results(sweep):
     notes = repo / "docs" / "results_notes.md"
     notes.write_text("The lead's discussion: *no number typed here*.\n\n- a point\n")
     out = sweep.parent / "report_out"
-    argv = [str(sweep), "--out", str(out), "--results", str(repo / "RESULTS.md"),
-            "--machine", "test box, torch cpu", "--notes", str(notes)]
+    argv = [
+        str(sweep),
+        "--out",
+        str(out),
+        "--results",
+        str(repo / "RESULTS.md"),
+        "--machine",
+        "test box, torch cpu",
+        "--notes",
+        str(notes),
+    ]
     assert report_main(argv) == 0
     return {"md": (repo / "RESULTS.md").read_text(), "repo": repo, "out": out, "argv": argv}
 
@@ -134,7 +149,9 @@ def test_table2_beside_the_paper(results):
     t2 = _section(results["md"], "## Table 2")
     header = next(line for line in t2.splitlines() if line.startswith("| paper's row"))
     for lab in ("Our method", "No-noise method", "DDPG method"):
-        assert f"{lab}: paper" in header and f"{lab}: ours, Stroke-feature FID (3 seeds)" in header  # no-noise has no Inception
+        assert (
+            f"{lab}: paper" in header and f"{lab}: ours, Stroke-feature FID (3 seeds)" in header
+        )  # no-noise has no Inception
     assert "floor (real vs real), Stroke-feature FID" in header
     row = _row(t2, "Stroke 1")
     for v in ("62.14", "64.80", "85.89"):
@@ -146,7 +163,9 @@ def test_table2_beside_the_paper(results):
 def test_table3_uses_inception(results):
     t3 = _section(results["md"], "## Table 3")
     header = next(line for line in t3.splitlines() if line.startswith("| paper's row"))
-    assert "GAN method: ours, Inception FID (3 seeds)" in header and "Our method: ours, Inception FID (3 seeds)" in header
+    assert (
+        "GAN method: ours, Inception FID (3 seeds)" in header and "Our method: ours, Inception FID (3 seeds)" in header
+    )
     row = _row(t3, "Stroke 1")
     assert "| 59.62 |" in row and "| 62.14 |" in row and "| 1.00 ± 0.00 |" in row  # the Inception floor
     s1 = next(line for line in t3.splitlines() if "**Stroke 1**" in line)
@@ -160,7 +179,10 @@ def test_orderings_computed(results):
     assert "paper: Our method 62.14 < No-noise method 64.80 < DDPG method 85.89" in line[1]
     assert "here: Our method 10.00 < No-noise method 20.00 < DDPG method 30.00 — same order as the paper." in line[1]
     assert "Every pair resolved" in line[1]
-    assert "here: DDPG method 10.00 < No-noise method 20.00 < Our method 30.00 — **differs from the paper** (resolved:" in line[2]
+    assert (
+        "here: DDPG method 10.00 < No-noise method 20.00 < Our method 30.00 — **differs from the paper** (resolved:"
+        in line[2]
+    )
     assert "same order as the paper." in line[3] and "Not resolved at 3 seeds: Our method vs No-noise method" in line[3]
     assert "DDPG" not in line[3].split("Not resolved")[1]  # 30 ± 0.25 is apart from both
     assert "Same order as the paper in 5 of 6 strokes (1, 3, 4, 5, 6); differs in 1 (2)." in t2
@@ -169,8 +191,13 @@ def test_orderings_computed(results):
 def test_fidelity_table(results):
     f = _section(results["md"], "## Fidelity")
     header = next(line for line in f.splitlines() if line.startswith("| class |"))
-    for m in ("paper (Our method)", "ablation_nonoise (No-noise method)", "ablation_cosine_ddpg (DDPG method)",
-              "baseline_chao_gan (GAN method)", "conditional_reward"):
+    for m in (
+        "paper (Our method)",
+        "ablation_nonoise (No-noise method)",
+        "ablation_cosine_ddpg (DDPG method)",
+        "baseline_chao_gan (GAN method)",
+        "conditional_reward",
+    ):
         assert f"{m}, 3 seeds" in header
     assert header.rstrip(" |").endswith("oracle waypoints | fit (per-image gradient descent)")
     ev = json.loads(next(results["out"].parent.glob("sweep/0_*/eval.json")).read_text())
@@ -184,11 +211,17 @@ def test_fidelity_table(results):
 def test_start_vs_end_verdicts(results):
     s = _section(results["md"], "## Start vs end")
     assert "paper (Our method): Stroke-feature FID yes (intervals don't overlap)" in s
-    assert "ablation_nonoise (No-noise method): Stroke-feature FID not resolved (intervals overlap; end better in mean)" in s
+    assert (
+        "ablation_nonoise (No-noise method): Stroke-feature FID not resolved (intervals overlap; end better in mean)"
+        in s
+    )
     assert "ablation_cosine_ddpg (DDPG method): Stroke-feature FID no: worse (intervals don't overlap)" in s
     assert "baseline_chao_gan (GAN method): Stroke-feature FID – (no start value)" in s
     assert "paper (Our method): Stroke-feature FID yes (intervals don't overlap); Inception FID – (no start value)" in s
-    assert "conditional_reward: Stroke-feature FID no: worse (intervals don't overlap); Inception FID – (no start or end value)" in s
+    assert (
+        "conditional_reward: Stroke-feature FID no: worse (intervals don't overlap); Inception FID – (no start or end value)"
+        in s
+    )
 
 
 def test_figures_links_and_notes(results):

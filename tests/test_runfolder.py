@@ -39,7 +39,10 @@ def config(*overrides):
 
 
 def snapshot(folder: Path) -> dict:
-    return {str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.stat().st_size, p.stat().st_mode) for p in sorted(folder.rglob("*"))}
+    return {
+        str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.stat().st_size, p.stat().st_mode)
+        for p in sorted(folder.rglob("*"))
+    }
 
 
 def csv_rows(folder: Path) -> dict:
@@ -76,7 +79,9 @@ def test_training_into_a_run_is_refused_and_overwrite_moves_it_aside(finished, t
     assert re.fullmatch(r"\d{4}-\d\d-\d\d_\d\d-\d\d-\d\d(_\d+)?", aside.name)
     assert {n: (aside / n).read_bytes() for n in old} == old  # moved, not deleted
     assert csv_rows(aside) == rows
-    assert not (run / "eval.json").exists() and not (run / "written.pt").exists()  # nothing of the old model beside the new
+    assert (
+        not (run / "eval.json").exists() and not (run / "written.pt").exists()
+    )  # nothing of the old model beside the new
     assert OmegaConf.load(run / "config.yaml").seed == 2
     assert csv_rows(run).keys() == rows.keys() and all(len(csv_rows(run)[k]) == len(v) for k, v in rows.items())
     assert state_of(run) == "finished" and "overwrite=true" in (run / "run.log").read_text()
@@ -95,7 +100,9 @@ def test_resume_refuses_empty_checks_the_checkpoint_and_applies_overrides(finish
     run = copy_of(finished, tmp_path)
     before = snapshot(run)
     with pytest.raises(RunError, match="config group 'learner'"):
-        train(config(f"resume={run}"), tmp_path / "x", overrides=[f"resume={run}", "+experiment=smoke", "learner=stable"])
+        train(
+            config(f"resume={run}"), tmp_path / "x", overrides=[f"resume={run}", "+experiment=smoke", "learner=stable"]
+        )
     with pytest.raises(RunError, match="config group 'experiment'"):
         train(config(f"resume={run}"), tmp_path / "x", overrides=[f"resume={run}", "+experiment=paper"])
     # case 4: a checkpoint of another run with the same network shapes
@@ -117,8 +124,11 @@ def test_resume_refuses_empty_checks_the_checkpoint_and_applies_overrides(finish
     assert snapshot(run) == before and not (tmp_path / "x").exists()
 
     # case 3: the overrides given with resume= are applied and recorded
-    summary = train(config(f"resume={run}"), tmp_path / "x",
-                    overrides=[f"resume={run}", "eval.at_end=false", "algorithm.lr=0.0005", "device=cpu"])
+    summary = train(
+        config(f"resume={run}"),
+        tmp_path / "x",
+        overrides=[f"resume={run}", "eval.at_end=false", "algorithm.lr=0.0005", "device=cpu"],
+    )
     assert (run / "eval.json").stat().st_mtime_ns == before["eval.json"][0]  # eval.at_end=false: not re-evaluated
     assert summary["resumes"][-1]["changed"] == {"eval.at_end": [True, False], "algorithm.lr": [0.001, 0.0005]}
     assert json.loads((run / "summary.json").read_text())["resumes"][-1]["changed"]["algorithm.lr"] == [0.001, 0.0005]
@@ -214,9 +224,13 @@ def test_bad_input_is_one_error_line_and_writes_nothing(finished, tmp_path, caps
     before = snapshot(run)
     # train: bad values refused before any folder is made
     (tmp_path / "no_images").mkdir()
-    for override, match in [("seed=abc", "seed must be an integer"), ("algorithm.batch_size=0", "batch_size must be between 1"),
-                            ("algorithm.batch_size=-1", "batch_size must be between 1"), ("device=tpu", "device='tpu'"),
-                            (f"data.folder={tmp_path / 'no_images'}", "no class sub-folders")]:
+    for override, match in [
+        ("seed=abc", "seed must be an integer"),
+        ("algorithm.batch_size=0", "batch_size must be between 1"),
+        ("algorithm.batch_size=-1", "batch_size must be between 1"),
+        ("device=tpu", "device='tpu'"),
+        (f"data.folder={tmp_path / 'no_images'}", "no class sub-folders"),
+    ]:
         with pytest.raises(RunError, match=match):
             train(config(override), tmp_path / "new")
         assert not (tmp_path / "new").exists(), override
@@ -298,36 +312,61 @@ def test_atomic_files_get_the_umask_mode(finished):
     umask = os.umask(0)
     os.umask(umask)
     for name in ATOMIC:
-        assert (finished / name).stat().st_mode & 0o777 == 0o666 & ~umask == (finished / "config.yaml").stat().st_mode & 0o777, name
+        assert (
+            (finished / name).stat().st_mode & 0o777
+            == 0o666 & ~umask
+            == (finished / "config.yaml").stat().st_mode & 0o777
+        ), name
 
 
 # ---- real processes: Hydra's folder, the lock, SIGTERM --------------------------------------------------
 def train_py(*args, cwd=ROOT):
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
-    return subprocess.Popen([sys.executable, str(ROOT / "train.py"), *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, str(ROOT / "train.py"), *args],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def test_two_train_py_into_one_folder_sigterm_and_a_refused_start(tmp_path):
     run, elsewhere = tmp_path / "run", tmp_path / "elsewhere"
     elsewhere.mkdir()
     # GAN pre-training without end, no logger, no periodic checkpoint: after its start it writes nothing
-    long = ["+experiment=smoke", "run.progress=false", "logger=none", "run.checkpoint_every=0", "run.images_every=0",
-            "algorithm.gan.pretrain_iterations=100000000", f"hydra.run.dir={run}"]
+    long = [
+        "+experiment=smoke",
+        "run.progress=false",
+        "logger=none",
+        "run.checkpoint_every=0",
+        "run.images_every=0",
+        "algorithm.gan.pretrain_iterations=100000000",
+        f"hydra.run.dir={run}",
+    ]
     first = train_py(*long)
     try:
-        refused = train_py("+experiment=smoke", "seed=abc", cwd=elsewhere)  # Hydra's default runs/smoke/seed-abc/<time>/
+        refused = train_py(
+            "+experiment=smoke", "seed=abc", cwd=elsewhere
+        )  # Hydra's default runs/smoke/seed-abc/<time>/
         out, err = refused.communicate(timeout=120)
-        assert refused.returncode == 1 and err.strip().splitlines() == ["error: seed must be an integer, got 'abc'"], err
+        assert refused.returncode == 1 and err.strip().splitlines() == ["error: seed must be an integer, got 'abc'"], (
+            err
+        )
         assert list(elsewhere.iterdir()) == []  # Hydra made runs/... before main(); the refused start removed it
         deadline = time.time() + 120
         while (read_status(run) or {}).get("state") != "running":
-            assert first.poll() is None and time.time() < deadline, first.stderr.read() if first.poll() is not None else "timeout"
+            assert first.poll() is None and time.time() < deadline, (
+                first.stderr.read() if first.poll() is not None else "timeout"
+            )
             time.sleep(0.2)
         before = snapshot(run)
         second = train_py(*long)
         out, err = second.communicate(timeout=120)
-        assert second.returncode == 1 and f"process {first.pid} is training in it" in err and "Traceback" not in err, err
+        assert second.returncode == 1 and f"process {first.pid} is training in it" in err and "Traceback" not in err, (
+            err
+        )
         assert snapshot(run) == before and first.poll() is None  # nothing of the first changed; it trains on
         first.send_signal(signal.SIGTERM)
         out, err = first.communicate(timeout=120)
@@ -344,7 +383,12 @@ def test_two_train_py_into_one_folder_sigterm_and_a_refused_start(tmp_path):
 
 # ---- the chaos test: SIGKILL at random points, resumed each time --------------------------------------
 # servo noise on: the env's noise generator must come back with the checkpoint for the runs to agree
-CHAOS = ["algorithm.stop.min_iterations=1000", "run.checkpoint_every=20", "eval.samples_per_class=10", "robot.servo.noise_deg=0.5"]
+CHAOS = [
+    "algorithm.stop.min_iterations=1000",
+    "run.checkpoint_every=20",
+    "eval.samples_per_class=10",
+    "robot.servo.noise_deg=0.5",
+]
 
 
 def _attempt(run_dir: str, resume: bool, phase: str, at: int) -> None:

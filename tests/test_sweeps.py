@@ -20,23 +20,45 @@ ROOT = Path(__file__).resolve().parents[1]
 FAST = ["run.progress=false", "eval.at_end=false", "run.images_every=0", "logger=none", "device=cpu"]
 # the smoke budget cut to a few iterations of each phase, for the tests of the sweeps' machinery (launchers,
 # every experiment): test_training.py runs a whole smoke run
-FEW = ["algorithm.gan.pretrain_iterations=3", "algorithm.actor_critic.max_iterations=6",
-       "algorithm.actor_critic.discriminator_every=3", "algorithm.stop.min_iterations=4"]
+FEW = [
+    "algorithm.gan.pretrain_iterations=3",
+    "algorithm.actor_critic.max_iterations=6",
+    "algorithm.actor_critic.discriminator_every=3",
+    "algorithm.stop.min_iterations=4",
+]
 # every experiment the project ships; a missing or an unlisted conf/experiment/*.yaml fails the glob test
 EXPERIMENTS = {
-    "paper", "smoke", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward",
-    "pathwise", "pathwise_pair", "pathwise_fidelity", "pathwise_fidelity_mixed", "pathwise_fidelity_adversarial", "best", "supervised",
+    "paper",
+    "smoke",
+    "ablation_nonoise",
+    "ablation_cosine_ddpg",
+    "baseline_chao_gan",
+    "conditional_reward",
+    "pathwise",
+    "pathwise_pair",
+    "pathwise_fidelity",
+    "pathwise_fidelity_mixed",
+    "pathwise_fidelity_adversarial",
+    "best",
+    "supervised",
 }
 SWEEPS = {
     "table2": ({"paper", "ablation_nonoise", "ablation_cosine_ddpg"}, {0, 1, 2}),
     "table3": ({"paper", "baseline_chao_gan"}, {0, 1, 2}),
-    "fidelity": ({"paper", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward"}, {0, 1, 2}),
+    "fidelity": (
+        {"paper", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward"},
+        {0, 1, 2},
+    ),
     "smoke": ({"smoke"}, {0, 1}),
     "learning": ({"paper", "conditional_reward"}, {0, 1, 2}),
     "learning_cosine": ({"ablation_cosine_ddpg"}, {0, 1, 2}),
     "learning_class_aware": ({"paper"}, {0, 1, 2}),
 }
-RECIPES = {"learning": "stable_adversarial", "learning_cosine": "stable", "learning_class_aware": "class_aware"}  # conf/learner/ of each sweep
+RECIPES = {
+    "learning": "stable_adversarial",
+    "learning_cosine": "stable",
+    "learning_class_aware": "class_aware",
+}  # conf/learner/ of each sweep
 
 
 def multirun(*args, timeout=240):
@@ -44,7 +66,9 @@ def multirun(*args, timeout=240):
     # oversubscribe it (a smoke run goes from ~2 s to ~30 s)
     path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
     env = {**os.environ, "PYTHONPATH": path, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    res = subprocess.run([sys.executable, "train.py", *args, *FAST], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+    res = subprocess.run(
+        [sys.executable, "train.py", *args, *FAST], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     return res
 
@@ -108,7 +132,13 @@ def test_every_learner_runs_with_every_reward(tmp_path):
     # once, every learner at least once
     from calligraphy.run.training import train
 
-    for n, (experiment, learner) in enumerate([("smoke", "stable_adversarial"), ("conditional_reward", "stable_adversarial"), ("ablation_cosine_ddpg", "stable")]):
+    for n, (experiment, learner) in enumerate(
+        [
+            ("smoke", "stable_adversarial"),
+            ("conditional_reward", "stable_adversarial"),
+            ("ablation_cosine_ddpg", "stable"),
+        ]
+    ):
         overrides = [f"+experiment={experiment}", f"learner={learner}", "budget=smoke", *FEW, *FAST]
         with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
             cfg = compose("config", overrides=overrides)
@@ -153,7 +183,9 @@ def test_memory_cap_names_the_card_when_the_device_names_none(monkeypatch):
 
     caps = []
     monkeypatch.setattr(torch.cuda, "current_device", lambda: 0)
-    monkeypatch.setattr(torch.cuda, "set_per_process_memory_fraction", lambda f, d=None: caps.append((f, _get_device_index(d))))
+    monkeypatch.setattr(
+        torch.cuda, "set_per_process_memory_fraction", lambda f, d=None: caps.append((f, _get_device_index(d)))
+    )
     cap_gpu_memory(0.19, torch.device("cuda"))
     cap_gpu_memory(0.3, torch.device("cuda", 1))
     cap_gpu_memory(0.5, torch.device("cpu"))
@@ -164,35 +196,67 @@ def test_slurm_launcher_config_resolves_as_a_cluster_gets_it():
     """The command of README's "Sweeps and launchers" for a Slurm cluster: one GPU per job, the partition
     and the time limit reach submitit's executor parameters, and every job of the sweep is in the array."""
     overrides = [
-        "+sweep=fidelity", "hydra/launcher=submitit_slurm", "hydra.launcher.partition=gpu", "hydra.launcher.gpus_per_task=1",
-        "hydra.launcher.tasks_per_node=1", "hydra.launcher.cpus_per_task=8", "hydra.launcher.timeout_min=60",
+        "+sweep=fidelity",
+        "hydra/launcher=submitit_slurm",
+        "hydra.launcher.partition=gpu",
+        "hydra.launcher.gpus_per_task=1",
+        "hydra.launcher.tasks_per_node=1",
+        "hydra.launcher.cpus_per_task=8",
+        "hydra.launcher.timeout_min=60",
         "hydra.launcher.array_parallelism=15",
     ]
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=overrides, return_hydra_config=True)
     launcher = cfg.hydra.launcher
     assert launcher._target_.endswith("SlurmLauncher")
-    assert (launcher.partition, launcher.gpus_per_task, launcher.timeout_min, launcher.cpus_per_task) == ("gpu", 1, 60, 8)
+    assert (launcher.partition, launcher.gpus_per_task, launcher.timeout_min, launcher.cpus_per_task) == (
+        "gpu",
+        1,
+        60,
+        8,
+    )
     # submitit's Slurm executor takes these keys: what the launcher passes on is the parameters minus its own
     from hydra_plugins.hydra_submitit_launcher.config import SlurmQueueConf
     from submitit.slurm.slurm import _make_sbatch_string
 
-    params = {k: v for k, v in launcher.items() if k not in ("_target_", "submitit_folder", "name", "setup", "additional_parameters", "srun_args")}
+    params = {
+        k: v
+        for k, v in launcher.items()
+        if k not in ("_target_", "submitit_folder", "name", "setup", "additional_parameters", "srun_args")
+    }
     assert set(params) <= set(SlurmQueueConf.__dataclass_fields__)
     sbatch = _make_sbatch_string(
-        command="python train.py", folder="/tmp/sweep/.submitit/%j", job_name="train", partition=launcher.partition,
-        time=launcher.timeout_min, gpus_per_task=launcher.gpus_per_task, cpus_per_task=launcher.cpus_per_task,
-        ntasks_per_node=launcher.tasks_per_node, array_parallelism=launcher.array_parallelism, map_count=15,
+        command="python train.py",
+        folder="/tmp/sweep/.submitit/%j",
+        job_name="train",
+        partition=launcher.partition,
+        time=launcher.timeout_min,
+        gpus_per_task=launcher.gpus_per_task,
+        cpus_per_task=launcher.cpus_per_task,
+        ntasks_per_node=launcher.tasks_per_node,
+        array_parallelism=launcher.array_parallelism,
+        map_count=15,
     )
-    for line in ("#SBATCH --partition=gpu", "#SBATCH --gpus-per-task=1", "#SBATCH --time=60", "#SBATCH --cpus-per-task=8", "#SBATCH --array=0-14%15"):
+    for line in (
+        "#SBATCH --partition=gpu",
+        "#SBATCH --gpus-per-task=1",
+        "#SBATCH --time=60",
+        "#SBATCH --cpus-per-task=8",
+        "#SBATCH --array=0-14%15",
+    ):
         assert line in sbatch, line
 
 
 def test_submitit_local_runs_the_smoke_sweep(tmp_path):
     # the smoke sweep cut to its seed 1: one job through submitit (several at once: the one_gpu test)
     multirun(
-        "+sweep=smoke", "hydra.sweeper.params.seed=1", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
-        "hydra.launcher.cpus_per_task=1", *FEW, f"hydra.sweep.dir={tmp_path}",
+        "+sweep=smoke",
+        "hydra.sweeper.params.seed=1",
+        "hydra/launcher=submitit_local",
+        "hydra.launcher.timeout_min=5",
+        "hydra.launcher.cpus_per_task=1",
+        *FEW,
+        f"hydra.sweep.dir={tmp_path}",
     )
     folders = run_folders(tmp_path)  # the run folders sit next to submitit's own .submitit/
     assert sorted(folders) == [0]
@@ -202,7 +266,9 @@ def test_submitit_local_runs_the_smoke_sweep(tmp_path):
 
 def test_every_experiment_runs_at_the_smoke_budget(tmp_path):
     shipped = {p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")}
-    assert shipped == EXPERIMENTS, f"missing: {sorted(EXPERIMENTS - shipped)}, unlisted: {sorted(shipped - EXPERIMENTS)}"
+    assert shipped == EXPERIMENTS, (
+        f"missing: {sorted(EXPERIMENTS - shipped)}, unlisted: {sorted(shipped - EXPERIMENTS)}"
+    )
     # this test is about every experiment composing, building and training to a finished run folder
     multirun("-m", "+experiment=glob(*)", "budget=smoke", *FEW, f"hydra.sweep.dir={tmp_path}")
     folders = run_folders(tmp_path)

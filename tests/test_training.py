@@ -77,8 +77,12 @@ def test_stop_rule_on_a_synthetic_loss_curve():
             break
     # R_d(t) = |L(t-100) - L(t)| / L(t-100) <= 0.03 first holds at t = 1060 (R_s holds earlier)
     expect = next(
-        t for t in range(101, 3001)
-        if abs((1 + 10 * math.exp(-(t - 100) / 200) - 1 - 10 * math.exp(-t / 200)) / (1 + 10 * math.exp(-(t - 100) / 200))) <= 0.03
+        t
+        for t in range(101, 3001)
+        if abs(
+            (1 + 10 * math.exp(-(t - 100) / 200) - 1 - 10 * math.exp(-t / 200)) / (1 + 10 * math.exp(-(t - 100) / 200))
+        )
+        <= 0.03
     )
     assert stop_at == expect
     assert stop_at == 1060
@@ -106,7 +110,9 @@ def test_nan_loss_stops_with_a_checkpoint(tmp_path, monkeypatch):
 
 def run_train(*args, timeout=120):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "train.py", *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "train.py", *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def test_smoke_experiment_end_to_end(tmp_path, capsys):
@@ -187,7 +193,9 @@ def test_an_unconditional_model_trains(tmp_path):
     trainer.gan_iteration_step()
     trainer.phase = "actor_critic"
     trainer.ac_iteration_step()
-    assert math.isfinite(trainer.metrics["train/loss_actor"]) and math.isfinite(trainer.metrics["train/loss_discriminator"])
+    assert math.isfinite(trainer.metrics["train/loss_actor"]) and math.isfinite(
+        trainer.metrics["train/loss_discriminator"]
+    )
 
 
 def test_flush_denormal_option_flushes_on_the_cpu_and_is_off_by_default():

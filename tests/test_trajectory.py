@@ -58,7 +58,7 @@ def test_strokes_are_written_in_order(traj):
     assert (np.diff(traj.stroke) >= 0).all()
     for k, (a, b) in enumerate(blocks):
         base = board.to_base(torch.tensor(STROKES[k])).numpy()
-        contact = traj.tip[a : b]
+        contact = traj.tip[a:b]
         assert (traj.stroke[a:b] == k).all()
         # the k-th contact passes through the k-th stroke's first and last waypoints
         assert np.linalg.norm(contact - base[0], axis=1).min() < 1e-5
@@ -87,7 +87,10 @@ def test_air_moves_slow_down_for_the_joint_speed_and_a_fast_stroke_is_an_error()
 
 
 def test_travel_out_of_reach_is_an_error_naming_the_move():
-    with pytest.raises(UnreachableWaypointError, match="lower move before stroke 0 leaves the arm.s reach or joint limits at t = 0.000 s"):
+    with pytest.raises(
+        UnreachableWaypointError,
+        match="lower move before stroke 0 leaves the arm.s reach or joint limits at t = 0.000 s",
+    ):
         character_trajectory(STROKES[:1], WriterConfig(), TimeLaw(), Travel(lift_m=0.5))
     clamp = replace(WriterConfig(), on_unreachable="clamp")
     traj = character_trajectory(STROKES[:1], clamp, TimeLaw(), Travel(lift_m=0.5))

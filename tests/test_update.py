@@ -28,7 +28,15 @@ def config(experiment, device, *overrides):
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         return compose(
             "config",
-            overrides=[f"+experiment={experiment}", "budget=smoke", f"device={device}", "run.progress=false", "eval.at_end=false", "logger=none", *overrides],
+            overrides=[
+                f"+experiment={experiment}",
+                "budget=smoke",
+                f"device={device}",
+                "run.progress=false",
+                "eval.at_end=false",
+                "logger=none",
+                *overrides,
+            ],
         )
 
 
@@ -80,11 +88,18 @@ def assert_same_parameters(a: Trainer, b: Trainer, exact: bool) -> None:
                 assert ((theirs[k] - p).abs() > 1e-4).float().mean() < 1e-2, f"{name}.{k}: many weights differ"
 
 
-GAUSSIAN = ("algorithm.exploration.type=gaussian", "model.critic_arch=conv", "algorithm.actor_critic.invert_gradients=true", "algorithm.actor_critic.logits_penalty=0.01")
+GAUSSIAN = (
+    "algorithm.exploration.type=gaussian",
+    "model.critic_arch=conv",
+    "algorithm.actor_critic.invert_gradients=true",
+    "algorithm.actor_critic.logits_penalty=0.01",
+)
 SCHEDULE = ("algorithm.actor_critic.discriminator_every=5", "algorithm.exploration.reset_every=4")
 
 
-@pytest.mark.parametrize("experiment, extra", [("paper", ()), ("ablation_cosine_ddpg", ()), ("conditional_reward", ()), ("paper", GAUSSIAN)])
+@pytest.mark.parametrize(
+    "experiment, extra", [("paper", ()), ("ablation_cosine_ddpg", ()), ("conditional_reward", ()), ("paper", GAUSSIAN)]
+)
 def test_update_makes_algorithm_1s_updates(tmp_path, experiment, extra):
     reference = Trainer(config(experiment, "cpu", *SCHEDULE, *extra), tmp_path / "reference")
     trainer = Trainer(config(experiment, "cpu", *SCHEDULE, *extra), tmp_path / "update")
@@ -101,7 +116,15 @@ def test_update_makes_algorithm_1s_updates(tmp_path, experiment, extra):
 
 
 @CUDA
-@pytest.mark.parametrize("experiment, extra", [("paper", ()), ("conditional_reward", ()), ("paper", ("learner=stable_adversarial",)), ("paper", ("learner=class_aware",))])
+@pytest.mark.parametrize(
+    "experiment, extra",
+    [
+        ("paper", ()),
+        ("conditional_reward", ()),
+        ("paper", ("learner=stable_adversarial",)),
+        ("paper", ("learner=class_aware",)),
+    ],
+)
 def test_captured_update_makes_the_uncaptured_updates(tmp_path, experiment, extra):
     eager = Trainer(config(experiment, "cuda", "algorithm.cuda_graph=false", *SCHEDULE, *extra), tmp_path / "eager")
     graphed = Trainer(config(experiment, "cuda", *SCHEDULE, *extra), tmp_path / "graphed")
@@ -155,7 +178,9 @@ def test_update_reports_the_writer_errors(tmp_path):
     trainer.ac_iteration_step()
     bad = {**dict.fromkeys(("loss_actor", "loss_critic", "reward"), 0.0), "action_ok": 0.0, "unreachable": 0.0}
     trainer.update.last_action = torch.full((trainer.batch, 18), 2.0)
-    trainer.update.__class__ = type("Refused", (trainer.update.__class__,), {"__call__": lambda self, actor, critic: bad})
+    trainer.update.__class__ = type(
+        "Refused", (trainer.update.__class__,), {"__call__": lambda self, actor, critic: bad}
+    )
     with pytest.raises(ValueError, match=r"outside \[0, 1\]"):
         trainer.ac_iteration_step()
 
@@ -172,8 +197,14 @@ def test_cuda_graph_setting():
 def test_resume_is_exact_with_servo_noise_on_the_camera_path(tmp_path):
     """A run resumed from its state mid actor-critic ends with the parameters of the uninterrupted run,
     with the camera's sensor noise and the servo noise drawing from their own generators."""
-    over = ("robot.path=camera", "robot.servo.noise_deg=0.5", "algorithm.batch_size=4", "data.max_per_class=10",
-            "algorithm.gan.pretrain_iterations=2", "algorithm.actor_critic.critic_every=1")
+    over = (
+        "robot.path=camera",
+        "robot.servo.noise_deg=0.5",
+        "algorithm.batch_size=4",
+        "data.max_per_class=10",
+        "algorithm.gan.pretrain_iterations=2",
+        "algorithm.actor_critic.critic_every=1",
+    )
     whole = Trainer(config("smoke", "cpu", *over), tmp_path / "whole")
     to_actor_critic(whole)
     for _ in range(2):
@@ -199,8 +230,17 @@ def test_replay_ring_loads_a_torchrl_replay_buffer_checkpoint():
     keys = ["observation", "label", "action", ("next", "reward")]
     rb = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4)
     for i in range(3):  # 12 rows into 10 slots: the ring has wrapped
-        rb.extend(TensorDict({"observation": torch.full((4, 1, 2, 2), float(i)), "label": torch.arange(4) + 4 * i,
-                              "action": torch.rand(4, 3), ("next", "reward"): torch.rand(4, 1)}, batch_size=[4]))
+        rb.extend(
+            TensorDict(
+                {
+                    "observation": torch.full((4, 1, 2, 2), float(i)),
+                    "label": torch.arange(4) + 4 * i,
+                    "action": torch.rand(4, 3),
+                    ("next", "reward"): torch.rand(4, 1),
+                },
+                batch_size=[4],
+            )
+        )
     ring = ReplayRing(10, keys, torch.device("cpu"))
     ring.load_state_dict(rb.state_dict())
     assert len(ring) == 10 and ring.count == 12

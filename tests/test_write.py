@@ -31,6 +31,8 @@ from calligraphy.writing.stroke import write_stroke
 from envs import BoardFrame, WriterConfig
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
 @pytest.fixture(scope="module")
 def run(tiny_run):
     return tiny_run
@@ -247,7 +249,9 @@ def test_bad_stroke_class_is_a_clear_error(run, stroke_png, tmp_path, stroke, me
 # ---- the command line ------------------------------------------------------------------------------
 def run_write(*args, cwd):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, str(ROOT / "write.py"), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, str(ROOT / "write.py"), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120
+    )
 
 
 def test_cli_writes_the_outputs_and_reports_errors(run, stroke_png, tmp_path):

@@ -19,14 +19,18 @@ def _tips(n, samples, seed, dtype=torch.float64):
 
 
 def test_fk_kernel_gradcheck_float64():
-    joints = (torch.rand(2, 5, 3, generator=torch.Generator().manual_seed(0), dtype=torch.float64) - 0.5).requires_grad_()
+    joints = (
+        torch.rand(2, 5, 3, generator=torch.Generator().manual_seed(0), dtype=torch.float64) - 0.5
+    ).requires_grad_()
     assert torch.autograd.gradcheck(lambda q: forward_kinematics_warp(q, ArmGeometry()), (joints,))
 
 
 def test_spline_ik_fk_gradcheck_float64():
     """actions -> dense spline -> board -> closed-form IK -> Warp FK -> tip path, in float64."""
     robot = RobotWriter(WriterConfig())
-    actions = (0.1 + 0.8 * torch.rand(2, 18, generator=torch.Generator().manual_seed(1), dtype=torch.float64)).requires_grad_()
+    actions = (
+        0.1 + 0.8 * torch.rand(2, 18, generator=torch.Generator().manual_seed(1), dtype=torch.float64)
+    ).requires_grad_()
     assert torch.autograd.gradcheck(lambda a: robot.tip_path(a)[0], (actions,))
 
 
@@ -53,7 +57,10 @@ def test_brush_gradient_equals_torch_twin(dtype):
 def test_whole_write_gradcheck_float64():
     """actions -> soft ink through spline, IK, Warp FK and the Warp brush, at a small resolution."""
     robot = RobotWriter(WriterConfig(resolution=10, samples_per_segment=3))
-    actions = torch.tensor([[0.2, 0.3, 0.3, 0.35, 0.4, 0.5, 0.5, 0.5, 0.2, 0.65, 0.55, 0.4, 0.7, 0.7, 0.3, 0.8, 0.75, 0.1]], dtype=torch.float64)
+    actions = torch.tensor(
+        [[0.2, 0.3, 0.3, 0.35, 0.4, 0.5, 0.5, 0.5, 0.2, 0.65, 0.55, 0.4, 0.7, 0.7, 0.3, 0.8, 0.75, 0.1]],
+        dtype=torch.float64,
+    )
     actions.requires_grad_()
     assert torch.autograd.gradcheck(lambda a: robot.write(a).ink, (actions,), eps=1e-7, atol=1e-5)
 

@@ -17,12 +17,16 @@ def load_config(folder):
     try:
         cfg = OmegaConf.load(folder / CONFIG)
     except (OSError, yaml.YAMLError, OmegaConfBaseException, UnicodeDecodeError) as e:
-        raise RunFolderError(f"{folder / CONFIG} is corrupt or unreadable ({type(e).__name__}: {str(e).splitlines()[0]})") from None
+        raise RunFolderError(
+            f"{folder / CONFIG} is corrupt or unreadable ({type(e).__name__}: {str(e).splitlines()[0]})"
+        ) from None
     if not isinstance(cfg, DictConfig):
         raise RunFolderError(f"{folder / CONFIG} is not a config (a YAML mapping)")
     missing = [k for k in ("data", "robot", "model", "algorithm", "seed") if k not in cfg]
     if missing:
-        raise RunFolderError(f"{folder / CONFIG} lacks the key{'s' if len(missing) > 1 else ''} {', '.join(missing)}: not a config of train.py")
+        raise RunFolderError(
+            f"{folder / CONFIG} lacks the key{'s' if len(missing) > 1 else ''} {', '.join(missing)}: not a config of train.py"
+        )
     return upgraded(cfg)
 
 
@@ -36,7 +40,9 @@ def default_config(algorithm: str = "paper"):
         raw = OmegaConf.load(conf / name / f"{option}.yaml")
         # "schema" is the typed schema (calligraphy/config/schema.py), not a file: an old run's config may hold keys
         # since removed, and merges as it is
-        parents = [group(name, d) for d in raw.pop("defaults", []) if isinstance(d, str) and d not in ("_self_", "schema")]
+        parents = [
+            group(name, d) for d in raw.pop("defaults", []) if isinstance(d, str) and d not in ("_self_", "schema")
+        ]
         return OmegaConf.merge(*parents, raw)
 
     top = OmegaConf.load(conf / "config.yaml")
@@ -56,4 +62,3 @@ def upgraded(cfg):
     defaults = default_config(name if (conf / f"{name}.yaml").exists() else "paper")
     merged = OmegaConf.merge(defaults, cfg)
     return OmegaConf.create(OmegaConf.to_container(merged, resolve=False))
-

@@ -55,6 +55,7 @@ def write_atomic(path: str | Path, write) -> Path:
 def save_atomic(obj, path: str | Path) -> Path:
     """``torch.save`` that leaves either the old file or the new one, never half of one."""
     import torch  # here, not at the top: run-folder checks (a busy folder) answer before torch loads
+
     return write_atomic(path, lambda f: torch.save(obj, f))
 
 

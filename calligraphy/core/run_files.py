@@ -43,4 +43,3 @@ def check_run_folder(folder, need=(CONFIG,), what: str = "run folder") -> Path:
         if not (folder / name).is_file():
             raise RunFolderError(f"{folder} holds no {name}: is it a {what} of train.py?")
     return folder
-

@@ -78,8 +78,10 @@ def refuse_if_in_use(folder) -> None:
     """A RunFolderError naming the process that trains in ``folder``, if one does."""
     holder = FolderLock.held(folder) if Path(folder).is_dir() else None
     if holder is not None:
-        raise RunFolderError(f"{folder} is in use: process {holder} is training in it; wait for it to end or stop it, "
-                             "or train into another folder")
+        raise RunFolderError(
+            f"{folder} is in use: process {holder} is training in it; wait for it to end or stop it, "
+            "or train into another folder"
+        )
 
 
 def _holder_pid(fd: int) -> int | None:

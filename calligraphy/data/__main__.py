@@ -25,8 +25,11 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
 
     st = sub.add_parser("stats", help="per-class train/test counts of a selection")
-    st.add_argument("--classes", default=None, help="'all' or a comma list of letters / Chinese names "
-                    "(default: the paper's six, j,l,h,s,e,k)")
+    st.add_argument(
+        "--classes",
+        default=None,
+        help="'all' or a comma list of letters / Chinese names (default: the paper's six, j,l,h,s,e,k)",
+    )
     st.add_argument("--max-per-class", type=_max_per_class, default=600, help="N or 'none' (default 600)")
     st.add_argument("--seed", type=int, default=0)
     st.add_argument("--test-fraction", type=float, default=0.2)
@@ -48,8 +51,12 @@ def main(argv: list[str] | None = None) -> int:
         from calligraphy.data.records import DEFAULT_CLASSES
         from calligraphy.data.stats import format_table, split_stats
 
-        stats = split_stats(DEFAULT_CLASSES if args.classes is None else args.classes,  # '' is an error, not the default
-                             args.max_per_class, args.test_fraction, args.seed)
+        stats = split_stats(
+            DEFAULT_CLASSES if args.classes is None else args.classes,  # '' is an error, not the default
+            args.max_per_class,
+            args.test_fraction,
+            args.seed,
+        )
     except (ValueError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -107,7 +107,9 @@ class StrokeDataset(torch.utils.data.Dataset):
         self.split, self.max_per_class, self.test_fraction, self.seed = split, max_per_class, test_fraction, seed
         self.resolution, self.normalisation, self.margin = int(resolution), normalisation, float(margin)
         if record_indices is None:
-            self.record_indices, labels = select_strokes(self.records, self.classes, split, max_per_class, test_fraction, seed)
+            self.record_indices, labels = select_strokes(
+                self.records, self.classes, split, max_per_class, test_fraction, seed
+            )
         else:
             self.record_indices = np.asarray(record_indices, np.int64).reshape(-1)
             types = self.records.types[self.record_indices]

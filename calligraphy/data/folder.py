@@ -52,8 +52,10 @@ class ImageFolderStrokes(torch.utils.data.Dataset):
             raise NotADirectoryError(f"not a folder: {root}")
         folders = sorted(p for p in root.iterdir() if p.is_dir() and _visible(p))
         if not folders:
-            raise ValueError(f"image folder {root} has no class sub-folders (one per stroke class, named by "
-                             f"letter or Chinese name, e.g. {root / 'j'} or {root / '横'})")
+            raise ValueError(
+                f"image folder {root} has no class sub-folders (one per stroke class, named by "
+                f"letter or Chinese name, e.g. {root / 'j'} or {root / '横'})"
+            )
         by_letter: dict[str, Path] = {}
         for folder in folders:
             try:

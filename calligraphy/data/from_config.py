@@ -12,7 +12,13 @@ def make_dataset(data_cfg, split: str):
     if d.get("folder"):
         if split != "train":
             return None  # a user's folder is all training data
-        return load_image_folder(d["folder"], classes=d.get("classes"), resolution=d["resolution"], normalisation=d["normalisation"], margin=d["margin"])
+        return load_image_folder(
+            d["folder"],
+            classes=d.get("classes"),
+            resolution=d["resolution"],
+            normalisation=d["normalisation"],
+            margin=d["margin"],
+        )
     return StrokeDataset(
         classes=d["classes"],
         split=split,

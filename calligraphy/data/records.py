@@ -112,7 +112,9 @@ class StrokeRecords:
         if not -len(self) <= i < len(self):
             raise IndexError(f"stroke record {i} out of range (0..{len(self) - 1})")
         i %= len(self)
-        return StrokeRecord(self.chars[i], int(self.stroke_index[i]), chr(self.type_codes[i]), self.path(i), self.median(i))
+        return StrokeRecord(
+            self.chars[i], int(self.stroke_index[i]), chr(self.type_codes[i]), self.path(i), self.median(i)
+        )
 
 
 @lru_cache(maxsize=1)

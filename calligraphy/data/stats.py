@@ -24,14 +24,16 @@ def split_stats(
     for label, letter in enumerate(letters):
         mine = labels == label
         n_test = int((mine & in_test).sum())
-        rows.append({
-            "letter": letter,
-            "name": STROKE_TYPES[letter].name,
-            "train": int(mine.sum()) - n_test,
-            "test": n_test,
-            "total": int(mine.sum()),
-            "available": int((records.type_codes == ord(letter)).sum()),
-        })
+        rows.append(
+            {
+                "letter": letter,
+                "name": STROKE_TYPES[letter].name,
+                "train": int(mine.sum()) - n_test,
+                "test": n_test,
+                "total": int(mine.sum()),
+                "available": int((records.type_codes == ord(letter)).sum()),
+            }
+        )
     return {
         "seed": seed,
         "test_fraction": test_fraction,

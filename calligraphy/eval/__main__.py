@@ -32,10 +32,22 @@ def _folder(a) -> dict:
     trainer = load_trainer(a.run_dir, a.device)
     d = trainer.cfg.data
     try:
-        ds = load_image_folder(a.folder, resolution=int(trainer.cfg.robot.resolution), normalisation=d.normalisation, margin=float(d.margin))
+        ds = load_image_folder(
+            a.folder,
+            resolution=int(trainer.cfg.robot.resolution),
+            normalisation=d.normalisation,
+            margin=float(d.margin),
+        )
         letters = [ds.classes[int(k)] for k in ds.labels]
         actor = trainer.nets["actor"].eval()
-        rows = folder_fidelity(lambda x, y: actor(x, y), ds.images, letters, trainer.train_ds.classes, make_writer_config(trainer.cfg.robot), str(trainer.device))
+        rows = folder_fidelity(
+            lambda x, y: actor(x, y),
+            ds.images,
+            letters,
+            trainer.train_ds.classes,
+            make_writer_config(trainer.cfg.robot),
+            str(trainer.device),
+        )
     except (ValueError, OSError) as e:
         raise RunFolderError(f"--folder: {e}") from None
     return {"run_dir": str(a.run_dir), "folder": str(a.folder), "fidelity": rows}
@@ -50,17 +62,31 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval", description=__doc__)
     p.add_argument("run_dir")
     p.add_argument("--inception", action="store_true", help="add the TF-FID Inception-v3 FID (slow on a CPU)")
-    p.add_argument("--add-inception", action="store_true", help="only add the Inception FID/KID to eval.json, from written.pt")
-    p.add_argument("--parts", default=None, help="with --add-inception: comma list of written.pt's actors to score (end, start; default all)")
+    p.add_argument(
+        "--add-inception", action="store_true", help="only add the Inception FID/KID to eval.json, from written.pt"
+    )
+    p.add_argument(
+        "--parts",
+        default=None,
+        help="with --add-inception: comma list of written.pt's actors to score (end, start; default all)",
+    )
     p.add_argument("--device", default="cpu")
     p.add_argument("--samples-per-class", type=_positive_int, default=None)
-    p.add_argument("--folder", default=None, help="only the fidelity of the run's actor on a folder of class sub-folders of stroke images")
+    p.add_argument(
+        "--folder",
+        default=None,
+        help="only the fidelity of the run's actor on a folder of class sub-folders of stroke images",
+    )
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     try:
         if a.folder is not None:
             out = _folder(a)
-            print(json.dumps(out, ensure_ascii=False) if a.json else "\n".join(f"{k} IoU {v['iou']:.3f} (n={v['n']})" for k, v in out["fidelity"].items()))
+            print(
+                json.dumps(out, ensure_ascii=False)
+                if a.json
+                else "\n".join(f"{k} IoU {v['iou']:.3f} (n={v['n']})" for k, v in out["fidelity"].items())
+            )
             return 0
         if a.add_inception:
             out = add_inception(a.run_dir, device=a.device, parts=tuple(a.parts.split(",")) if a.parts else None)
@@ -71,13 +97,18 @@ def main(argv=None) -> int:
         return 1
     note = status_note(check_run_folder(a.run_dir))
     if note is not None:  # eval.json says how far it was trained ("trained"); say it here too
-        print(f"warning: {note}; its \"end\" is the actor as it was then", file=sys.stderr)
+        print(f'warning: {note}; its "end" is the actor as it was then', file=sys.stderr)
     if a.json:
         print(json.dumps(out, ensure_ascii=False))
         return 0
     for part in ("end", "start", "floor"):
         if part in out:
-            print(f"{part}: " + ", ".join(f"{k} FID {v['fid_stroke']:.2f}" for k, v in out[part].items() if v.get("fid_stroke") is not None))
+            print(
+                f"{part}: "
+                + ", ".join(
+                    f"{k} FID {v['fid_stroke']:.2f}" for k, v in out[part].items() if v.get("fid_stroke") is not None
+                )
+            )
     for part in ("fidelity_end", "fidelity_start", "fidelity_oracle", "fidelity_fit"):
         if part in out:
             print(f"{part}: " + ", ".join(f"{k} IoU {v['iou']:.3f}" for k, v in out[part].items()))

@@ -66,13 +66,21 @@ def _score(plan, writer: WriterConfig, strokes: DataStrokes, counts: list[int], 
     out = {}
     for r in resolutions:
         robot = RobotWriter(replace(writer, resolution=int(r)))
-        written = torch.cat([robot.write(actions[i : i + batch]).image[:, 0].cpu() for i in range(0, len(actions), batch)])
+        written = torch.cat(
+            [robot.write(actions[i : i + batch]).image[:, 0].cpu() for i in range(0, len(actions), batch)]
+        )
         reference = strokes.reference(int(r))
         stroke_iou = _iou(written, reference)
         char_w = torch.stack([w.amax(0) for w in written.split(counts)])  # a character's strokes are contiguous
         char_r = torch.stack([w.amax(0) for w in reference.split(counts)])
         per_char = torch.zeros(len(counts)).index_add_(0, owner, stroke_iou) / torch.tensor(counts).float()
-        out[r] = {"iou": _iou(char_w, char_r), "stroke_iou": per_char, "strokes": stroke_iou, "written": char_w, "reference": char_r}
+        out[r] = {
+            "iou": _iou(char_w, char_r),
+            "stroke_iou": per_char,
+            "strokes": stroke_iou,
+            "written": char_w,
+            "reference": char_r,
+        }
     return out
 
 
@@ -85,7 +93,9 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
         if m not in STROKE_METHODS:
             raise ValueError(f"unknown method {m!r}; expected one of {', '.join(STROKE_METHODS)}")
         if m != method and STROKE_METHODS[m].needs_run:
-            raise ValueError(f"a ceiling is a method that needs no run ({', '.join(k for k, v in STROKE_METHODS.items() if not v.needs_run)}), not {m!r}")
+            raise ValueError(
+                f"a ceiling is a method that needs no run ({', '.join(k for k, v in STROKE_METHODS.items() if not v.needs_run)}), not {m!r}"
+            )
     test_fraction, seed, run_info, policy = 0.2, 0, None, None
     writer = WriterConfig()
     if run_dir is not None:
@@ -95,7 +105,11 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
         policy, run_path = load_run(run_dir, device)
         writer = make_writer_config(policy.cfg.robot)
         test_fraction, seed = float(policy.cfg.data.test_fraction), int(policy.cfg.data.seed)  # the run's own split
-        run_info = {"run_dir": str(run_path.resolve()), "fingerprint": policy.fingerprint, "classes": list(policy.classes)}
+        run_info = {
+            "run_dir": str(run_path.resolve()),
+            "fingerprint": policy.fingerprint,
+            "classes": list(policy.classes),
+        }
     elif STROKE_METHODS[method].needs_run:
         raise ValueError(f"method={method} needs a run folder")
     chars = split_characters(split, n, test_fraction, seed)
@@ -128,9 +142,12 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
     per_type = {}
     for t in sorted(set(types)):
         sel = torch.from_numpy(types == t)
-        per_type[t] = {"name": STROKE_TYPES[t].name, "n": int(sel.sum()),
-                       **{f"stroke_iou_{r}": round(float(main[r]["strokes"][sel].mean()), 4) for r in resolutions},
-                       "written_by": _count(by[sel.numpy()])}
+        per_type[t] = {
+            "name": STROKE_TYPES[t].name,
+            "n": int(sel.sum()),
+            **{f"stroke_iou_{r}": round(float(main[r]["strokes"][sel].mean()), 4) for r in resolutions},
+            "written_by": _count(by[sel.numpy()]),
+        }
     out = {
         "method": method,
         "run": run_info,
@@ -148,9 +165,17 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
     return out, scores
 
 
-def evaluate_characters(method: str = "oracle", run_dir=None, split: str = "test", n: int | None = 200,
-                        resolutions=RESOLUTIONS, device: str = "cpu", fallback: str = "oracle", batch: int = 1024,
-                        ceilings=("oracle",)) -> dict:
+def evaluate_characters(
+    method: str = "oracle",
+    run_dir=None,
+    split: str = "test",
+    n: int | None = 200,
+    resolutions=RESOLUTIONS,
+    device: str = "cpu",
+    fallback: str = "oracle",
+    batch: int = 1024,
+    ceilings=("oracle",),
+) -> dict:
     """The character scores of ``method``, with those of the ``ceilings`` methods (no run: oracle, fit)
     on the same characters beside them."""
     return _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, tuple(ceilings))[0]
@@ -170,7 +195,10 @@ def gallery_png(scores: dict, resolution: int, rows: int = 12) -> bytes:
     scores = dict(sorted(scores.items(), key=_column))
     first = next(iter(scores.values()))[resolution]
     k = min(rows, len(first["reference"]))
-    grid = [torch.stack([first["reference"][i]] + [s[resolution]["written"][i] for s in scores.values()])[:, None] for i in range(k)]
+    grid = [
+        torch.stack([first["reference"][i]] + [s[resolution]["written"][i] for s in scores.values()])[:, None]
+        for i in range(k)
+    ]
     ok, png = cv2.imencode(".png", grid_image(grid, scale=max(1, 128 // resolution), gap=2))
     if not ok:
         raise OSError("could not encode the gallery PNG")
@@ -178,17 +206,26 @@ def gallery_png(scores: dict, resolution: int, rows: int = 12) -> bytes:
 
 
 def main(argv=None) -> None:
-    p = argparse.ArgumentParser(prog="python -m calligraphy.eval characters", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m calligraphy.eval characters",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("run_dir", nargs="?", default=None, help="a run folder (method=policy); none for --method oracle")
-    p.add_argument("--method", default=None, help=f"one of {', '.join(STROKE_METHODS)} (default: policy with a run, else oracle)")
+    p.add_argument(
+        "--method", default=None, help=f"one of {', '.join(STROKE_METHODS)} (default: policy with a run, else oracle)"
+    )
     p.add_argument("--split", default="test", choices=SPLITS)
     p.add_argument("--n", type=int, default=200, help="the first n characters by code point (0: all)")
     p.add_argument("--fallback", default="oracle", choices=FALLBACKS, help="a stroke type the run was not trained on")
     p.add_argument("--device", default="cpu")
-    p.add_argument("--gallery", default=None, help="write a PNG: per character reference | each method's writing (64x64)")
+    p.add_argument(
+        "--gallery", default=None, help="write a PNG: per character reference | each method's writing (64x64)"
+    )
     p.add_argument("--gallery-rows", type=int, default=12, help="characters in the gallery")
-    p.add_argument("--ceilings", default="oracle", help="comma list of methods that need no run (oracle, fit) scored beside it")
+    p.add_argument(
+        "--ceilings", default="oracle", help="comma list of methods that need no run (oracle, fit) scored beside it"
+    )
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     method = a.method or ("policy" if a.run_dir else "oracle")
@@ -202,7 +239,9 @@ def main(argv=None) -> None:
 
     try:
         ceilings = tuple(c for c in a.ceilings.split(",") if c)
-        out, scores = _evaluate(method, a.run_dir, a.split, a.n or None, RESOLUTIONS, a.device, a.fallback, 1024, ceilings)
+        out, scores = _evaluate(
+            method, a.run_dir, a.split, a.n or None, RESOLUTIONS, a.device, a.fallback, 1024, ceilings
+        )
         if a.gallery:
             columns = " | ".join(["reference", *(m for m, _ in sorted(scores.items(), key=_column))])
             Path(a.gallery).write_bytes(gallery_png(scores, RESOLUTIONS[0], a.gallery_rows))
@@ -213,9 +252,13 @@ def main(argv=None) -> None:
         print(json.dumps(out, ensure_ascii=False))
         return
     o = out["overall"]
-    print(f"{out['method']}: {out['n']} {out['split']} characters, {out['strokes']} strokes (written by {out['written_by']})")
+    print(
+        f"{out['method']}: {out['n']} {out['split']} characters, {out['strokes']} strokes (written by {out['written_by']})"
+    )
     for r in RESOLUTIONS:
-        print(f"  {r}x{r}: character IoU {o[f'iou_{r}']:.3f}, stroke IoU in order {o[f'stroke_iou_{r}']:.3f}"
-              + "".join(f" ({m}: {c[f'iou_{r}']:.3f}, {c[f'stroke_iou_{r}']:.3f})" for m, c in out["ceilings"].items()))
+        print(
+            f"  {r}x{r}: character IoU {o[f'iou_{r}']:.3f}, stroke IoU in order {o[f'stroke_iou_{r}']:.3f}"
+            + "".join(f" ({m}: {c[f'iou_{r}']:.3f}, {c[f'stroke_iou_{r}']:.3f})" for m, c in out["ceilings"].items())
+        )
     for t, row in out["per_type"].items():
         print(f"  {t} {row['name']:<8} n={row['n']:<5} stroke IoU {row['stroke_iou_64']:.3f} (64)")

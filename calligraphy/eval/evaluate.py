@@ -21,7 +21,9 @@ from calligraphy.eval.stroke_features import dataset_settings, load_or_train_str
 __all__ = ["cached_floor", "evaluate_images", "make_extractors", "real_features"]
 
 
-def make_extractors(dataset, cache_dir: str | os.PathLike, inception: bool = True, **stroke_kwargs) -> dict[str, nn.Module]:
+def make_extractors(
+    dataset, cache_dir: str | os.PathLike, inception: bool = True, **stroke_kwargs
+) -> dict[str, nn.Module]:
     """{"stroke": the data set's cached stroke-feature extractor, "inception": TF-FID Inception}
     (the latter only when ``inception``); ``stroke_kwargs`` go to ``load_or_train_stroke_features``."""
     extractors: dict[str, nn.Module] = {"stroke": load_or_train_stroke_features(dataset, cache_dir, **stroke_kwargs)}
@@ -30,7 +32,9 @@ def make_extractors(dataset, cache_dir: str | os.PathLike, inception: bool = Tru
     return extractors
 
 
-def real_features(dataset, extractors: Mapping[str, nn.Module], cache_dir: str | os.PathLike | None = None) -> dict[str, torch.Tensor]:
+def real_features(
+    dataset, extractors: Mapping[str, nn.Module], cache_dir: str | os.PathLike | None = None
+) -> dict[str, torch.Tensor]:
     """name -> (N, d) float64 features of ``dataset.images``; cached under ``cache_dir`` per
     (data set, extractor) when given.  An extractor without a ``cache_key`` is never cached."""
     out = {}
@@ -62,15 +66,24 @@ def evaluate_images(
     """``compare`` of the written images against ``real_ds`` (labels index ``real_ds.classes``),
     per class letter (each row also carries the class's Chinese ``name``) and "all"."""
     result = compare(
-        None, real_ds.labels, written_images, written_labels, list(real_ds.classes), extractors,
-        real_features=real_features(real_ds, extractors, cache_dir), kid=kid, seed=seed,
+        None,
+        real_ds.labels,
+        written_images,
+        written_labels,
+        list(real_ds.classes),
+        extractors,
+        real_features=real_features(real_ds, extractors, cache_dir),
+        kid=kid,
+        seed=seed,
     )
     for letter, name in zip(real_ds.classes, real_ds.class_names):
         result[letter] = {"name": name, **result[letter]}
     return result
 
 
-def cached_floor(dataset, extractors: Mapping[str, nn.Module], cache_dir: str | os.PathLike | None, seed: int = 0) -> dict:
+def cached_floor(
+    dataset, extractors: Mapping[str, nn.Module], cache_dir: str | os.PathLike | None, seed: int = 0
+) -> dict:
     """``floor`` (real vs real halves), one extractor at a time, each cached under ``cache_dir`` per
     (data set, extractor, seed): it is the same for every run on that data set, and its 2048-d
     FIDs and KIDs cost about as much as a run's own Inception metrics."""
@@ -83,7 +96,9 @@ def cached_floor(dataset, extractors: Mapping[str, nn.Module], cache_dir: str | 
         key = getattr(ex, "cache_key", None)
         path = None
         if cache_dir is not None and key is not None:
-            digest = hashlib.sha256(json.dumps([dataset_settings(dataset), key, "floor", seed], sort_keys=True).encode()).hexdigest()[:16]
+            digest = hashlib.sha256(
+                json.dumps([dataset_settings(dataset), key, "floor", seed], sort_keys=True).encode()
+            ).hexdigest()[:16]
             path = Path(cache_dir) / f"floor_{name}_{digest}.json"
         if path is not None and path.is_file():
             part = json.loads(path.read_text())

@@ -97,7 +97,15 @@ def oracle_fidelity(dataset, writer_config: WriterConfig, device: str = "cpu") -
 
 
 @torch.no_grad()
-def folder_fidelity(policy: Policy, images: torch.Tensor, letters: list[str], run_classes, writer_config: WriterConfig, device: str = "cpu", batch: int = 1024) -> dict:
+def folder_fidelity(
+    policy: Policy,
+    images: torch.Tensor,
+    letters: list[str],
+    run_classes,
+    writer_config: WriterConfig,
+    device: str = "cpu",
+    batch: int = 1024,
+) -> dict:
     """IoU of ``policy`` writing stroke images from elsewhere (a user's folder: no medians, so no
     waypoint distance), per class letter and "all"; ``letters`` (N,) the class of each image, which
     must be one the run writes (``run_classes``, the label order of its networks)."""

@@ -49,8 +49,14 @@ def floor(
     a, b = split_halves(dataset.labels, seed)
     labels = dataset.labels.cpu()
     return compare(
-        None, labels[a], None, labels[b], list(dataset.classes), extractors,
+        None,
+        labels[a],
+        None,
+        labels[b],
+        list(dataset.classes),
+        extractors,
         real_features={n: f[a] for n, f in feats.items()},
         fake_features={n: f[b] for n, f in feats.items()},
-        kid=kid, seed=seed,
+        kid=kid,
+        seed=seed,
     )

@@ -156,5 +156,7 @@ def compare(
         ri = torch.nonzero(real_labels == k).flatten()
         fi = torch.nonzero(fake_labels == k).flatten()
         out[cls] = _row(real_f, fake_f, ri, fi, kid, kid_subsets, seed)
-    out["all"] = _row(real_f, fake_f, torch.arange(len(real_labels)), torch.arange(len(fake_labels)), kid, kid_subsets, seed)
+    out["all"] = _row(
+        real_f, fake_f, torch.arange(len(real_labels)), torch.arange(len(fake_labels)), kid, kid_subsets, seed
+    )
     return out

@@ -57,8 +57,12 @@ class StrokeClassifier(nn.Module):
 
         def block(c_in, c_out):
             return nn.Sequential(
-                nn.Conv2d(c_in, c_out, 3, padding=1), nn.BatchNorm2d(c_out), nn.ReLU(inplace=True),
-                nn.Conv2d(c_out, c_out, 3, padding=1), nn.BatchNorm2d(c_out), nn.ReLU(inplace=True),
+                nn.Conv2d(c_in, c_out, 3, padding=1),
+                nn.BatchNorm2d(c_out),
+                nn.ReLU(inplace=True),
+                nn.Conv2d(c_out, c_out, 3, padding=1),
+                nn.BatchNorm2d(c_out),
+                nn.ReLU(inplace=True),
                 nn.MaxPool2d(2),
             )
 
@@ -172,7 +176,10 @@ def _held_out(dataset):
     """The matching test split of a built-in training split (None for other data sets)."""
     if getattr(dataset, "split", None) != "train" or not hasattr(dataset, "oracle_waypoints"):
         return None
-    kwargs = {k: getattr(dataset, k) for k in ("max_per_class", "test_fraction", "seed", "resolution", "normalisation", "margin")}
+    kwargs = {
+        k: getattr(dataset, k)
+        for k in ("max_per_class", "test_fraction", "seed", "resolution", "normalisation", "margin")
+    }
     return type(dataset)(classes=dataset.classes, split="test", **kwargs)
 
 
@@ -193,7 +200,13 @@ def load_or_train_stroke_features(
     on ``test_dataset`` (default: the built-in data set's test split with the same settings).
     """
     settings = dataset_settings(dataset)
-    recipe = {"format": FORMAT, "feature_dim": int(feature_dim), "width": int(width), "epochs": int(epochs), "seed": int(seed)}
+    recipe = {
+        "format": FORMAT,
+        "feature_dim": int(feature_dim),
+        "width": int(width),
+        "epochs": int(epochs),
+        "seed": int(seed),
+    }
     key = hashlib.sha256(json.dumps({"data": settings, "recipe": recipe}, sort_keys=True).encode()).hexdigest()[:16]
     path = Path(cache_dir) / f"stroke_features_{key}.pt"
     if path.is_file():
@@ -206,8 +219,14 @@ def load_or_train_stroke_features(
 
     start = time.perf_counter()
     net = train_stroke_classifier(
-        dataset.images, dataset.labels, len(dataset.classes), epochs=epochs, seed=seed, feature_dim=feature_dim,
-        width=width, device=device
+        dataset.images,
+        dataset.labels,
+        len(dataset.classes),
+        epochs=epochs,
+        seed=seed,
+        feature_dim=feature_dim,
+        width=width,
+        device=device,
     )
     train_seconds = time.perf_counter() - start
     extractor = StrokeFeatures(net)

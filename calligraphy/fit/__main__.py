@@ -31,9 +31,17 @@ def _per_class(classes, names, labels: torch.Tensor, scores: torch.Tensor) -> di
     rows = {}
     for k, (letter, name) in enumerate(zip(classes, names)):
         s = scores[labels == k]
-        rows[letter] = {"name": name, "n": int(len(s)), "iou": round(float(s.mean()), 4) if len(s) else None,
-                        "min_iou": round(float(s.min()), 4) if len(s) else None}
-    rows["all"] = {"n": int(len(scores)), "iou": round(float(scores.mean()), 4), "min_iou": round(float(scores.min()), 4)}
+        rows[letter] = {
+            "name": name,
+            "n": int(len(s)),
+            "iou": round(float(s.mean()), 4) if len(s) else None,
+            "min_iou": round(float(s.min()), 4) if len(s) else None,
+        }
+    rows["all"] = {
+        "n": int(len(scores)),
+        "iou": round(float(scores.mean()), 4),
+        "min_iou": round(float(scores.min()), 4),
+    }
     return rows
 
 
@@ -82,18 +90,31 @@ def fit_many(args) -> dict:
     if args.save is not None:
         from calligraphy.core.checkpoint import save_atomic
 
-        save_atomic({"actions": result.actions, "iou": result.iou, "start_iou": result.start_iou, "labels": labels, "classes": list(classes)}, Path(args.save))
+        save_atomic(
+            {
+                "actions": result.actions,
+                "iou": result.iou,
+                "start_iou": result.start_iou,
+                "labels": labels,
+                "classes": list(classes),
+            },
+            Path(args.save),
+        )
         out["saved"] = str(args.save)
     return out
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m calligraphy.fit", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m calligraphy.fit", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     what = parser.add_mutually_exclusive_group(required=True)
     what.add_argument("--split", choices=("train", "test", "all"), help="the built-in data set's split")
     what.add_argument("--folder", help="a folder of class sub-folders of stroke images")
     what.add_argument("--image", help="one stroke image: write waypoints.json, joints.csv, preview.png")
-    parser.add_argument("--classes", default=None, help="comma list of classes (--split; default: the six default classes)")
+    parser.add_argument(
+        "--classes", default=None, help="comma list of classes (--split; default: the six default classes)"
+    )
     parser.add_argument("--limit", type=int, default=None, help="--split: only the first N strokes of each class")
     parser.add_argument("--stroke", default=None, help="--image: its class, recorded in waypoints.json")
     parser.add_argument("--out", default=None, help="--image: the out folder (default <image folder>/<stem>_write/)")
@@ -102,8 +123,13 @@ def main(argv=None) -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     for f in fields(FitConfig):
         if f.type in ("int", "float", int, float):
-            parser.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=int if f.type in ("int", int) else float, default=None,
-                                help=f"fit setting (default {f.default})")
+            parser.add_argument(
+                f"--{f.name.replace('_', '-')}",
+                dest=f.name,
+                type=int if f.type in ("int", int) else float,
+                default=None,
+                help=f"fit setting (default {f.default})",
+            )
     args = parser.parse_args(argv)
     try:
         if args.image is not None:
@@ -111,8 +137,15 @@ def main(argv=None) -> int:
             from calligraphy.writing.stroke import write_stroke
 
             try:
-                out = write_stroke(None, args.image, stroke=args.stroke, out_dir=args.out, device=args.device, method="fit",
-                                   fit_config=_config(args))
+                out = write_stroke(
+                    None,
+                    args.image,
+                    stroke=args.stroke,
+                    out_dir=args.out,
+                    device=args.device,
+                    method="fit",
+                    fit_config=_config(args),
+                )
             except WriteError as e:
                 raise ValueError(str(e)) from None
         else:
@@ -126,7 +159,9 @@ def main(argv=None) -> int:
         print(json.dumps(out, indent=1, ensure_ascii=False))
     else:
         for letter, row in out["fit"].items():
-            print(f"{letter:>4}  n={row['n']:4d}  IoU {row['iou']:.4f} (start {out['start'][letter]['iou']:.4f}, min {row['min_iou']:.4f})")
+            print(
+                f"{letter:>4}  n={row['n']:4d}  IoU {row['iou']:.4f} (start {out['start'][letter]['iou']:.4f}, min {row['min_iou']:.4f})"
+            )
         print(f"{out['strokes']} strokes in {out['seconds']} s on {out['machine']}")
     return 0
 

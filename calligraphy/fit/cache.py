@@ -22,11 +22,19 @@ __all__ = ["fitted"]
 def _key(dataset, writer: WriterConfig, config: FitConfig) -> str:
     from calligraphy.data.settings import dataset_settings
 
-    blob = json.dumps([dataset_settings(dataset), writer.output_settings(), asdict(config)], sort_keys=True, default=str)
+    blob = json.dumps(
+        [dataset_settings(dataset), writer.output_settings(), asdict(config)], sort_keys=True, default=str
+    )
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def fitted(dataset, writer: WriterConfig | None = None, config: FitConfig | None = None, device="cpu", cache: str | os.PathLike | None = None) -> FitResult:
+def fitted(
+    dataset,
+    writer: WriterConfig | None = None,
+    config: FitConfig | None = None,
+    device="cpu",
+    cache: str | os.PathLike | None = None,
+) -> FitResult:
     """``fit_strokes`` of every image of ``dataset``, read from the cache when it was fitted before."""
     from calligraphy.core.checkpoint import save_atomic
 
@@ -46,4 +54,3 @@ def fitted_waypoints(dataset, writer=None, config=None, device="cpu", cache=None
     (data set, robot ``writer``, fit ``config``) and cached (``fitted``)."""
     result = fitted(dataset, writer, config, device, cache)
     return result.actions.reshape(len(dataset), -1, 3).float()
-

@@ -128,7 +128,12 @@ def _cem(writer: WriterConfig, targets: torch.Tensor, mean: torch.Tensor, best_i
     return best, best_iou
 
 
-def fit_strokes(images: torch.Tensor, writer: WriterConfig | None = None, config: FitConfig | None = None, device: str | torch.device = "cpu") -> FitResult:
+def fit_strokes(
+    images: torch.Tensor,
+    writer: WriterConfig | None = None,
+    config: FitConfig | None = None,
+    device: str | torch.device = "cpu",
+) -> FitResult:
     """(N, 1, H, W) binary stroke images (1 = ink) -> the waypoints that write them best.
 
     Raises ValueError for a batch the writer cannot fit (wrong shape or resolution, an image with
@@ -158,8 +163,11 @@ def fit_strokes(images: torch.Tensor, writer: WriterConfig | None = None, config
         targets = images[lo:hi].to(device).repeat_interleave(k, 0)
         pts, mask = skeleton_points(skeletons[lo:hi], res)
         objective = _Objective(
-            writer, targets, distance_to_ink(images[lo:hi]).to(device).repeat_interleave(k, 0),
-            pts.to(device).repeat_interleave(k, 0), mask.to(device).repeat_interleave(k, 0),
+            writer,
+            targets,
+            distance_to_ink(images[lo:hi]).to(device).repeat_interleave(k, 0),
+            pts.to(device).repeat_interleave(k, 0),
+            mask.to(device).repeat_interleave(k, 0),
         )
         start = starts[lo:hi].reshape(m * k, -1).to(device)
         with torch.no_grad():
@@ -172,4 +180,3 @@ def fit_strokes(images: torch.Tensor, writer: WriterConfig | None = None, config
             best, best_iou = _cem(writer, images[lo:hi].to(device), best, best_iou, cfg, gen)
         actions[lo:hi], ious[lo:hi], start_ious[lo:hi] = best.cpu(), best_iou.cpu(), start_iou.cpu()
     return FitResult(actions=actions, iou=ious, start_iou=start_ious)
-

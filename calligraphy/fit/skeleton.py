@@ -123,7 +123,9 @@ def distance_to_ink(images: torch.Tensor) -> torch.Tensor:
     return torch.from_numpy(np.stack(out).astype(np.float32))[:, None].to(images.device)
 
 
-def initial_waypoints(images: torch.Tensor, n_waypoints: int, r_min: float, r_max: float) -> tuple[torch.Tensor, torch.Tensor]:
+def initial_waypoints(
+    images: torch.Tensor, n_waypoints: int, r_min: float, r_max: float
+) -> tuple[torch.Tensor, torch.Tensor]:
     """(B, 1, H, W) binary strokes -> (B, n, 3) waypoints (u, v, z) in [0, 1] along each skeleton, and
     the (B, H, W) skeletons.  u, v are pixel centres in image units; z inverts the width law at the
     local half-width (the distance from the skeleton to the paper)."""

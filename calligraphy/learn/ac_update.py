@@ -28,8 +28,16 @@ from calligraphy.nets.models import pair
 
 # the read-back vector, in this order
 STATS = (
-    "loss_actor", "actor_pred_value", "loss_logits_penalty", "loss_critic", "critic_pred_value", "critic_target_value",
-    "reward", "ou_norm", "action_ok", "unreachable",
+    "loss_actor",
+    "actor_pred_value",
+    "loss_logits_penalty",
+    "loss_critic",
+    "critic_pred_value",
+    "critic_target_value",
+    "reward",
+    "ou_norm",
+    "action_ok",
+    "unreachable",
 )
 
 
@@ -51,7 +59,13 @@ class ActorCriticUpdate:
         self.from_dataset = ac.state == "dataset"
         self.critic_steps = int(ac.critic_steps) if t.replay is not None else 1
         self.rescore = t.replay is not None and t.uses_discriminator and bool(t.cfg.algorithm.replay_buffer.rescore)
-        self.run = CapturedUpdate(self.body, capture, t.device, t.cuda_graph_mode == "true", on_refused=lambda note: setattr(t, "graph_note", note))
+        self.run = CapturedUpdate(
+            self.body,
+            capture,
+            t.device,
+            t.cuda_graph_mode == "true",
+            on_refused=lambda note: setattr(t, "graph_note", note),
+        )
         self.last_action: torch.Tensor | None = None  # the last iteration's actions, for the writer's error message
 
     # ---- the host's part: the random draws, in the eager order --------------------------------------
@@ -111,19 +125,27 @@ class ActorCriticUpdate:
         labels = td["label"]
         with torch.no_grad():
             state = self.states(td)
-            batch = t.modules["actor"](TensorDict({"observation": state, "label": labels}, batch_size=[t.batch], device=t.device))
+            batch = t.modules["actor"](
+                TensorDict({"observation": state, "label": labels}, batch_size=[t.batch], device=t.device)
+            )
             action = batch["action"]
             if t.noise is not None:
                 action = (action + td["noise"]).clamp(0.0, 1.0)
             batch["action"] = action
             written = t.env.writer.write(action, check=False)
             reward = self.reward(state, written.image, labels)
-            batch["next"] = TensorDict({"reward": reward, "written": written.image}, batch_size=[t.batch], device=t.device)
+            batch["next"] = TensorDict(
+                {"reward": reward, "written": written.image}, batch_size=[t.batch], device=t.device
+            )
         zero = torch.zeros((), device=t.device)
         values = dict.fromkeys(STATS, zero)
         if actor:
             out = t.losses["actor"](batch)
-            values.update(loss_actor=out["loss_actor"].detach(), actor_pred_value=out["pred_value"], loss_logits_penalty=out.get("loss_logits_penalty", zero).detach())
+            values.update(
+                loss_actor=out["loss_actor"].detach(),
+                actor_pred_value=out["pred_value"],
+                loss_logits_penalty=out.get("loss_logits_penalty", zero).detach(),
+            )
             self.step("actor", out)
         if t.replay is not None:
             t.replay.write(td["replay_slots"], batch)
@@ -132,10 +154,16 @@ class ActorCriticUpdate:
                 rows = batch if t.replay is None else t.replay.read(td["replay_index"][s])
                 if self.rescore:  # the discriminator of now scores the replayed writing (it changes at each refresh)
                     with torch.no_grad():
-                        rows["next", "reward"] = self.reward(rows["observation"], rows["next", "written"], rows["label"])
+                        rows["next", "reward"] = self.reward(
+                            rows["observation"], rows["next", "written"], rows["label"]
+                        )
                 out = t.losses["critic"](rows)
                 self.step("critic", out)
-            values.update(loss_critic=out["loss_critic"].detach(), critic_pred_value=out["pred_value"], critic_target_value=out["target_value"])
+            values.update(
+                loss_critic=out["loss_critic"].detach(),
+                critic_pred_value=out["pred_value"],
+                critic_target_value=out["target_value"],
+            )
         finite = torch.isfinite(action).all()
         values.update(
             reward=reward.mean(),
@@ -143,4 +171,7 @@ class ActorCriticUpdate:
             action_ok=(finite & (action >= 0).all() & (action <= 1).all()).float(),
             unreachable=written.flagged.any().float(),
         )
-        return TensorDict({"stats": torch.stack([values[k].float().reshape(()) for k in STATS]), "action": action.detach()}, batch_size=[])
+        return TensorDict(
+            {"stats": torch.stack([values[k].float().reshape(()) for k in STATS]), "action": action.detach()},
+            batch_size=[],
+        )

@@ -21,8 +21,14 @@ WARMUP = 2  # uncaptured calls before CudaGraphModule captures (it captures on t
 
 
 class CapturedUpdate:
-    def __init__(self, body: Callable[..., TensorDict], capture: bool, device: torch.device, strict: bool,
-                 on_refused: Callable[[str], None]):
+    def __init__(
+        self,
+        body: Callable[..., TensorDict],
+        capture: bool,
+        device: torch.device,
+        strict: bool,
+        on_refused: Callable[[str], None],
+    ):
         """``body(draws, **schedule)``; ``strict`` (``algorithm.cuda_graph=true``): a refused capture is an
         error; ``on_refused(message)`` records why the update now runs uncaptured."""
         self.body, self.device, self.strict, self.on_refused = body, device, strict, on_refused

@@ -42,7 +42,16 @@ class SharedOUNoise(_ActionNoise):
     """Adds x_t to ``action`` (clamped to [0, 1]); x_{t+1} = x_t + theta (mu - x_t) dt + sigma sqrt(dt) N(0, 1)."""
 
     def __init__(
-        self, action_dim: int, theta=0.15, sigma=0.2, mu=0.0, dt=1.0, reset_every=1000, action_key="action", seed=0, batch_size: int | None = None
+        self,
+        action_dim: int,
+        theta=0.15,
+        sigma=0.2,
+        mu=0.0,
+        dt=1.0,
+        reset_every=1000,
+        action_key="action",
+        seed=0,
+        batch_size: int | None = None,
     ):
         """``batch_size`` given: one independent process per batch position instead of one shared
         by the batch (not the paper's reading; ``exploration.shared: false``)."""
@@ -50,7 +59,9 @@ class SharedOUNoise(_ActionNoise):
         self.in_keys = self.out_keys = [action_key]
         self.action_key = action_key
         self.theta, self.sigma, self.mu, self.dt, self.reset_every = theta, sigma, mu, dt, reset_every
-        self.register_buffer("state", torch.zeros(action_dim) if batch_size is None else torch.zeros(batch_size, action_dim))
+        self.register_buffer(
+            "state", torch.zeros(action_dim) if batch_size is None else torch.zeros(batch_size, action_dim)
+        )
         self.register_buffer("steps", torch.zeros((), dtype=torch.long))  # iterations since the last reset
         self.register_buffer("resets", torch.zeros((), dtype=torch.long))
         self.generator = torch.Generator().manual_seed(seed)

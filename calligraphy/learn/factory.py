@@ -24,7 +24,9 @@ def make_env(cfg, dataset, device: torch.device, batch_size: int, seed: int) -> 
     # the env computes image rewards itself; a discriminator's score is the learner's (it changes in training)
     env_reward = reward if reward in ("cosine", "iou") else "cosine"
     writer = RobotWriter(make_writer_config(cfg.robot), seed=seed)
-    return CalligraphyEnv(batch_size=batch_size, device=device, writer=writer, source=source, seed=seed, reward=env_reward)
+    return CalligraphyEnv(
+        batch_size=batch_size, device=device, writer=writer, source=source, seed=seed, reward=env_reward
+    )
 
 
 REWARDS = ("cosine", "discriminator", "iou", "paired_discriminator")
@@ -36,8 +38,12 @@ def as_modules(nets: dict, paired: bool = False) -> dict[str, TensorDictModule]:
     return {
         "generator": TensorDictModule(generator, in_keys=["noise", "label"], out_keys=["generated"]),
         "discriminator": TensorDictModule(nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]),
-        "actor": TensorDictModule(ActorWithLogits(nets["actor"]), in_keys=["observation", "label"], out_keys=["action", "action_logits"]),
-        "critic": TensorDictModule(nets["critic"], in_keys=["observation", "action", "label"], out_keys=["state_action_value"]),
+        "actor": TensorDictModule(
+            ActorWithLogits(nets["actor"]), in_keys=["observation", "label"], out_keys=["action", "action_logits"]
+        ),
+        "critic": TensorDictModule(
+            nets["critic"], in_keys=["observation", "action", "label"], out_keys=["state_action_value"]
+        ),
     }
 
 
@@ -57,7 +63,9 @@ def make_adam(algo_cfg, params, name: str, capturable: bool = False) -> torch.op
     a = plain(algo_cfg)
     params = list(params)
     fused = bool(params) and all(p.is_cuda for p in params)
-    return torch.optim.Adam(params, lr=a[f"{name}_lr"] or a["lr"], betas=tuple(a["adam_betas"]), capturable=capturable, fused=fused or None)
+    return torch.optim.Adam(
+        params, lr=a[f"{name}_lr"] or a["lr"], betas=tuple(a["adam_betas"]), capturable=capturable, fused=fused or None
+    )
 
 
 IMPLEMENTATION = ("capturable", "fused", "foreach", "differentiable")  # how a step runs, not what it computes
@@ -82,10 +90,15 @@ def make_losses(algo_cfg, modules: dict) -> dict:
     lipschitz = lipschitz_settings(a)
     return {
         "discriminator": WGANDiscriminatorLoss(modules["discriminator"], **lipschitz),
-        "discriminator_mixed": WGANDiscriminatorLoss(modules["discriminator"], mix_lambda=a["actor_critic"]["mix_lambda"], **lipschitz),
+        "discriminator_mixed": WGANDiscriminatorLoss(
+            modules["discriminator"], mix_lambda=a["actor_critic"]["mix_lambda"], **lipschitz
+        ),
         "generator": WGANGeneratorLoss(modules["generator"], modules["discriminator"]),
         "critic": RewardRegressionLoss(modules["critic"]),
-        "actor": DeterministicPolicyGradientLoss(modules["actor"], modules["critic"], logits_penalty=a["actor_critic"]["logits_penalty"],
+        "actor": DeterministicPolicyGradientLoss(
+            modules["actor"],
+            modules["critic"],
+            logits_penalty=a["actor_critic"]["logits_penalty"],
             invert_gradients=a["actor_critic"]["invert_gradients"],
         ),
     }
@@ -102,7 +115,9 @@ def make_replay_buffer(algo_cfg, device: torch.device):
     return ReplayRing(int(rb["size"]), keys, device)
 
 
-def make_optimizers(algo_cfg, nets: dict, capturable: bool = False, gan_capturable: bool = False) -> dict[str, torch.optim.Optimizer]:
+def make_optimizers(
+    algo_cfg, nets: dict, capturable: bool = False, gan_capturable: bool = False
+) -> dict[str, torch.optim.Optimizer]:
     """``capturable``: the actor's and the critic's steps run inside the CUDA-graph iteration;
     ``gan_capturable``: the generator's and the discriminator's, inside the GAN iteration's graph."""
     actor = nets["actor"]

@@ -38,7 +38,13 @@ class GANUpdate:
         penalty = t.losses["discriminator"].lipschitz == "gradient_penalty"
         self.d_keys = tuple(k for k in D_STATS if penalty or k != "loss_gradient_penalty")  # the losses' own outputs
         self.g_keys = G_STATS
-        self.run = CapturedUpdate(self.body, capture, t.device, t.cuda_graph_mode == "true", on_refused=lambda note: setattr(t, "gan_graph_note", note))
+        self.run = CapturedUpdate(
+            self.body,
+            capture,
+            t.device,
+            t.cuda_graph_mode == "true",
+            on_refused=lambda note: setattr(t, "gan_graph_note", note),
+        )
 
     @property
     def capture(self) -> bool:
@@ -80,13 +86,21 @@ class GANUpdate:
         for name in ("discriminator", "generator"):
             t.opt[name].zero_grad(set_to_none=True)
         zero = torch.zeros((), device=t.device)
-        finite = {"d_finite": torch.ones((), dtype=torch.bool, device=t.device), "g_finite": torch.ones((), dtype=torch.bool, device=t.device)}
+        finite = {
+            "d_finite": torch.ones((), dtype=torch.bool, device=t.device),
+            "g_finite": torch.ones((), dtype=torch.bool, device=t.device),
+        }
         values = dict.fromkeys(D_STATS + G_STATS, zero)
         for i in range(self.d_steps):
             draw = td[f"d{i}"]
             labels = draw["label"]
             batch = TensorDict(
-                {"real": s.real_pairs(s.images[draw["index"]]), "generated": s.fakes_from(labels, draw), "label": labels}, batch_size=[t.batch]
+                {
+                    "real": s.real_pairs(s.images[draw["index"]]),
+                    "generated": s.fakes_from(labels, draw),
+                    "label": labels,
+                },
+                batch_size=[t.batch],
             )
             out = t.losses["discriminator"](batch)
             finite["d_finite"] = finite["d_finite"] & self.step("discriminator", out)
@@ -96,5 +110,7 @@ class GANUpdate:
             out = t.losses["generator"](TensorDict({"noise": draw["z"], "label": draw["label"]}, batch_size=[t.batch]))
             finite["g_finite"] = finite["g_finite"] & self.step("generator", out)
             values.update({k: out[k].detach() for k in G_STATS})
-        stats = [finite["d_finite"].float(), finite["g_finite"].float()] + [values[k].float().reshape(()) for k in D_STATS + G_STATS]
+        stats = [finite["d_finite"].float(), finite["g_finite"].float()] + [
+            values[k].float().reshape(()) for k in D_STATS + G_STATS
+        ]
         return TensorDict({"stats": torch.stack(stats)}, batch_size=[])

@@ -66,7 +66,9 @@ class ReplayRing:
             return
         n = len(rows)
         if n > self.size:
-            raise ValueError(f"the checkpoint's replay buffer holds {n} rows, more than algorithm.replay_buffer.size={self.size}")
+            raise ValueError(
+                f"the checkpoint's replay buffer holds {n} rows, more than algorithm.replay_buffer.size={self.size}"
+            )
         rows = rows.select(*self.keys).to(self.device)
         if self.storage is None:
             self._allocate(rows)

@@ -15,8 +15,20 @@ from calligraphy.nets.models import pair
 
 
 class StateSampler:
-    def __init__(self, images: torch.Tensor, labels: torch.Tensor, n_classes: int, generator: torch.nn.Module | None, *, state: str,
-                 paired: bool, class_mismatch_fraction: float, mismatch_fraction: float, seed: int, device: torch.device):
+    def __init__(
+        self,
+        images: torch.Tensor,
+        labels: torch.Tensor,
+        n_classes: int,
+        generator: torch.nn.Module | None,
+        *,
+        state: str,
+        paired: bool,
+        class_mismatch_fraction: float,
+        mismatch_fraction: float,
+        seed: int,
+        device: torch.device,
+    ):
         """``generator``: G (None for a method without one); ``state``: "generator" or "dataset"."""
         self.device = device
         self.images, self.labels = images.to(device), labels.to(device)

@@ -40,16 +40,24 @@ class ChaoGANTrainer(Trainer):
             raise ValueError("actor_init: the Chao baseline's categorical policy cannot start from another run's actor")
         if a.actor_critic.state != "dataset":
             raise ValueError("baseline_chao_gan has no generator: algorithm.actor_critic.state must be 'dataset'")
-        nets = make_chao_networks(self.cfg.model, chao, self.n_classes, self.cfg.robot.n_waypoints, self.cfg.robot.resolution)
+        nets = make_chao_networks(
+            self.cfg.model, chao, self.n_classes, self.cfg.robot.n_waypoints, self.cfg.robot.resolution
+        )
         self.nets = {k: v.to(self.device) for k, v in nets.items()}
         policy = self.nets["actor"]
         self.modules = {
-            "discriminator": TensorDictModule(self.nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]),
-            "policy": TensorDictModule(PolicyLogits(policy), in_keys=["observation", "label"], out_keys=["policy_logits"]),
+            "discriminator": TensorDictModule(
+                self.nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]
+            ),
+            "policy": TensorDictModule(
+                PolicyLogits(policy), in_keys=["observation", "label"], out_keys=["policy_logits"]
+            ),
         }
         self.losses = {
             "discriminator": WGANDiscriminatorLoss(self.modules["discriminator"], **factory.lipschitz_settings(a)),
-            "actor": PolicyGradientLoss(self.modules["policy"], policy.coordinate_bins, baseline=chao.baseline, entropy_coef=chao.entropy_coef),
+            "actor": PolicyGradientLoss(
+                self.modules["policy"], policy.coordinate_bins, baseline=chao.baseline, entropy_coef=chao.entropy_coef
+            ),
         }
         self.opt = {
             "discriminator": factory.make_adam(a, self.nets["discriminator"].parameters(), "discriminator"),
@@ -61,7 +69,9 @@ class ChaoGANTrainer(Trainer):
         chao = self.cfg.algorithm.chao
         policy = self.nets["actor"]
         state, labels = self.sampler.sample_real(self.batch)
-        td = self.env.reset(TensorDict({"observation": state, "label": labels}, batch_size=[self.batch], device=self.device))
+        td = self.env.reset(
+            TensorDict({"observation": state, "label": labels}, batch_size=[self.batch], device=self.device)
+        )
         with torch.no_grad():
             index = gumbel_argmax(policy.logits(state, labels), policy.coordinate_bins)
         td["action_index"], td["action"] = index, policy.to_action(index)
@@ -71,7 +81,10 @@ class ChaoGANTrainer(Trainer):
         self.step("actor", self.losses["actor"](td))
         for _ in range(chao.d_steps):
             # the written strokes play the generator's part in Eq. 4, against real strokes of the same classes
-            d_td = TensorDict({"real": self.sampler.real_of_class(labels), "generated": written, "label": labels}, batch_size=[self.batch])
+            d_td = TensorDict(
+                {"real": self.sampler.real_of_class(labels), "generated": written, "label": labels},
+                batch_size=[self.batch],
+            )
             self.step("discriminator", self.losses["discriminator"](d_td))
         self.ac_iteration += 1
         self.metrics["train/reward"] = float(td["next", "reward"].mean())

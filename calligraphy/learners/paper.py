@@ -71,7 +71,12 @@ class Trainer:
         ex = a.exploration
         if ex.type == "ou":
             self.noise = SharedOUNoise(
-                self.action_dim, ex.theta, ex.sigma, dt=ex.dt, reset_every=ex.reset_every, seed=cfg.seed,
+                self.action_dim,
+                ex.theta,
+                ex.sigma,
+                dt=ex.dt,
+                reset_every=ex.reset_every,
+                seed=cfg.seed,
                 batch_size=None if ex.shared else self.batch,
             ).to(self.device)
         elif ex.type == "gaussian":  # not in the paper: per-stroke noise (conf/algorithm/paper.yaml)
@@ -84,8 +89,15 @@ class Trainer:
         self.replay = factory.make_replay_buffer(a, self.device)
         g = a.gan
         self.sampler = StateSampler(
-            self.train_ds.images, self.train_ds.labels, self.n_classes, self.nets.get("generator"), state=a.actor_critic.state,
-            paired=self.paired, class_mismatch_fraction=g.class_mismatch_fraction, mismatch_fraction=g.mismatch_fraction, seed=cfg.seed,
+            self.train_ds.images,
+            self.train_ds.labels,
+            self.n_classes,
+            self.nets.get("generator"),
+            state=a.actor_critic.state,
+            paired=self.paired,
+            class_mismatch_fraction=g.class_mismatch_fraction,
+            mismatch_fraction=g.mismatch_fraction,
+            seed=cfg.seed,
             device=self.device,
         )
         self.counts: Counter = Counter()
@@ -104,15 +116,21 @@ class Trainer:
 
     def build_networks(self) -> None:
         a = self.cfg.algorithm
-        nets = make_networks(self.cfg.model, self.n_classes, self.action_dim, self.cfg.robot.resolution, paired=self.paired)
+        nets = make_networks(
+            self.cfg.model, self.n_classes, self.action_dim, self.cfg.robot.resolution, paired=self.paired
+        )
         self.nets = {k: v.to(self.device) for k, v in nets.items()}
         if self.cfg.actor_init:  # before the losses take the actor's parameters
             self.warm_start_actor(self.cfg.actor_init)
         self.modules = factory.as_modules(self.nets, paired=self.paired)
         self.losses = factory.make_losses(a, self.modules)
         # capturable Adam where the actor-critic update will be a CUDA graph (its steps run inside it)
-        self.opt = factory.make_optimizers(a, self.nets, capturable=self.graphed_update and self.graph_unsupported() is None,
-                                           gan_capturable=self.gan_graph_unsupported() is None)
+        self.opt = factory.make_optimizers(
+            a,
+            self.nets,
+            capturable=self.graphed_update and self.graph_unsupported() is None,
+            gan_capturable=self.gan_graph_unsupported() is None,
+        )
 
     def warm_start_actor(self, run_dir) -> None:
         """``actor_init=<run>``: the actor starts as that run's trained actor (e.g. a pathwise or
@@ -132,7 +150,9 @@ class Trainer:
         theirs = models.get("actor", {})
         shapes = {k: tuple(v.shape) for k, v in theirs.items()}
         if shapes != {k: tuple(v.shape) for k, v in mine.items()}:
-            raise ValueError(f"actor_init: the actor of {path} has another architecture than this run's (model settings, classes or action size differ)")
+            raise ValueError(
+                f"actor_init: the actor of {path} has another architecture than this run's (model settings, classes or action size differ)"
+            )
         actor.trunk = copy.deepcopy(actor.trunk)  # no longer the discriminator's: D's training cannot move it
         actor.load_state_dict({k: v.to(self.device) for k, v in theirs.items()})
 
@@ -202,8 +222,10 @@ class Trainer:
     def gan_iteration_step(self) -> None:
         """One GAN pre-training iteration (calligraphy/learn/gan_update.py: a CUDA graph on a GPU)."""
         s = self.gan_updater()()
-        for name, steps, flag, keys in (("discriminator", self.gan_update.d_steps, "d_finite", self.gan_update.d_keys),
-                                        ("generator", self.gan_update.g_steps, "g_finite", self.gan_update.g_keys)):
+        for name, steps, flag, keys in (
+            ("discriminator", self.gan_update.d_steps, "d_finite", self.gan_update.d_keys),
+            ("generator", self.gan_update.g_steps, "g_finite", self.gan_update.g_keys),
+        ):
             if s[flag] < 1:
                 self._nonfinite(f"the {name} loss became {sum(s[k] for k in keys if k.startswith('loss_'))}")
             for _ in range(steps):
@@ -225,7 +247,13 @@ class Trainer:
             if self.paired:
                 written = pair(state, written)
             td = TensorDict(
-                {"real": self.sampler.real_pairs(real), "generated": self.sampler.fakes(labels), "written": written, "label": labels}, batch_size=[self.batch]
+                {
+                    "real": self.sampler.real_pairs(real),
+                    "generated": self.sampler.fakes(labels),
+                    "written": written,
+                    "label": labels,
+                },
+                batch_size=[self.batch],
             )
             self.step("discriminator", self.losses["discriminator_mixed"](td))
         self.counts["discriminator_refreshes"] += 1
@@ -245,7 +273,11 @@ class Trainer:
             self._record("actor", values)
         if critic:
             self._guard("critic", s["loss_critic"])
-            values = {"loss_critic": s["loss_critic"], "pred_value": s["critic_pred_value"], "target_value": s["critic_target_value"]}
+            values = {
+                "loss_critic": s["loss_critic"],
+                "pred_value": s["critic_pred_value"],
+                "target_value": s["critic_target_value"],
+            }
             for _ in range(self.update.critic_steps):
                 self._record("critic", values)
             self.last_critic_loss = s["loss_critic"]

@@ -41,10 +41,16 @@ REWARDS = ("discriminator", "pair", "fidelity")
 def stroke_targets(images: torch.Tensor, device) -> dict[str, torch.Tensor]:
     """What the fidelity reward needs of target images (N, 1, H, W): their distance transforms and skeletons."""
     pts, mask = skeleton_points(thin(images[:, 0].cpu()), images.shape[-1])
-    return {"target_distance": distance_to_ink(images).to(device), "skeleton_points": pts.to(device), "skeleton_mask": mask.to(device)}
+    return {
+        "target_distance": distance_to_ink(images).to(device),
+        "skeleton_points": pts.to(device),
+        "skeleton_mask": mask.to(device),
+    }
 
 
-def augment_strokes(images: torch.Tensor, gen: torch.Generator, max_degrees: float = 15.0, min_ink: int = 6) -> torch.Tensor:
+def augment_strokes(
+    images: torch.Tensor, gen: torch.Generator, max_degrees: float = 15.0, min_ink: int = 6
+) -> torch.Tensor:
     """Random variations of binary strokes (N, 1, H, W): a rotation (+-``max_degrees``), scale (0.85-1.1)
     and shift (+-2 px), then one of thinner (a 3x3 erosion), thicker (a 3x3 dilation) or as is.  The
     data set's strokes are one hand's Kai outlines; a policy trained on variations of them writes
@@ -136,7 +142,9 @@ class FidelityAndScore(nn.Module):
         self.fidelity, self.discriminator, self.weight = fidelity, discriminator, weight
 
     def forward(self, ink, tip, target, distance, skel_pts, skel_mask, written, label):
-        return self.fidelity(ink, tip, target, distance, skel_pts, skel_mask) + self.weight * self.discriminator(written, label).reshape(-1)
+        return self.fidelity(ink, tip, target, distance, skel_pts, skel_mask) + self.weight * self.discriminator(
+            written, label
+        ).reshape(-1)
 
 
 class PairedScore(nn.Module):
@@ -179,9 +187,15 @@ class PathwiseTrainer(Trainer):
         super().build_networks()
         for table in (self.nets, self.modules, self.opt):
             table.pop("critic")  # no critic: the writer's gradient replaces it
-        self.losses = {k: v for k, v in self.losses.items() if k in ("discriminator", "discriminator_mixed", "generator")}
+        self.losses = {
+            k: v for k, v in self.losses.items() if k in ("discriminator", "discriminator_mixed", "generator")
+        }
         p = self.cfg.algorithm.pathwise
-        writer = TensorDictModule(WriterModule(self.env.writer, bool(p.straight_through)), in_keys=["action"], out_keys=["written", "ink", "tip"])
+        writer = TensorDictModule(
+            WriterModule(self.env.writer, bool(p.straight_through)),
+            in_keys=["action"],
+            out_keys=["written", "ink", "tip"],
+        )
         if self.reward_kind == "fidelity":
             self.fidelity_reward = FidelityReward()
             fidelity_keys = ["ink", "tip", "observation", "target_distance", "skeleton_points", "skeleton_mask"]
@@ -192,15 +206,23 @@ class PathwiseTrainer(Trainer):
                 reward = TensorDictModule(self.fidelity_reward, in_keys=fidelity_keys, out_keys=["reward"])
             self._targets()
         elif self.paired:
-            reward = TensorDictModule(PairedScore(self.nets["discriminator"]), in_keys=["written", "observation", "label"], out_keys=["reward"])
+            reward = TensorDictModule(
+                PairedScore(self.nets["discriminator"]),
+                in_keys=["written", "observation", "label"],
+                out_keys=["reward"],
+            )
         else:
             reward = TensorDictModule(self.nets["discriminator"], in_keys=["written", "label"], out_keys=["reward"])
-        self.losses["actor"] = PathwiseLoss(self.modules["actor"], writer, reward, logits_penalty=float(self.cfg.algorithm.actor_critic.logits_penalty))
+        self.losses["actor"] = PathwiseLoss(
+            self.modules["actor"], writer, reward, logits_penalty=float(self.cfg.algorithm.actor_critic.logits_penalty)
+        )
 
     def _targets(self) -> None:
         """The training strokes' distance transforms and skeletons, once (the fidelity reward's targets)."""
         if self.cfg.algorithm.actor_critic.state != "dataset":
-            raise ValueError("algorithm.pathwise.reward=fidelity needs data set states (algorithm.actor_critic.state=dataset)")
+            raise ValueError(
+                "algorithm.pathwise.reward=fidelity needs data set states (algorithm.actor_critic.state=dataset)"
+            )
         self.target_parts = stroke_targets(self.train_ds.images, self.device)
 
     def sample_states(self) -> TensorDict:
@@ -210,12 +232,28 @@ class PathwiseTrainer(Trainer):
         idx = self.sampler.sample_index(self.batch)
         p = self.cfg.algorithm.pathwise
         if p.augment or p.self_written_fraction > 0:
-            images = augment_strokes(self.sampler.images[idx], self.sampler.rng) if p.augment else self.sampler.images[idx]
+            images = (
+                augment_strokes(self.sampler.images[idx], self.sampler.rng) if p.augment else self.sampler.images[idx]
+            )
             k = int(round(p.self_written_fraction * self.batch))
             if k:  # the label of a self-written stroke is that of the data stroke it replaces (a random class)
-                images = torch.cat([self_written_states(self.env.writer, k, float(self.cfg.data.margin), self.sampler.rng, self.device), images[k:]])
-            return TensorDict({"observation": images, "label": self.sampler.labels[idx], **stroke_targets(images, self.device)}, batch_size=[self.batch])
-        td = {"observation": self.sampler.images[idx], "label": self.sampler.labels[idx], **{k: v[idx] for k, v in self.target_parts.items()}}
+                images = torch.cat(
+                    [
+                        self_written_states(
+                            self.env.writer, k, float(self.cfg.data.margin), self.sampler.rng, self.device
+                        ),
+                        images[k:],
+                    ]
+                )
+            return TensorDict(
+                {"observation": images, "label": self.sampler.labels[idx], **stroke_targets(images, self.device)},
+                batch_size=[self.batch],
+            )
+        td = {
+            "observation": self.sampler.images[idx],
+            "label": self.sampler.labels[idx],
+            **{k: v[idx] for k, v in self.target_parts.items()},
+        }
         return TensorDict(td, batch_size=[self.batch])
 
     def train_discriminator(self, written: torch.Tensor, states: torch.Tensor, labels: torch.Tensor) -> None:
@@ -225,7 +263,13 @@ class PathwiseTrainer(Trainer):
             real = self.sampler.real_of_class(labels)
             fake = pair(states, written) if self.paired else written
             td = TensorDict(
-                {"real": self.sampler.real_pairs(real), "generated": self.sampler.fakes(labels), "written": fake.detach(), "label": labels}, batch_size=[self.batch]
+                {
+                    "real": self.sampler.real_pairs(real),
+                    "generated": self.sampler.fakes(labels),
+                    "written": fake.detach(),
+                    "label": labels,
+                },
+                batch_size=[self.batch],
             )
             self.step("discriminator", self.losses["discriminator_mixed"](td))
 
@@ -236,7 +280,9 @@ class PathwiseTrainer(Trainer):
         td = self.sample_states()
         if self.reward_kind == "fidelity":
             frac = t / max(int(self.cfg.algorithm.actor_critic.max_iterations), 1)
-            self.fidelity_reward.chamfer_weight = float(p.chamfer_weight) * max(0.0, 1.0 - frac / float(p.chamfer_until))
+            self.fidelity_reward.chamfer_weight = float(p.chamfer_weight) * max(
+                0.0, 1.0 - frac / float(p.chamfer_until)
+            )
         out = self.losses["actor"](td)
         written = out.pop("written")  # what the actor wrote before its step: D's fakes (Eq. 7)
         self.step("actor", out)
@@ -260,7 +306,9 @@ class SupervisedTrainer(PathwiseTrainer):
             table.pop("critic")
         self.losses = {"actor": BehaviourCloningLoss(self.modules["actor"])}
         if self.cfg.algorithm.actor_critic.state != "dataset":
-            raise ValueError("algorithm=supervised clones the fitted waypoints of data set strokes: algorithm.actor_critic.state must be 'dataset'")
+            raise ValueError(
+                "algorithm=supervised clones the fitted waypoints of data set strokes: algorithm.actor_critic.state must be 'dataset'"
+            )
         from calligraphy.config.values import make_writer_config, plain
         from calligraphy.fit import FitConfig
 
@@ -270,7 +318,14 @@ class SupervisedTrainer(PathwiseTrainer):
 
     def ac_iteration_step(self) -> bool:
         idx = self.sampler.sample_index(self.batch)
-        td = TensorDict({"observation": self.sampler.images[idx], "label": self.sampler.labels[idx], "target_action": self.fitted[idx]}, batch_size=[self.batch])
+        td = TensorDict(
+            {
+                "observation": self.sampler.images[idx],
+                "label": self.sampler.labels[idx],
+                "target_action": self.fitted[idx],
+            },
+            batch_size=[self.batch],
+        )
         out = self.losses["actor"](td)
         self.step("actor", out)
         self.ac_iteration += 1

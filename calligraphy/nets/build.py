@@ -16,30 +16,43 @@ def _common(m: dict, n_classes: int) -> dict:
     return {"n_classes": n_classes if m["conditional"] else 0, "embed_dim": m["embed_dim"], "slope": m["leaky_slope"]}
 
 
-def make_networks(model_cfg, n_classes: int, action_dim: int, resolution: int, paired: bool = False) -> dict[str, torch.nn.Module]:
+def make_networks(
+    model_cfg, n_classes: int, action_dim: int, resolution: int, paired: bool = False
+) -> dict[str, torch.nn.Module]:
     m = plain(model_cfg)
     common = _common(m, n_classes)
     generator = Generator(m["noise_dim"], tuple(m["generator_channels"]), resolution=resolution, **common)
-    discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, paired=paired, **common)
+    discriminator = Discriminator(
+        tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, paired=paired, **common
+    )
     actor = Actor(discriminator.trunk, action_dim, m["actor_hidden"], train_trunk=m["actor_trains_trunk"], **common)
     arch = m["critic_arch"]
     if arch == "mlp":  # the paper's five FC layers on (image, action)
         critic = Critic(resolution * resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], **common)
     elif arch in ("conv", "action_embedding"):
         critic = StructuredCritic(
-            resolution, action_dim, m["critic_hidden"], layers=m["critic_layers"], image="conv" if arch == "conv" else "flat",
-            channels=tuple(m["discriminator_channels"]), **common,
+            resolution,
+            action_dim,
+            m["critic_hidden"],
+            layers=m["critic_layers"],
+            image="conv" if arch == "conv" else "flat",
+            channels=tuple(m["discriminator_channels"]),
+            **common,
         )
     else:
         raise ValueError(f"unknown model.critic_arch {arch!r}; expected mlp, action_embedding or conv")
     return {"generator": generator, "discriminator": discriminator, "actor": actor, "critic": critic}
 
 
-def make_chao_networks(model_cfg, chao_cfg, n_classes: int, n_waypoints: int, resolution: int) -> dict[str, torch.nn.Module]:
+def make_chao_networks(
+    model_cfg, chao_cfg, n_classes: int, n_waypoints: int, resolution: int
+) -> dict[str, torch.nn.Module]:
     """Chao et al.'s baseline: a WGAN discriminator (real vs written) and the categorical policy."""
     m, c = plain(model_cfg), plain(chao_cfg)
     common = _common(m, n_classes)
-    discriminator = Discriminator(tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, **common)
+    discriminator = Discriminator(
+        tuple(m["discriminator_channels"]), m["discriminator_hidden"], resolution=resolution, **common
+    )
     policy = CategoricalWaypointPolicy(
         resolution, n_waypoints, tuple(c["bins"]), tuple(m["discriminator_channels"]), m["actor_hidden"], **common
     )

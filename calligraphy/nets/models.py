@@ -65,7 +65,9 @@ class Discriminator(nn.Module):
     """D(x) of the paper; with ``paired=True``, D(s, x) judges a pair stacked as two channels
     (state image, written image), real pairs being (x, x) (the ``conditional_reward`` experiment)."""
 
-    def __init__(self, channels=(32, 64), hidden=256, n_classes=6, embed_dim=16, slope=0.2, resolution=32, paired=False):
+    def __init__(
+        self, channels=(32, 64), hidden=256, n_classes=6, embed_dim=16, slope=0.2, resolution=32, paired=False
+    ):
         super().__init__()
         self.paired = paired
         self.trunk = ConvTrunk(channels, slope, resolution, in_channels=2 if paired else 1)
@@ -83,7 +85,9 @@ class Discriminator(nn.Module):
 class Actor(nn.Module):
     """Stroke image -> 3i waypoint numbers in [0, 1], reading the discriminator's convolutions."""
 
-    def __init__(self, trunk: ConvTrunk, action_dim=18, hidden=256, n_classes=6, embed_dim=16, slope=0.2, train_trunk=False):
+    def __init__(
+        self, trunk: ConvTrunk, action_dim=18, hidden=256, n_classes=6, embed_dim=16, slope=0.2, train_trunk=False
+    ):
         super().__init__()
         self.trunk = trunk  # the same module object as the discriminator's: shared weights
         # reading: the paper shares the layers but does not say the actor trains them; by default it
@@ -132,7 +136,17 @@ class CategoricalWaypointPolicy(nn.Module):
     bin, at the bin's centre in [0, 1]), so evaluation and write.py treat it like the paper's actor;
     ``logits`` feeds the policy-gradient loss and sampling."""
 
-    def __init__(self, resolution=32, n_waypoints=6, bins=(400, 400, 4), channels=(32, 64), hidden=256, n_classes=6, embed_dim=16, slope=0.2):
+    def __init__(
+        self,
+        resolution=32,
+        n_waypoints=6,
+        bins=(400, 400, 4),
+        channels=(32, 64),
+        hidden=256,
+        n_classes=6,
+        embed_dim=16,
+        slope=0.2,
+    ):
         super().__init__()
         self.n_waypoints, self.bins = n_waypoints, tuple(int(b) for b in bins)
         self.trunk = ConvTrunk(channels, slope, resolution)  # its own: Chao's D is trained on written images only
@@ -218,7 +232,18 @@ class StructuredCritic(nn.Module):
     variance).  ``conv``: the image through a small convolution trunk of the critic's own;
     ``action_embedding``: one FC layer on the flat image.  The action always passes two FC layers."""
 
-    def __init__(self, resolution=32, action_dim=18, hidden=256, n_classes=6, embed_dim=16, slope=0.2, layers=5, image="conv", channels=(32, 64)):
+    def __init__(
+        self,
+        resolution=32,
+        action_dim=18,
+        hidden=256,
+        n_classes=6,
+        embed_dim=16,
+        slope=0.2,
+        layers=5,
+        image="conv",
+        channels=(32, 64),
+    ):
         super().__init__()
         act = nn.LeakyReLU(slope)
         if image == "conv":

@@ -27,7 +27,9 @@ from calligraphy.nets.build import make_chao_networks, make_networks
 def make_actor(cfg, n_classes: int, paired: bool) -> torch.nn.Module:
     """The actor network of a run's config (weights untrained), as its trainer builds it."""
     if cfg.algorithm.name == "chao_gan":
-        return make_chao_networks(cfg.model, cfg.algorithm.chao, n_classes, cfg.robot.n_waypoints, cfg.robot.resolution)["actor"]
+        return make_chao_networks(
+            cfg.model, cfg.algorithm.chao, n_classes, cfg.robot.n_waypoints, cfg.robot.resolution
+        )["actor"]
     action_dim = 3 * int(cfg.robot.n_waypoints)
     return make_networks(cfg.model, n_classes, action_dim, cfg.robot.resolution, paired=paired)["actor"]
 
@@ -90,7 +92,9 @@ def load_policy(folder, device: str = "cpu") -> Policy:
     try:
         return Policy.from_state(state, device)
     except (KeyError, RuntimeError, ValueError, TypeError) as e:
-        raise RunFolderError(f"{folder / POLICY} is incomplete or from another version ({type(e).__name__}: {e})") from None
+        raise RunFolderError(
+            f"{folder / POLICY} is incomplete or from another version ({type(e).__name__}: {e})"
+        ) from None
 
 
 def policy_state_of_checkpoint(folder: Path) -> dict:
@@ -100,8 +104,10 @@ def policy_state_of_checkpoint(folder: Path) -> dict:
         cfg = load_config(folder)
         ckpt = load_checkpoint(folder / CHECKPOINT, expect_fingerprint=fingerprint(structure_of(cfg)))
         if cfg.data.get("folder"):
-            raise RunFolderError(f"{folder} holds no {POLICY} and trained on a folder of images, whose classes only "
-                                 f"the folder knows: resume it once (resume={folder}) to write {POLICY}")
+            raise RunFolderError(
+                f"{folder} holds no {POLICY} and trained on a folder of images, whose classes only "
+                f"the folder knows: resume it once (resume={folder}) to write {POLICY}"
+            )
         return {
             "config": OmegaConf.to_container(cfg, resolve=True),
             "classes": list(resolve_classes(cfg.data.classes)),
@@ -113,4 +119,6 @@ def policy_state_of_checkpoint(folder: Path) -> dict:
     except CheckpointError as e:
         raise RunFolderError(str(e)) from None
     except (KeyError, TypeError, ValueError) as e:
-        raise RunFolderError(f"{folder / CHECKPOINT} is incomplete or from another version ({type(e).__name__}: {e})") from None
+        raise RunFolderError(
+            f"{folder / CHECKPOINT} is incomplete or from another version ({type(e).__name__}: {e})"
+        ) from None

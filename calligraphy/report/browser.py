@@ -23,20 +23,30 @@ def find_chromium() -> str | None:
 def _run(args: list[str], timeout: float) -> subprocess.CompletedProcess:
     exe = find_chromium()
     if exe is None:
-        raise RuntimeError(f"no Chromium found (looked for {', '.join(NAMES)} on PATH); install one, "
-                           "e.g. `apt-get install chromium`")
+        raise RuntimeError(
+            f"no Chromium found (looked for {', '.join(NAMES)} on PATH); install one, e.g. `apt-get install chromium`"
+        )
     # its own throw-away profile: a headless run must not touch (or lock) a user's profile;
     # --no-sandbox because containers usually run as root, where Chromium's sandbox refuses to start
     with tempfile.TemporaryDirectory(prefix="report-chromium-") as profile:
-        cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-               f"--user-data-dir={profile}", *args]
+        cmd = [
+            exe,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+            f"--user-data-dir={profile}",
+            *args,
+        ]
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     if res.returncode != 0:
         raise RuntimeError(f"{exe} failed ({res.returncode}): {res.stderr[-1500:]}")
     return res
 
 
-def screenshot(html_path: str | Path, png_path: str | Path, window: tuple[int, int] = (1200, 2000), timeout: float = 120) -> Path:
+def screenshot(
+    html_path: str | Path, png_path: str | Path, window: tuple[int, int] = (1200, 2000), timeout: float = 120
+) -> Path:
     html_path, png_path = Path(html_path).resolve(), Path(png_path).resolve()
     png_path.parent.mkdir(parents=True, exist_ok=True)
     _run([f"--screenshot={png_path}", f"--window-size={window[0]},{window[1]}", html_path.as_uri()], timeout)

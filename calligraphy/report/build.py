@@ -22,6 +22,7 @@ def group_runs(runs) -> dict[str, list]:
     for r in runs:
         by.setdefault(r.method, []).append(r)
     rank = {m: (ORDER.index(m) if m in ORDER else len(ORDER), i) for i, m in enumerate(by)}
+
     def seed_key(r):  # numeric seeds in numeric order (2 before 10); anything else after them
         return (0, r.seed, "") if isinstance(r.seed, (int, float)) else (1, 0, str(r.seed))
 
@@ -44,30 +45,58 @@ def _short(path: Path, base: Path) -> str:
 
 def _header(folders, runs_by_method, unevaluated, base: Path, unfinished=()) -> list:
     runs = [r for rs in runs_by_method.values() for r in rs]
-    blocks = [Heading(1, "Calligraphy robot: results report"),
-              Para("Folders: " + ", ".join(f"`{f}`" for f in folders)),
-              Para(f"{len(runs)} runs, {len(runs_by_method)} methods. Every number below is read from the "
-                   "run folders (eval.json, summary.json, logs/); the aggregated tables are also in report.json.")]
+    blocks = [
+        Heading(1, "Calligraphy robot: results report"),
+        Para("Folders: " + ", ".join(f"`{f}`" for f in folders)),
+        Para(
+            f"{len(runs)} runs, {len(runs_by_method)} methods. Every number below is read from the "
+            "run folders (eval.json, summary.json, logs/); the aggregated tables are also in report.json."
+        ),
+    ]
     items = []
     for m, rs in runs_by_method.items():
         seeds = [r.seed for r in rs]
         dup = {s for s in seeds if seeds.count(s) > 1}
-        note = f" — seed {', '.join(map(str, sorted(dup, key=str)))} appears more than once: those runs count as separate samples" if dup else ""
+        note = (
+            f" — seed {', '.join(map(str, sorted(dup, key=str)))} appears more than once: those runs count as separate samples"
+            if dup
+            else ""
+        )
         items.append(f"{m}: seeds {', '.join(map(str, seeds))} ({len(rs)} run{'s' * (len(rs) != 1)}){note}")
     blocks.append(Bullets(items))
     rows = []
     for m, rs in runs_by_method.items():
         for r in rs:
             s = r.summary
-            rows.append([m, str(r.seed), str(s.get("device", "–")), fmt(s.get("wall_s")), fmt(s.get("total_wall_s")),
-                         str(s.get("stopped_by", "–")), str(s.get("gan_iterations", "–")), str(s.get("ac_iterations", "–")),
-                         _short(r.path, base)])
-    blocks.append(Table(["method", "seed", "device", "training s", "total s", "stopped by", "GAN it.", "AC it.", "folder"],
-                        rows, align="lrlrrlrrl", caption=f"Runs (folders relative to `{base}`; times from summary.json: training, and training + evaluation)."))
+            rows.append(
+                [
+                    m,
+                    str(r.seed),
+                    str(s.get("device", "–")),
+                    fmt(s.get("wall_s")),
+                    fmt(s.get("total_wall_s")),
+                    str(s.get("stopped_by", "–")),
+                    str(s.get("gan_iterations", "–")),
+                    str(s.get("ac_iterations", "–")),
+                    _short(r.path, base),
+                ]
+            )
+    blocks.append(
+        Table(
+            ["method", "seed", "device", "training s", "total s", "stopped by", "GAN it.", "AC it.", "folder"],
+            rows,
+            align="lrlrrlrrl",
+            caption=f"Runs (folders relative to `{base}`; times from summary.json: training, and training + evaluation).",
+        )
+    )
     if unevaluated:
         blocks.append(Para(f"Left out, no eval.json: {', '.join(_short(p, base) for p in unevaluated)}."))
     if unfinished:
-        blocks.append(Para("Left out, not finished: " + ", ".join(f"{_short(r.path, base)} ({r.state})" for r in unfinished) + "."))
+        blocks.append(
+            Para(
+                "Left out, not finished: " + ", ".join(f"{_short(r.path, base)} ({r.state})" for r in unfinished) + "."
+            )
+        )
     return blocks
 
 
@@ -79,7 +108,9 @@ def build_report(folders, out_dir=None) -> dict:
         raise ReportError("no folders given")
     paths, unevaluated = find_runs(folders)
     runs = [load_run(p) for p in paths]
-    unfinished = [r for r in runs if r.state != "finished"]  # killed, interrupted, failed: their numbers are not a run's
+    unfinished = [
+        r for r in runs if r.state != "finished"
+    ]  # killed, interrupted, failed: their numbers are not a run's
     runs = [r for r in runs if r.state == "finished"]
     if not runs:
         raise ReportError("no finished runs: " + "; ".join(f"{r.path} ({r.state})" for r in unfinished))
@@ -110,9 +141,15 @@ def build_report(folders, out_dir=None) -> dict:
             continue
         grids[m] = path
         blocks.append(Heading(3, m))
-        blocks.append(Image(path, f"{m} strokes", f"Rows: {rows}. Left: the first 8 strokes per class the trained "
-                            f"actor of seed {run.seed} wrote (written.pt); right: 8 training strokes of the class."
-                            + (f" ({note})" if note else "")))
+        blocks.append(
+            Image(
+                path,
+                f"{m} strokes",
+                f"Rows: {rows}. Left: the first 8 strokes per class the trained "
+                f"actor of seed {run.seed} wrote (written.pt); right: 8 training strokes of the class."
+                + (f" ({note})" if note else ""),
+            )
+        )
     if notes:
         blocks.append(Para("No grid: " + "; ".join(notes) + "."))
 
@@ -127,21 +164,45 @@ def build_report(folders, out_dir=None) -> dict:
         blocks.append(Image(path, name))
     no_csv = [_short(r.path, base) for r in runs if r.scalars_dir is None]
     if no_csv:
-        blocks.append(Para("No CSV scalars (logger other than csv, or none) in: " + ", ".join(no_csv) + "; their curves are left out."))
+        blocks.append(
+            Para(
+                "No CSV scalars (logger other than csv, or none) in: "
+                + ", ".join(no_csv)
+                + "; their curves are left out."
+            )
+        )
 
     md, html_path, json_path = out / "report.md", out / "report.html", out / "report.json"
     md.write_text(render_markdown(blocks, out), encoding="utf-8")
     html_path.write_text(render_html(blocks, "Calligraphy robot report"), encoding="utf-8")
     data = {
         "folders": [str(f) for f in folders],
-        "runs": [{"path": str(r.path), "method": r.method, "seed": r.seed,
-                  **{k: r.summary.get(k) for k in ("device", "wall_s", "total_wall_s", "stopped_by", "gan_iterations", "ac_iterations")}}
-                 for rs in by_method.values() for r in rs],
+        "runs": [
+            {
+                "path": str(r.path),
+                "method": r.method,
+                "seed": r.seed,
+                **{
+                    k: r.summary.get(k)
+                    for k in ("device", "wall_s", "total_wall_s", "stopped_by", "gan_iterations", "ac_iterations")
+                },
+            }
+            for rs in by_method.values()
+            for r in rs
+        ],
         "methods": {m: {"seeds": [r.seed for r in rs], "n_runs": len(rs)} for m, rs in by_method.items()},
         "classes": {c: names.get(c, "") for c in classes},
         "interval": "95% Student t: t.ppf(0.975, n-1) * std(ddof=1) / sqrt(n)",
         "metrics": agg,
     }
     json_path.write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
-    return {"out_dir": out, "markdown": md, "html": html_path, "json": json_path, "grids": grids, "curves": curves,
-            "runs": [r.path for r in runs], "unfinished": [(r.path, r.state) for r in unfinished]}
+    return {
+        "out_dir": out,
+        "markdown": md,
+        "html": html_path,
+        "json": json_path,
+        "grids": grids,
+        "curves": curves,
+        "runs": [r.path for r in runs],
+        "unfinished": [(r.path, r.state) for r in unfinished],
+    }

@@ -52,7 +52,7 @@ def _tile(images: torch.Tensor, h: int, w: int) -> np.ndarray:
     row = np.full((h, PER_ROW * (w + GAP) - GAP), 200, np.uint8)
     for j, img in enumerate(images[:PER_ROW]):
         ink = img[0].float().clamp(0, 1).cpu().numpy()
-        row[:, j * (w + GAP): j * (w + GAP) + w] = (255 * (1 - ink)).astype(np.uint8)
+        row[:, j * (w + GAP) : j * (w + GAP) + w] = (255 * (1 - ink)).astype(np.uint8)
     return row
 
 
@@ -75,10 +75,10 @@ def grid_png(run: Run, path: Path, classes: list[str]) -> tuple[Path, str | None
         y = i * (h + GAP)
         if c in run_classes:
             k = run_classes.index(c)
-            canvas[y:y + h, label_w:label_w + block_w] = _tile(written["images"][written["labels"] == k], h, w)
+            canvas[y : y + h, label_w : label_w + block_w] = _tile(written["images"][written["labels"] == k], h, w)
             if real is not None and c in list(real.classes):
                 kr = list(real.classes).index(c)
-                canvas[y:y + h, label_w + block_w + BLOCK_GAP:] = _tile(real.images[real.labels == kr], h, w)
+                canvas[y : y + h, label_w + block_w + BLOCK_GAP :] = _tile(real.images[real.labels == kr], h, w)
     img = Image.fromarray(canvas).resize((width * SCALE, canvas.shape[0] * SCALE), Image.NEAREST)
     out = Image.new("L", (img.width, img.height + head_h * SCALE // 2 + 8), 255)
     out.paste(img, (0, out.height - img.height))
@@ -101,8 +101,13 @@ def _method_curve(runs: list[Run], name: str):
         return None
     steps = sorted(set().union(*series))
     vals = [[s[t] for s in series if t in s] for t in steps]
-    return (np.array(steps), np.array([np.mean(v) for v in vals]), np.array([min(v) for v in vals]),
-            np.array([max(v) for v in vals]), len(series))
+    return (
+        np.array(steps),
+        np.array([np.mean(v) for v in vals]),
+        np.array([min(v) for v in vals]),
+        np.array([max(v) for v in vals]),
+        len(series),
+    )
 
 
 def curve_png(runs_by_method: dict[str, list[Run]], name: str, path: Path) -> Path | None:

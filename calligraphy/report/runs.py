@@ -89,7 +89,11 @@ def find_runs(folders) -> tuple[list[Path], list[Path]]:
             elif CONFIG in files:
                 unevaluated.append(here_p)
         if not found:
-            hint = f" ({len(unevaluated)} folders have a config.yaml but no eval.json: evaluate them with python -m calligraphy.eval RUN)" if unevaluated else ""
+            hint = (
+                f" ({len(unevaluated)} folders have a config.yaml but no eval.json: evaluate them with python -m calligraphy.eval RUN)"
+                if unevaluated
+                else ""
+            )
             raise ReportError(f"no run folders (holding {CONFIG} and {EVAL}) under {top}{hint}")
     return runs, unevaluated
 

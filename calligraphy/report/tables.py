@@ -30,13 +30,29 @@ METRICS = (
     Metric("fid_stroke", "Stroke-feature FID", "fid_stroke", "lower"),
     Metric("kid_inception", "Inception KID", "kid_inception_mean", "lower"),
     Metric("kid_stroke", "Stroke-feature KID", "kid_stroke_mean", "lower"),
-    Metric("precision_stroke", "Stroke-feature precision (share of written strokes on the real strokes' manifold)",
-           "precision_stroke", "higher"),
-    Metric("recall_stroke", "Stroke-feature recall (share of real strokes on the written strokes' manifold; low: mode collapse)",
-           "recall_stroke", "higher"),
-    Metric("iou", "Fidelity IoU (held-out strokes written from their images)", "iou", "higher",
-           end="fidelity_end", start="fidelity_start", reference="fidelity_oracle", reference_label="oracle waypoints",
-           extra_references=(("fidelity_fit", "fit (per-image gradient descent)"),)),
+    Metric(
+        "precision_stroke",
+        "Stroke-feature precision (share of written strokes on the real strokes' manifold)",
+        "precision_stroke",
+        "higher",
+    ),
+    Metric(
+        "recall_stroke",
+        "Stroke-feature recall (share of real strokes on the written strokes' manifold; low: mode collapse)",
+        "recall_stroke",
+        "higher",
+    ),
+    Metric(
+        "iou",
+        "Fidelity IoU (held-out strokes written from their images)",
+        "iou",
+        "higher",
+        end="fidelity_end",
+        start="fidelity_start",
+        reference="fidelity_oracle",
+        reference_label="oracle waypoints",
+        extra_references=(("fidelity_fit", "fit (per-image gradient descent)"),),
+    ),
 )
 
 
@@ -92,7 +108,9 @@ def aggregate(runs_by_method: dict[str, list], classes: list[str], metrics=METRI
         pick = min if m.better == "lower" else max
         entry["best"] = {}
         for c in classes:
-            means = {method: entry["end"][method][c]["mean"] for method in runs_by_method if entry["end"][method][c]["n"]}
+            means = {
+                method: entry["end"][method][c]["mean"] for method in runs_by_method if entry["end"][method][c]["n"]
+            }
             # a "best" needs something to beat: with one method with a value, nothing is bold
             best = pick(means.values()) if len(means) > 1 else None
             entry["best"][c] = [k for k, v in means.items() if best is not None and v == best]
@@ -112,7 +130,7 @@ def fmt(x: float | None) -> str:
 
 
 def format_cell(s: dict, n_runs: int | None = None) -> str:
-    """"mean ± half-width"; one value: "value (n=1)"; fewer values than runs: the n is shown."""
+    """ "mean ± half-width"; one value: "value (n=1)"; fewer values than runs: the n is shown."""
     if not s["n"]:
         return "–"
     if s["n"] == 1:
@@ -140,17 +158,40 @@ def table_blocks(agg: dict, runs_by_method: dict, classes: list[str], names: dic
             row.append(format_cell(e["reference"][c]))
             row += [format_cell(cells[c]) for cells in e["extra_references"].values()]
             rows.append(row)
-        blocks.append(Table(header_end + [ref, *e["extra_references"]], rows, caption=(
-            f"Trained actor (end). Mean ± 95% interval half-width over seeds (Student t); bold: the best "
-            f"method per row. {ref}: averaged over all runs.")))
+        blocks.append(
+            Table(
+                header_end + [ref, *e["extra_references"]],
+                rows,
+                caption=(
+                    f"Trained actor (end). Mean ± 95% interval half-width over seeds (Student t); bold: the best "
+                    f"method per row. {ref}: averaged over all runs."
+                ),
+            )
+        )
         if any(s["n"] for per in e["start"].values() for s in per.values()):
-            rows = [[_row_label(c, names)] + [format_cell(e["start"][m][c], n_runs[m]) for m in methods]
-                    + [format_cell(e["reference"][c])] + [format_cell(cells[c]) for cells in e["extra_references"].values()] for c in classes]
-            blocks.append(Table(header_end + [ref, *e["extra_references"]], rows, caption=(
-                "Untrained actor (start: after GAN pre-training, before the first actor-critic update), "
-                "same runs; – where a method has no start actor.")))
+            rows = [
+                [_row_label(c, names)]
+                + [format_cell(e["start"][m][c], n_runs[m]) for m in methods]
+                + [format_cell(e["reference"][c])]
+                + [format_cell(cells[c]) for cells in e["extra_references"].values()]
+                for c in classes
+            ]
+            blocks.append(
+                Table(
+                    header_end + [ref, *e["extra_references"]],
+                    rows,
+                    caption=(
+                        "Untrained actor (start: after GAN pre-training, before the first actor-critic update), "
+                        "same runs; – where a method has no start actor."
+                    ),
+                )
+            )
     missing = [m.label for m in METRICS if m.id not in agg]
     if missing:
-        blocks.append(Para("Not computed in any run: " + ", ".join(missing) + " (the Inception metrics need "
-                           "`python -m calligraphy.eval RUN --inception`, or `eval.inception=true` when training)."))
+        blocks.append(
+            Para(
+                "Not computed in any run: " + ", ".join(missing) + " (the Inception metrics need "
+                "`python -m calligraphy.eval RUN --inception`, or `eval.inception=true` when training)."
+            )
+        )
     return blocks

@@ -34,8 +34,12 @@ def _not_in_use(run_dir: Path) -> None:
 def trained(trainer) -> dict:
     """How far the evaluated actor was trained: eval.json says it, so a half-finished run's "end" is not
     mistaken for a trained one's (phase "done": training finished)."""
-    return {"phase": trainer.phase, "gan_iterations": trainer.gan_iteration, "ac_iterations": trainer.ac_iteration,
-            "stopped_by": trainer.stopped_by}
+    return {
+        "phase": trainer.phase,
+        "gan_iterations": trainer.gan_iteration,
+        "ac_iterations": trainer.ac_iteration,
+        "stopped_by": trainer.stopped_by,
+    }
 
 
 @torch.no_grad()
@@ -110,7 +114,9 @@ def add_inception(run_dir: str | Path, device: str = "cpu", parts: tuple[str, ..
     rows_of = {"floor": cached_floor(train_ds, extractors, cache_dir())}
     for name, w in written.items():
         if parts is None or name in parts:
-            rows_of[name] = evaluate_images(train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir())
+            rows_of[name] = evaluate_images(
+                train_ds, w["images"].float(), w["labels"], extractors, cache_dir=cache_dir()
+            )
     for part, rows in rows_of.items():
         for cls, values in rows.items():
             out.setdefault(part, {}).setdefault(cls, {}).update({k: v for k, v in values.items() if "inception" in k})
@@ -119,7 +125,9 @@ def add_inception(run_dir: str | Path, device: str = "cpu", parts: tuple[str, ..
     return out
 
 
-def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, device: str = "cpu", per_class: int | None = None) -> dict:
+def evaluate_run(
+    run_dir: str | Path, trainer=None, inception: bool = False, device: str = "cpu", per_class: int | None = None
+) -> dict:
     run_dir = Path(run_dir)
     if trainer is None:
         run_dir = check_run_folder(run_dir)
@@ -133,9 +141,16 @@ def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, dev
 
     train_ds, test_ds = trainer.train_ds, make_dataset(trainer.cfg.data, "test")
     # the feature nets run where the run does (Inception over ~10k images is minutes on a CPU)
-    extractors = {k: v.to(trainer.device) for k, v in make_extractors(train_ds, cache_dir(), inception=inception).items()}
+    extractors = {
+        k: v.to(trainer.device) for k, v in make_extractors(train_ds, cache_dir(), inception=inception).items()
+    }
     writer_cfg = make_writer_config(trainer.cfg.robot)
-    out = {"run_dir": str(run_dir), "trained": trained(trainer), "samples_per_class": per_class, "extractors": sorted(extractors)}
+    out = {
+        "run_dir": str(run_dir),
+        "trained": trained(trainer),
+        "samples_per_class": per_class,
+        "extractors": sorted(extractors),
+    }
     out["floor"] = cached_floor(train_ds, extractors, cache_dir())
     written = {}
     for name, actor in _actors(trainer).items():
@@ -144,7 +159,12 @@ def evaluate_run(run_dir: str | Path, trainer=None, inception: bool = False, dev
         written[name] = {"images": images.to(torch.uint8), "labels": labels}
         out[name] = evaluate_images(train_ds, images, labels, extractors, cache_dir=cache_dir())
         if test_ds is not None:
-            out[f"fidelity_{name}"] = fidelity(lambda x, y, a=actor: a(x.to(trainer.device), y.to(trainer.device)), test_ds, writer_cfg, str(trainer.device))
+            out[f"fidelity_{name}"] = fidelity(
+                lambda x, y, a=actor: a(x.to(trainer.device), y.to(trainer.device)),
+                test_ds,
+                writer_cfg,
+                str(trainer.device),
+            )
     if test_ds is not None:
         out["fidelity_oracle"] = oracle_fidelity(test_ds, writer_cfg, str(trainer.device))
         # .get: the run folders of earlier versions have no eval.fit (re-evaluated, they stay without the row)

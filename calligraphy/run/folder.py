@@ -123,5 +123,7 @@ def load_trainer(folder, device: str = "cpu", cfg=None):
     try:
         restore(trainer, state)
     except (KeyError, RuntimeError, ValueError, TypeError) as e:
-        raise RunFolderError(f"checkpoint {folder / CHECKPOINT} is incomplete or from another version ({type(e).__name__}: {e})") from None
+        raise RunFolderError(
+            f"checkpoint {folder / CHECKPOINT} is incomplete or from another version ({type(e).__name__}: {e})"
+        ) from None
     return trainer

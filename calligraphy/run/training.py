@@ -72,8 +72,10 @@ def apply_overrides(saved: DictConfig, overrides: list[str]) -> dict:
         if key == "experiment" and o.value() == saved.get("experiment"):
             continue  # +experiment=<the run's own>: names the run, changes nothing
         if key.split("/")[0] in groups and "." not in key:
-            raise RunError(f"resume: {o.input_line} changes the config group {key!r}; a resumed run keeps its own "
-                           "groups (start a new run for another experiment, learner or budget)")
+            raise RunError(
+                f"resume: {o.input_line} changes the config group {key!r}; a resumed run keeps its own "
+                "groups (start a new run for another experiment, learner or budget)"
+            )
         if o.is_delete():
             raise RunError(f"resume: {o.input_line}: a resumed run's keys cannot be deleted")
         old = OmegaConf.select(saved, key, default=missing)
@@ -83,7 +85,9 @@ def apply_overrides(saved: DictConfig, overrides: list[str]) -> dict:
         OmegaConf.update(saved, key, new, merge=False, force_add=True)
         new = OmegaConf.select(saved, key)
         new = OmegaConf.to_container(new, resolve=True) if OmegaConf.is_config(new) else new
-        old = None if old is missing else (OmegaConf.to_container(old, resolve=True) if OmegaConf.is_config(old) else old)
+        old = (
+            None if old is missing else (OmegaConf.to_container(old, resolve=True) if OmegaConf.is_config(old) else old)
+        )
         if old != new:
             changes[key] = [old, new]
     return changes
@@ -112,10 +116,14 @@ def resolve_resume(cfg: DictConfig, overrides: list[str] | None = None):
     config with the overrides applied, its folder, its checkpoint, the changed keys)."""
     value = cfg.resume
     if value is None or not str(value).strip():
-        raise RunError("resume= is empty: name the run folder to continue (resume=runs/<experiment>/.../<time>); "
-                       "to start a new run leave resume out")
+        raise RunError(
+            "resume= is empty: name the run folder to continue (resume=runs/<experiment>/.../<time>); "
+            "to start a new run leave resume out"
+        )
     if cfg.overwrite:
-        raise RunError("resume= and overwrite=true contradict each other: resume continues a run, overwrite starts afresh")
+        raise RunError(
+            "resume= and overwrite=true contradict each other: resume continues a run, overwrite starts afresh"
+        )
     try:
         folder = check_run_folder(Path(str(value)), need=(CONFIG,))
         refuse_if_in_use(folder)
@@ -132,11 +140,18 @@ def resolve_resume(cfg: DictConfig, overrides: list[str] | None = None):
     except (KeyError, TypeError) as e:
         raise RunError(f"resume: {folder / CONFIG} lacks a setting the run needs ({e})") from None
     if isinstance(state.get("config"), dict):
-        differ = config_differences(OmegaConf.to_container(upgraded(OmegaConf.create(state["config"])), resolve=True), folder_cfg)
+        differ = config_differences(
+            OmegaConf.to_container(upgraded(OmegaConf.create(state["config"])), resolve=True), folder_cfg
+        )
         if differ:
-            shown = ", ".join(f"{k} ({_flat(state['config']).get(k, '<absent>')!r} vs {_flat(folder_cfg).get(k, '<absent>')!r})" for k in differ[:8])
-            raise RunError(f"resume: the checkpoint in {folder} is not this folder's run: its config differs from {CONFIG} "
-                           f"in {shown}{' ...' if len(differ) > 8 else ''} (checkpoint vs folder)")
+            shown = ", ".join(
+                f"{k} ({_flat(state['config']).get(k, '<absent>')!r} vs {_flat(folder_cfg).get(k, '<absent>')!r})"
+                for k in differ[:8]
+            )
+            raise RunError(
+                f"resume: the checkpoint in {folder} is not this folder's run: its config differs from {CONFIG} "
+                f"in {shown}{' ...' if len(differ) > 8 else ''} (checkpoint vs folder)"
+            )
     return saved, folder, state, changes
 
 
@@ -222,7 +237,9 @@ def _flush_denormals(cfg: DictConfig) -> None:
         import torch
 
         if not torch.set_flush_denormal(True):
-            raise RunError("run.flush_denormal=true: this CPU cannot flush denormal floats (torch.set_flush_denormal refused)")
+            raise RunError(
+                "run.flush_denormal=true: this CPU cannot flush denormal floats (torch.set_flush_denormal refused)"
+            )
 
 
 def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) -> dict:
@@ -251,12 +268,16 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
     if state is not None:
         stored = state.get("data_fingerprint")
         if stored is not None and stored != trainer.data_fingerprint:
-            raise RunError(f"resume: the training data differ from the checkpoint's (data fingerprint "
-                           f"{trainer.data_fingerprint}, checkpoint {stored}): data.folder or the data set changed")
+            raise RunError(
+                f"resume: the training data differ from the checkpoint's (data fingerprint "
+                f"{trainer.data_fingerprint}, checkpoint {stored}): data.folder or the data set changed"
+            )
         try:
             restore(trainer, state)
         except (KeyError, RuntimeError, ValueError, TypeError) as e:
-            raise RunError(f"resume: checkpoint {run_dir / CHECKPOINT} is incomplete ({type(e).__name__}: {e})") from None
+            raise RunError(
+                f"resume: checkpoint {run_dir / CHECKPOINT} is incomplete ({type(e).__name__}: {e})"
+            ) from None
 
     created = not run_dir.exists()
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -286,7 +307,9 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
                 save_state(trainer)  # first the checkpoint with the new config, then the folder's config
                 (run_dir / CONFIG).write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
             shown = ", ".join(f"{k}: {old!r} -> {new!r}" for k, (old, new) in changes.items()) or "no changed keys"
-            append_log(run_dir, f"resumed at {trainer.where()} ({shown}; {dropped} metric rows after step {step} dropped)")
+            append_log(
+                run_dir, f"resumed at {trainer.where()} ({shown}; {dropped} metric rows after step {step} dropped)"
+            )
         write_status(run_dir, "running", where=trainer.where(), resumes=resumes)
         try:
             logger = make_logger(cfg.logger, run_dir, resolved, name=f"{cfg.experiment}-seed{cfg.seed}")
@@ -307,8 +330,13 @@ def _run(cfg, trainer, run_dir: Path, resumed: bool, resumes: list) -> dict:
         trainer.stop_requested = lambda: bool(asked)
         try:
             summary = run_loop(trainer, progress=cfg.run.progress)
-            summary.update(run_dir=str(run_dir), device=str(trainer.device), resumed=resumed, resumes=resumes,
-                           data_fingerprint=trainer.data_fingerprint)
+            summary.update(
+                run_dir=str(run_dir),
+                device=str(trainer.device),
+                resumed=resumed,
+                resumes=resumes,
+                data_fingerprint=trainer.data_fingerprint,
+            )
             if asked:  # a signal during the last iteration: the run is trained, the evaluation not done
                 raise TrainingInterrupted(trainer.where())
             if cfg.eval.at_end:
@@ -322,13 +350,23 @@ def _run(cfg, trainer, run_dir: Path, resumed: bool, resumes: list) -> dict:
             name = signal.Signals(signum).name
             write_status(run_dir, "interrupted", where=str(e), reason=f"{name}", resumes=resumes)
             append_log(run_dir, f"interrupted by {name} at {e}; checkpoint saved")
-            raise RunInterrupted(f"{name}: the run stopped at {e} and saved its checkpoint; "
-                                 f"resume={run_dir} continues it", signum) from None
+            raise RunInterrupted(
+                f"{name}: the run stopped at {e} and saved its checkpoint; resume={run_dir} continues it", signum
+            ) from None
         except KeyboardInterrupt:
-            write_status(run_dir, "interrupted", where=trainer.where(), reason="a second signal: stopped at once", resumes=resumes)
+            write_status(
+                run_dir,
+                "interrupted",
+                where=trainer.where(),
+                reason="a second signal: stopped at once",
+                resumes=resumes,
+            )
             append_log(run_dir, f"interrupted at once at {trainer.where()}; the checkpoint is {trainer.saved_at}'s")
-            raise RunInterrupted(f"stopped at once at {trainer.where()}; the last checkpoint is from {trainer.saved_at}; "
-                                 f"resume={run_dir} continues from it", signal.SIGINT) from None
+            raise RunInterrupted(
+                f"stopped at once at {trainer.where()}; the last checkpoint is from {trainer.saved_at}; "
+                f"resume={run_dir} continues from it",
+                signal.SIGINT,
+            ) from None
         except NonFiniteLossError as e:
             write_status(run_dir, "failed", where=trainer.where(), reason=str(e), resumes=resumes)
             append_log(run_dir, f"failed: {e}")

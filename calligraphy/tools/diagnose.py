@@ -28,7 +28,9 @@ def ActionEmbeddingCritic(image_dim=1024, action_dim=18, hidden=256, slope=0.2) 
     unconditional as the paper's critic here."""
     from calligraphy.nets.models import StructuredCritic
 
-    return StructuredCritic(int(round(image_dim**0.5)), action_dim, hidden, n_classes=0, slope=slope, layers=5, image="flat")
+    return StructuredCritic(
+        int(round(image_dim**0.5)), action_dim, hidden, n_classes=0, slope=slope, layers=5, image="flat"
+    )
 
 
 def critic_fit(samples: int, held_out: int, steps: int, batch: int, seed: int) -> list[dict]:
@@ -64,7 +66,16 @@ def critic_fit(samples: int, held_out: int, steps: int, batch: int, seed: int) -
         with torch.no_grad():
             err = (net(state[test], action[test]) - reward[test]).pow(2).mean()
         r2 = 1 - float(err / reward[test].var())
-        out.append({"critic": name, "held_out_r2": round(r2, 3), "steps": steps, "batch": batch, "train_samples": samples, "seconds": round(time.perf_counter() - start, 1)})
+        out.append(
+            {
+                "critic": name,
+                "held_out_r2": round(r2, 3),
+                "steps": steps,
+                "batch": batch,
+                "train_samples": samples,
+                "seconds": round(time.perf_counter() - start, 1),
+            }
+        )
     return out
 
 
@@ -81,7 +92,9 @@ def learning_probe(overrides: list[str], iterations: int, every: int, strokes: i
     from calligraphy.learners.registry import make_trainer
     from envs.env import cosine_similarity, iou
 
-    cfg = compose_config(["logger=none", "run.images_every=0", "run.checkpoint_every=0", "run.progress=false", *overrides])
+    cfg = compose_config(
+        ["logger=none", "run.images_every=0", "run.checkpoint_every=0", "run.progress=false", *overrides]
+    )
     trainer = make_trainer(cfg, Path(run_dir or tempfile.mkdtemp(prefix="probe-")))
     test = make_dataset(cfg.data, "test")
     pick = torch.randperm(len(test.images), generator=torch.Generator().manual_seed(0))[:strokes]
@@ -125,7 +138,9 @@ def discriminator_labels(run_dir, per_class: int = 300, device: str = "cpu") -> 
 
     trainer = load_trainer(Path(run_dir), device)
     if trainer.paired or not trainer.uses_discriminator:
-        raise ValueError(f"{run_dir}: discriminator-labels needs a run whose reward is the class-conditional D(written, label), not a paired or cosine reward")
+        raise ValueError(
+            f"{run_dir}: discriminator-labels needs a run whose reward is the class-conditional D(written, label), not a paired or cosine reward"
+        )
     D, ds = trainer.nets["discriminator"].eval(), trainer.train_ds
     names = [f"{k} {n}" for k, n in zip(ds.classes, ds.class_names)]  # "j 横", as in the reports
     images, labels = ds.images.float().to(trainer.device), ds.labels.to(trainer.device)
@@ -134,13 +149,15 @@ def discriminator_labels(run_dir, per_class: int = 300, device: str = "cpu") -> 
     for k, name in enumerate(names):
         score = [float(D(x, torch.full((len(x),), k, device=trainer.device)).mean()) for x in strokes]
         diff = {names[c]: round(score[c] - score[k], 3) for c in range(len(names)) if c != k}
-        rows.append({
-            "label": name,
-            "strokes": len(strokes[k]),
-            "own_strokes": round(score[k], 3),
-            "other_minus_own": diff,
-            "outscored_by": [c for c, d in diff.items() if d > 0],  # as printed, to 3 decimals
-        })
+        rows.append(
+            {
+                "label": name,
+                "strokes": len(strokes[k]),
+                "own_strokes": round(score[k], 3),
+                "other_minus_own": diff,
+                "outscored_by": [c for c, d in diff.items() if d > 0],  # as printed, to 3 decimals
+            }
+        )
     return rows
 
 
@@ -154,11 +171,17 @@ def main(argv=None) -> None:
     c.add_argument("--steps", type=int, default=3000)
     c.add_argument("--batch", type=int, default=64)
     c.add_argument("--seed", type=int, default=0)
-    lp = sub.add_parser("learning-probe", help="does the actor-critic learn? IoU/cosine on held-out strokes every K iterations")
+    lp = sub.add_parser(
+        "learning-probe", help="does the actor-critic learn? IoU/cosine on held-out strokes every K iterations"
+    )
     lp.add_argument("--iterations", type=int, default=2000)
     lp.add_argument("--every", type=int, default=250)
     lp.add_argument("--strokes", type=int, default=300)
-    lp.add_argument("overrides", nargs="*", help="Hydra overrides, as for train.py (e.g. +experiment=ablation_cosine_ddpg learner=stable)")
+    lp.add_argument(
+        "overrides",
+        nargs="*",
+        help="Hydra overrides, as for train.py (e.g. +experiment=ablation_cosine_ddpg learner=stable)",
+    )
     dl = sub.add_parser("discriminator-labels", help="a run's D: under each label, real strokes of every class scored")
     dl.add_argument("run_dir")
     dl.add_argument("--per-class", type=int, default=300)

@@ -29,7 +29,9 @@ def replay(ds: StrokeDataset, writer: WriterConfig, device: str = "cpu", batch: 
     robot = RobotWriter(writer)
     actions = oracle_actions(ds, writer).to(device)
     images = ds.images.to(device)
-    out = [iou(images[i : i + batch], robot.write(actions[i : i + batch]).image)[:, 0] for i in range(0, len(ds), batch)]
+    out = [
+        iou(images[i : i + batch], robot.write(actions[i : i + batch]).image)[:, 0] for i in range(0, len(ds), batch)
+    ]
     return torch.cat(out).cpu()
 
 
@@ -54,7 +56,15 @@ def calibrate(ds: StrokeDataset, base: WriterConfig, device: str) -> list[dict]:
         brush = replace(base.brush, shape=shape, tail_length=tail_length, tail_tip=tail_tip)
         cfg = replace(base, interpolation=interp, brush=brush)
         score = float(replay(ds, cfg, device).mean())
-        results.append({"interpolation": interp, "shape": shape, "tail_length": tail_length, "tail_tip": tail_tip, "mean_iou": round(score, 4)})
+        results.append(
+            {
+                "interpolation": interp,
+                "shape": shape,
+                "tail_length": tail_length,
+                "tail_tip": tail_tip,
+                "mean_iou": round(score, 4),
+            }
+        )
     return sorted(results, key=lambda r: -r["mean_iou"])
 
 

@@ -33,7 +33,9 @@ def _windows(n: int, rate: float, fps: float) -> list[np.ndarray]:
     return [np.arange(a, b + 1) for a, b in zip(starts, ends)]
 
 
-def writing_gif(traj: Trajectory, writer: WriterConfig, size: int = 192, fps: float = 20.0, hold_s: float = 1.0) -> bytes:
+def writing_gif(
+    traj: Trajectory, writer: WriterConfig, size: int = 192, fps: float = 20.0, hold_s: float = 1.0
+) -> bytes:
     """The trajectory as a GIF, ``fps`` frames per second of arm time, the last frame held ``hold_s``."""
     board = writer.board
     uvz = board.from_base(torch.from_numpy(traj.tip)).numpy()  # (S, 3): z < 0 in the air
@@ -72,5 +74,7 @@ def writing_gif(traj: Trajectory, writer: WriterConfig, size: int = 192, fps: fl
     buf = io.BytesIO()
     ms = int(round(1000.0 / fps))
     durations = [ms] * (len(frames) - 1) + [ms + int(1000 * hold_s)]
-    frames[0].save(buf, format="GIF", save_all=True, append_images=frames[1:], duration=durations, loop=0, optimize=False)
+    frames[0].save(
+        buf, format="GIF", save_all=True, append_images=frames[1:], duration=durations, loop=0, optimize=False
+    )
     return buf.getvalue()

@@ -32,13 +32,24 @@ import torch
 from calligraphy.data import StrokeDataset, load_records, resolve_classes
 from calligraphy.data.folder import IMAGE_SUFFIXES
 
-__all__ = ["CharacterError", "DataStrokes", "FolderStrokes", "SvgStrokes", "character_strokes", "folder_strokes", "svg_strokes", "to_char_box",
-           "user_strokes"]
+__all__ = [
+    "CharacterError",
+    "DataStrokes",
+    "FolderStrokes",
+    "SvgStrokes",
+    "character_strokes",
+    "folder_strokes",
+    "svg_strokes",
+    "to_char_box",
+    "user_strokes",
+]
 
 FOLDER_NAME = re.compile(r"^(\d+)_(.+)$")
 FOLDER_HINT = "one image per stroke, named by order and type: 01_k.png, 02_j.png, ... (or 01_点.png, 02_横.png)"
-SVG_HINT = ("an .svg file with one <path> per stroke in writing order, each typed by data-type=\"k\" (or \"横\") "
-            "or by an id named by order and type: id=\"01_k\"")
+SVG_HINT = (
+    'an .svg file with one <path> per stroke in writing order, each typed by data-type="k" (or "横") '
+    'or by an id named by order and type: id="01_k"'
+)
 
 
 class CharacterError(ValueError):
@@ -77,8 +88,13 @@ class DataStrokes:
     has_oracle = True
 
     def _ds(self, resolution: int, normalisation: str, margin: float = 0.125) -> StrokeDataset:
-        return StrokeDataset(classes="all", resolution=resolution, normalisation=normalisation, margin=margin,
-                             record_indices=self.record_indices)
+        return StrokeDataset(
+            classes="all",
+            resolution=resolution,
+            normalisation=normalisation,
+            margin=margin,
+            record_indices=self.record_indices,
+        )
 
     def reference(self, resolution: int) -> torch.Tensor:
         """(K, R, R) each stroke's outline in the character box, {0, 1}."""
@@ -149,8 +165,10 @@ class FolderStrokes:
         return torch.from_numpy(np.stack(images))[:, None], torch.tensor(transforms, dtype=torch.float64)
 
     def oracle(self, n: int, r_min: float, r_max: float) -> torch.Tensor:
-        raise CharacterError(f"the strokes of {self.folder} come with no medians, so there are no oracle waypoints: "
-                             "write them with method=policy (a run's actor) or method=fit")
+        raise CharacterError(
+            f"the strokes of {self.folder} come with no medians, so there are no oracle waypoints: "
+            "write them with method=policy (a run's actor) or method=fit"
+        )
 
 
 @dataclass
@@ -173,7 +191,10 @@ class SvgStrokes(FolderStrokes):
         from calligraphy.data.raster import normalising_transform, rasterise
 
         transforms = [normalising_transform(p, "crop", margin) for p in self.polys]
-        images = [rasterise([q * sc + (du, dv) for q in p], resolution, SUPERSAMPLE) for p, (sc, du, dv) in zip(self.polys, transforms)]
+        images = [
+            rasterise([q * sc + (du, dv) for q in p], resolution, SUPERSAMPLE)
+            for p, (sc, du, dv) in zip(self.polys, transforms)
+        ]
         return torch.from_numpy(np.stack(images))[:, None], torch.tensor(transforms, dtype=torch.float64)
 
 
@@ -225,7 +246,9 @@ def folder_strokes(folder: str | Path, invert="auto") -> FolderStrokes:
     for p in files:
         m = FOLDER_NAME.match(p.stem)
         if p.suffix.lower() not in IMAGE_SUFFIXES or not m:
-            raise CharacterError(f"strokes: {p.name} in {folder} is not named <order>_<type>.<image suffix> ({FOLDER_HINT})")
+            raise CharacterError(
+                f"strokes: {p.name} in {folder} is not named <order>_<type>.<image suffix> ({FOLDER_HINT})"
+            )
         numbered.append((int(m.group(1)), _stroke_letter(m.group(2), p.name, "file"), p))
     twice = _repeated([n for n, _, _ in numbered])
     if twice is not None:
@@ -238,8 +261,10 @@ def folder_strokes(folder: str | Path, invert="auto") -> FolderStrokes:
         except WriteError as e:
             raise CharacterError(f"strokes: {e}") from None
         if shape is not None and gray.shape != shape:
-            raise CharacterError(f"strokes: {p.name} is {gray.shape[1]}x{gray.shape[0]} px, the others {shape[1]}x{shape[0]}: "
-                                 "every stroke image must show the same character box")
+            raise CharacterError(
+                f"strokes: {p.name} is {gray.shape[1]}x{gray.shape[0]} px, the others {shape[1]}x{shape[0]}: "
+                "every stroke image must show the same character box"
+            )
         shape = gray.shape
         if int(gray.max()) == int(gray.min()):
             raise CharacterError(f"strokes: {p} is one flat grey level: no stroke in it (empty image)")
@@ -258,9 +283,11 @@ def _stroke_type(path, file: Path) -> tuple[int | None, str]:
     order = int(m.group(1)) if m else None
     name = given if given is not None else (m.group(2) if m else None)
     if name is None:
-        raise CharacterError(f"strokes: {file.name}: {path.label} has no stroke type: give it data-type=\"k\" (a letter of "
-                             "cnchar's table, python -m calligraphy.data stats --classes all, or its Chinese name: data-type=\"横\") "
-                             "or an id named by order and type: id=\"01_k\"")
+        raise CharacterError(
+            f'strokes: {file.name}: {path.label} has no stroke type: give it data-type="k" (a letter of '
+            'cnchar\'s table, python -m calligraphy.data stats --classes all, or its Chinese name: data-type="横") '
+            'or an id named by order and type: id="01_k"'
+        )
     how = "data-type" if given is not None else "id"
     return order, _stroke_letter(name, f"{file.name}: {path.label}, its {how}", "path")
 
@@ -271,7 +298,9 @@ def svg_strokes(file: str | Path) -> SvgStrokes:
 
     file = Path(file)
     if not file.is_file():
-        raise CharacterError(f"strokes: {file} " + ("is not a file" if file.exists() else "does not exist") + f" ({SVG_HINT})")
+        raise CharacterError(
+            f"strokes: {file} " + ("is not a file" if file.exists() else "does not exist") + f" ({SVG_HINT})"
+        )
     try:
         paths = read_svg(file)
     except SvgError as e:
@@ -280,8 +309,10 @@ def svg_strokes(file: str | Path) -> SvgStrokes:
     numbered = [t for t in typed if t[0] is not None]
     if numbered and len(numbered) != len(typed):
         bare = next(p for n, _, p in typed if n is None)
-        raise CharacterError(f"strokes: {file.name}: some paths carry an order number in their id ({numbered[0][2].label}) and "
-                             f"others do not ({bare.label}): number every path (id=\"01_k\", ...) or none (document order)")
+        raise CharacterError(
+            f"strokes: {file.name}: some paths carry an order number in their id ({numbered[0][2].label}) and "
+            f'others do not ({bare.label}): number every path (id="01_k", ...) or none (document order)'
+        )
     if numbered:
         twice = _repeated([n for n, _, _ in typed])
         if twice is not None:
@@ -291,11 +322,18 @@ def svg_strokes(file: str | Path) -> SvgStrokes:
     for _, _, p in typed:
         mask = rasterise_path(p, SVG_RESOLUTION)
         if not mask.any():
-            raise CharacterError(f"strokes: {file.name}: {p.label} covers no pixel of the {SVG_RESOLUTION} px character box "
-                                 "(an empty outline, or one outside the viewBox)")
+            raise CharacterError(
+                f"strokes: {file.name}: {p.label} covers no pixel of the {SVG_RESOLUTION} px character box "
+                "(an empty outline, or one outside the viewBox)"
+            )
         masks.append(mask)
-    return SvgStrokes(file, [Path(f"{file}#{p.index}") for _, _, p in typed], [t for _, t, _ in typed], np.stack(masks),
-                      [p.polys for _, _, p in typed])
+    return SvgStrokes(
+        file,
+        [Path(f"{file}#{p.index}") for _, _, p in typed],
+        [t for _, t, _ in typed],
+        np.stack(masks),
+        [p.polys for _, _, p in typed],
+    )
 
 
 def user_strokes(path: str | Path, invert="auto") -> FolderStrokes:

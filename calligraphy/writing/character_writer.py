@@ -50,8 +50,18 @@ __all__ = ["ANIMATION", "CHARACTER_OUTPUTS", "write_character", "write_text"]
 ANIMATION = "writing.gif"
 CHARACTER_OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW, ANIMATION)
 PANEL = 384  # preview panel side in pixels
-PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
-           (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]  # RGB, one per stroke in turn
+PALETTE = [
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+]  # RGB, one per stroke in turn
 
 
 def iou(a: torch.Tensor, b: torch.Tensor) -> float:
@@ -69,9 +79,13 @@ def _label(img: np.ndarray, text: str, at: tuple[float, float], colour) -> None:
 
 def preview_png(reference: torch.Tensor, written: torch.Tensor, starts: np.ndarray) -> bytes:
     """reference | written: (K, R, R) stroke images each, numbered at ``starts`` (K, 2) in order."""
+
     def panel(strokes: torch.Tensor, coloured: bool) -> np.ndarray:
         img = np.full((PANEL, PANEL, 3), 255, np.uint8)
-        big = torch.nn.functional.interpolate(strokes[:, None].float(), size=(PANEL, PANEL), mode="nearest")[:, 0].numpy() >= 0.5
+        big = (
+            torch.nn.functional.interpolate(strokes[:, None].float(), size=(PANEL, PANEL), mode="nearest")[:, 0].numpy()
+            >= 0.5
+        )
         for k, mask in enumerate(big):
             img[mask] = PALETTE[k % len(PALETTE)] if coloured else (40, 40, 40)
         for k, (u, v) in enumerate(starts):
@@ -89,14 +103,26 @@ def preview_png(reference: torch.Tensor, written: torch.Tensor, starts: np.ndarr
 def _source(character, strokes, invert):
     try:
         if (character is None) == (strokes is None):
-            raise WriteError("give one of character=<one character> or strokes=<folder of its stroke images, or an .svg file>")
+            raise WriteError(
+                "give one of character=<one character> or strokes=<folder of its stroke images, or an .svg file>"
+            )
         return character_strokes(character) if strokes is None else user_strokes(strokes, invert)
     except CharacterError as e:
         raise WriteError(str(e)) from None
 
 
-def compose_character(source, name: str, method: str, ctx: MethodContext, paper: WriterConfig, law: TimeLaw, travel: Travel,
-                      run_info: dict | None, gif_fps: float, seed: int) -> tuple[dict[str, bytes], dict]:
+def compose_character(
+    source,
+    name: str,
+    method: str,
+    ctx: MethodContext,
+    paper: WriterConfig,
+    law: TimeLaw,
+    travel: Travel,
+    run_info: dict | None,
+    gif_fps: float,
+    seed: int,
+) -> tuple[dict[str, bytes], dict]:
     """One character's files (name -> bytes) and its summary, nothing written yet."""
     try:
         plan = make_stroke_method(method, ctx).plan(source)
@@ -104,7 +130,9 @@ def compose_character(source, name: str, method: str, ctx: MethodContext, paper:
         raise WriteError(str(e)) from None
     k, n = plan.waypoints.shape[:2]
     try:
-        written = RobotWriter(paper, seed=seed).write(plan.waypoints.reshape(k, 3 * n), torch.Generator().manual_seed(seed))
+        written = RobotWriter(paper, seed=seed).write(
+            plan.waypoints.reshape(k, 3 * n), torch.Generator().manual_seed(seed)
+        )
     except UnreachableWaypointError as e:
         raise WriteError(f"the robot cannot write {name}: {e}") from None
     strokes = written.image[:, 0].float().cpu()
@@ -156,7 +184,7 @@ def compose_character(source, name: str, method: str, ctx: MethodContext, paper:
             "joint_speed_limit_rad_s": round(float(np.radians(paper.geometry.max_joint_speed_deg_s)), 4),
             "clamped_samples": traj.clamped_samples,
             "pen": "joints.csv's pen column: 1 while the brush touches the paper (each stroke, with its press and rise), "
-                   "0 in the air (lift, travel at lift_m above the paper, lower)",
+            "0 in the air (lift, travel at lift_m above the paper, lower)",
             "segments": traj.segments,
         },
         "run": run_info,
@@ -169,9 +197,17 @@ def compose_character(source, name: str, method: str, ctx: MethodContext, paper:
         PREVIEW: preview_png(reference, strokes, waypoints[:, 0, :2]),
         ANIMATION: writing_gif(traj, paper, fps=gif_fps),
     }
-    summary = {"character": name, "method": method, "strokes": k, "iou": record["written"]["iou"],
-               "stroke_iou_in_order": record["written"]["stroke_iou_in_order"], "flagged_strokes": record["written"]["flagged_strokes"],
-               "written_by": {m: plan.by.count(m) for m in sorted(set(plan.by))}, "samples": len(traj.t), "duration_s": record["trajectory"]["duration_s"]}
+    summary = {
+        "character": name,
+        "method": method,
+        "strokes": k,
+        "iou": record["written"]["iou"],
+        "stroke_iou_in_order": record["written"]["stroke_iou_in_order"],
+        "flagged_strokes": record["written"]["flagged_strokes"],
+        "written_by": {m: plan.by.count(m) for m in sorted(set(plan.by))},
+        "samples": len(traj.t),
+        "duration_s": record["trajectory"]["duration_s"],
+    }
     return files, summary
 
 
@@ -189,12 +225,29 @@ def _context(method, checkpoint, device, fallback):
 
     policy, run_dir = load_run(checkpoint, device)
     cfg = policy.cfg
-    run_info = {"run_dir": str(run_dir.resolve()), "fingerprint": policy.fingerprint, "experiment": cfg.experiment,
-                "classes": list(policy.classes), "normalisation": cfg.data.normalisation, "seed": cfg.seed}
+    run_info = {
+        "run_dir": str(run_dir.resolve()),
+        "fingerprint": policy.fingerprint,
+        "experiment": cfg.experiment,
+        "classes": list(policy.classes),
+        "normalisation": cfg.data.normalisation,
+        "seed": cfg.seed,
+    }
     return MethodContext(make_writer_config(cfg.robot), policy, fallback, device=str(policy.device)), run_info
 
 
-def _settings(control_rate_hz, speed_m_s, duration_s, profile, lift_m, travel_speed_m_s, travel_profile, resolution, gif_fps, invert):
+def _settings(
+    control_rate_hz,
+    speed_m_s,
+    duration_s,
+    profile,
+    lift_m,
+    travel_speed_m_s,
+    travel_profile,
+    resolution,
+    gif_fps,
+    invert,
+):
     rate, speed, duration = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
     if travel_profile not in ("minimum_jerk", "constant"):
         raise WriteError(f"unknown travel_profile {travel_profile!r}; expected minimum_jerk or constant")
@@ -204,19 +257,45 @@ def _settings(control_rate_hz, speed_m_s, duration_s, profile, lift_m, travel_sp
     return TimeLaw(rate, speed, duration, profile), travel, check_number("gif_fps", gif_fps)
 
 
-def write_text(text: str | None = None, *, strokes: str | Path | None = None, method: str = "oracle", checkpoint=None,
-               out_dir: str | Path | None = None, control_rate_hz: float = 100.0, speed_m_s: float = 0.04, duration_s=None,
-               profile: str = "minimum_jerk", lift_m: float = 0.02, travel_speed_m_s: float = 0.1,
-               travel_profile: str = "minimum_jerk", resolution: int = 128, gif_fps: float = 20.0, device: str = "cpu",
-               fallback: str = "oracle", invert="auto", seed: int = 0) -> list[dict]:
+def write_text(
+    text: str | None = None,
+    *,
+    strokes: str | Path | None = None,
+    method: str = "oracle",
+    checkpoint=None,
+    out_dir: str | Path | None = None,
+    control_rate_hz: float = 100.0,
+    speed_m_s: float = 0.04,
+    duration_s=None,
+    profile: str = "minimum_jerk",
+    lift_m: float = 0.02,
+    travel_speed_m_s: float = 0.1,
+    travel_profile: str = "minimum_jerk",
+    resolution: int = 128,
+    gif_fps: float = 20.0,
+    device: str = "cpu",
+    fallback: str = "oracle",
+    invert="auto",
+    seed: int = 0,
+) -> list[dict]:
     """Write each character of ``text`` (or the folder or SVG file ``strokes``) into its own out folder.
 
     One character: ``out_dir`` (default ``./<character>_write/``); several: ``out_dir/<nn>_<character>/``
     (default ``./<text>_write/``).  Every character is composed before any is written, so an error
     in any of them writes nothing.  Returns one summary per character.
     """
-    law, travel, gif_fps = _settings(control_rate_hz, speed_m_s, duration_s, profile, lift_m, travel_speed_m_s, travel_profile,
-                                     resolution, gif_fps, invert)
+    law, travel, gif_fps = _settings(
+        control_rate_hz,
+        speed_m_s,
+        duration_s,
+        profile,
+        lift_m,
+        travel_speed_m_s,
+        travel_profile,
+        resolution,
+        gif_fps,
+        invert,
+    )
     if strokes is not None:
         if text is not None:
             raise WriteError("give one of character=/text= or strokes=<folder>, not both")
@@ -224,12 +303,16 @@ def write_text(text: str | None = None, *, strokes: str | Path | None = None, me
         sources = [(source, source.name)]
     else:
         if not isinstance(text, str) or not text.strip():
-            raise WriteError("give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>")
+            raise WriteError(
+                "give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>"
+            )
         chars = [c for c in text if not c.isspace()]
         sources = [(_source(c, None, invert), c) for c in chars]  # every character checked before the run loads
     ctx, run_info = _context(method, checkpoint, device, fallback)
     paper = replace(ctx.writer, resolution=int(resolution))
-    composed = [compose_character(src, name, method, ctx, paper, law, travel, run_info, gif_fps, seed) for src, name in sources]
+    composed = [
+        compose_character(src, name, method, ctx, paper, law, travel, run_info, gif_fps, seed) for src, name in sources
+    ]
     if len(composed) == 1:
         targets = [Path(out_dir) if out_dir is not None else Path(f"{sources[0][1]}_write")]
     else:

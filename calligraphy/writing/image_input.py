@@ -36,7 +36,9 @@ def read_stroke_image(path: str | Path) -> np.ndarray:
         raise WriteError(str(e)) from None
     gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if gray is None or gray.size == 0:
-        raise WriteError(f"image {path} is not a readable image (OpenCV cannot decode it: corrupt, or not a {path.suffix} file)")
+        raise WriteError(
+            f"image {path} is not a readable image (OpenCV cannot decode it: corrupt, or not a {path.suffix} file)"
+        )
     raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if raw is not None and raw.ndim == 3 and raw.shape[2] == 4:
         # a drawing tool's transparent background is usually black with alpha 0: put it on white
@@ -54,10 +56,14 @@ def detect_ink_is_dark(gray: np.ndarray) -> bool:
     return float(np.median(ring)) > level
 
 
-def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert="auto", where="image") -> tuple[np.ndarray, bool]:
+def preprocess_stroke(
+    gray: np.ndarray, data_cfg: dict, resolution: int, invert="auto", where="image"
+) -> tuple[np.ndarray, bool]:
     """Grey image -> ((R, R) float32 target in {0, 1}, 1 = ink; whether the ink was dark)."""
     if min(gray.shape[:2]) < MIN_SIDE_PX:
-        raise WriteError(f"{where} is {gray.shape[1]}x{gray.shape[0]} px: too small for a stroke (each side must be >= {MIN_SIDE_PX} px)")
+        raise WriteError(
+            f"{where} is {gray.shape[1]}x{gray.shape[0]} px: too small for a stroke (each side must be >= {MIN_SIDE_PX} px)"
+        )
     if int(gray.max()) == int(gray.min()):
         raise WriteError(f"{where} is one flat grey level ({int(gray.min())}): no stroke in it (empty image)")
     if invert == "auto":
@@ -73,12 +79,22 @@ def preprocess_stroke(gray: np.ndarray, data_cfg: dict, resolution: int, invert=
         raise WriteError(f"{where} is ink everywhere after binarisation (no paper: empty image; wrong invert?)")
     need = max(MIN_INK_PX, int(math.ceil(MIN_INK_FRACTION * ink.size)))
     if int(ink.sum()) < need:
-        raise WriteError(f"{where} holds {int(ink.sum())} ink pixels after binarisation, less than a stroke's minimum of {need} "
-                         f"(>= {MIN_INK_PX} px and >= {MIN_INK_FRACTION:.2%} of the image): dust or noise, no stroke")
+        raise WriteError(
+            f"{where} holds {int(ink.sum())} ink pixels after binarisation, less than a stroke's minimum of {need} "
+            f"(>= {MIN_INK_PX} px and >= {MIN_INK_FRACTION:.2%} of the image): dust or noise, no stroke"
+        )
     norm = data_cfg["normalisation"]
-    target = preprocess_image(gray, size=resolution, normalisation=PREPROCESS_NORMALISATION[norm], margin=data_cfg["margin"], ink_is_dark=ink_dark)
+    target = preprocess_image(
+        gray,
+        size=resolution,
+        normalisation=PREPROCESS_NORMALISATION[norm],
+        margin=data_cfg["margin"],
+        ink_is_dark=ink_dark,
+    )
     if not target.any():
-        raise WriteError(f"{where}: the ink is too small to survive the resize to {resolution}x{resolution} (empty image)")
+        raise WriteError(
+            f"{where}: the ink is too small to survive the resize to {resolution}x{resolution} (empty image)"
+        )
     if target.all():
         raise WriteError(f"{where} is ink everywhere at {resolution}x{resolution} (no paper left: empty image)")
     return target.astype(np.float32), ink_dark

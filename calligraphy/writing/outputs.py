@@ -37,11 +37,19 @@ CSV_HEADER = ("t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m
 
 
 # ---- the arm's trajectory (envs/trajectory.py) -----------------------------------------------------
-def joint_trajectory(waypoints: np.ndarray, writer_cfg: WriterConfig, control_rate_hz: float = 100.0,
-                     speed_m_s: float = 0.04, duration_s: float | None = None, profile: str = "minimum_jerk") -> Trajectory:
+def joint_trajectory(
+    waypoints: np.ndarray,
+    writer_cfg: WriterConfig,
+    control_rate_hz: float = 100.0,
+    speed_m_s: float = 0.04,
+    duration_s: float | None = None,
+    profile: str = "minimum_jerk",
+) -> Trajectory:
     """(N, 3) waypoints in action space -> joint angles sampled at the control rate (pen down
     throughout); ``envs.trajectory.stroke_trajectory`` with its errors as ``WriteError``."""
-    return as_write_error(stroke_trajectory, waypoints, writer_cfg, TimeLaw(control_rate_hz, speed_m_s, duration_s, profile))
+    return as_write_error(
+        stroke_trajectory, waypoints, writer_cfg, TimeLaw(control_rate_hz, speed_m_s, duration_s, profile)
+    )
 
 
 # ---- the outputs ---------------------------------------------------------------------------------
@@ -95,7 +103,11 @@ def waypoint_records(waypoints: np.ndarray, writer_cfg: WriterConfig) -> list[di
     return [
         {
             "normalized": [round(float(v), 6) for v in w],
-            "board_m": [round(float(w[0]) * b.side, 6), round(float(w[1]) * b.side, 6), round(float(w[2]) * b.press_max, 6)],
+            "board_m": [
+                round(float(w[0]) * b.side, 6),
+                round(float(w[1]) * b.side, 6),
+                round(float(w[2]) * b.press_max, 6),
+            ],
             "base_m": [round(float(v), 6) for v in p],
             "joints_rad": [round(float(v), 6) for v in q] + [round(j4, 6)],
         }

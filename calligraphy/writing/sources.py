@@ -43,14 +43,18 @@ def class_label(policy, stroke) -> tuple[int, str | None]:
         if len(letters) == 1:
             return 0, letters[0]
         if conditional:
-            raise WriteError(f"this model writes {len(letters)} stroke classes: say which with stroke=<class>, one of {listing}")
+            raise WriteError(
+                f"this model writes {len(letters)} stroke classes: say which with stroke=<class>, one of {listing}"
+            )
         return 0, None  # the networks ignore the label
     try:
         (letter,) = resolve_classes([str(stroke)])
     except ValueError:
         raise WriteError(f"unknown stroke class {stroke!r}; this model writes {listing}") from None
     if letter not in letters:
-        raise WriteError(f"stroke class {stroke!r} ({letter}) is not one this model was trained on; it writes {listing}")
+        raise WriteError(
+            f"stroke class {stroke!r} ({letter}) is not one this model was trained on; it writes {listing}"
+        )
     return letters.index(letter), letter
 
 
@@ -62,13 +66,17 @@ def policy_source(run_dir, gray, image_path, stroke, invert, device):
 
     cfg = policy.cfg
     writer_cfg = make_writer_config(cfg.robot)
-    target, ink_dark = preprocess_stroke(gray, plain(cfg.data), writer_cfg.resolution, invert, where=f"image {image_path}")
+    target, ink_dark = preprocess_stroke(
+        gray, plain(cfg.data), writer_cfg.resolution, invert, where=f"image {image_path}"
+    )
     label, letter = class_label(policy, stroke)
     actions = policy(torch.from_numpy(target)[None, None], torch.tensor([label])).float()
     try:
         check_action(actions, writer_cfg.n_waypoints)
     except ValueError as e:
-        raise WriteError(f"checkpoint: the policy of {run_dir} does not give {writer_cfg.n_waypoints} waypoints in [0, 1]: {e}") from None
+        raise WriteError(
+            f"checkpoint: the policy of {run_dir} does not give {writer_cfg.n_waypoints} waypoints in [0, 1]: {e}"
+        ) from None
     record = {
         "run_dir": str(run_dir.resolve()),
         "fingerprint": policy.fingerprint,
@@ -101,8 +109,16 @@ def fit_source(run_dir, gray, image_path, stroke, invert, device, fit_config=Non
         try:
             (letter,) = resolve_classes([str(stroke)])
         except ValueError:
-            raise WriteError(f"unknown stroke class {stroke!r}; expected one of cnchar's letters or names ({', '.join(STROKE_TYPES)})") from None
+            raise WriteError(
+                f"unknown stroke class {stroke!r}; expected one of cnchar's letters or names ({', '.join(STROKE_TYPES)})"
+            ) from None
     fit_config = fit_config or FitConfig()
     fitted = fit_strokes(torch.from_numpy(target)[None, None], writer_cfg, fit_config, dev)
-    record = {"fit": {"iou": round(float(fitted.iou[0]), 4), "start_iou": round(float(fitted.start_iou[0]), 4), **asdict(fit_config)}}
+    record = {
+        "fit": {
+            "iou": round(float(fitted.iou[0]), 4),
+            "start_iou": round(float(fitted.start_iou[0]), 4),
+            **asdict(fit_config),
+        }
+    }
     return fitted.actions.to(dev), writer_cfg, target, ink_dark, None, letter, record, data_cfg["normalisation"]

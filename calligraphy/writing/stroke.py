@@ -88,9 +88,13 @@ def write_stroke(
         raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
     gray = read_stroke_image(image_path)  # before the (slower) run: a typo in the path fails at once
     source = policy_source if method == "policy" else functools.partial(fit_source, fit_config=fit_config)
-    actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = source(run_dir, gray, image_path, stroke, invert, device)
+    actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = source(
+        run_dir, gray, image_path, stroke, invert, device
+    )
     try:
-        written = RobotWriter(writer_cfg, seed=seed).write(actions, torch.Generator(device=actions.device).manual_seed(seed))
+        written = RobotWriter(writer_cfg, seed=seed).write(
+            actions, torch.Generator(device=actions.device).manual_seed(seed)
+        )
     except UnreachableWaypointError as e:
         raise WriteError(f"the robot cannot write this stroke: {e}") from None
     written_img = written.image[0, 0].float().cpu().numpy()
@@ -101,7 +105,9 @@ def write_stroke(
     speeds = traj.joint_speeds if len(traj.t) > 1 else np.zeros((1, 4))
     info = STROKE_TYPES[letter] if letter is not None else None
     record = {
-        "class": None if info is None else {"letter": letter, "name": info.name, "english": info.english, "label": label},
+        "class": None
+        if info is None
+        else {"letter": letter, "name": info.name, "english": info.english, "label": label},
         "waypoints": waypoint_records(waypoints, writer_cfg),
         "frames": FRAMES,
         "written": {
@@ -123,8 +129,12 @@ def write_stroke(
             "clamped_samples": traj.clamped_samples,
             "interpolation": writer_cfg.interpolation,
         },
-        "image": {"path": str(image_path.resolve()), "ink_is_dark": bool(ink_dark), "resolution": writer_cfg.resolution,
-                  "normalisation": data_norm},
+        "image": {
+            "path": str(image_path.resolve()),
+            "ink_is_dark": bool(ink_dark),
+            "resolution": writer_cfg.resolution,
+            "normalisation": data_norm,
+        },
         "method": method,
         "run": run_record,
         "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",

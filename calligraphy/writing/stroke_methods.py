@@ -17,7 +17,17 @@ import torch
 from calligraphy.writing.character import CharacterError, to_char_box
 from envs import WriterConfig
 
-__all__ = ["FALLBACKS", "STROKE_METHODS", "FitMethod", "MethodContext", "OracleMethod", "Plan", "PolicyMethod", "make_stroke_method", "resolve_press"]
+__all__ = [
+    "FALLBACKS",
+    "STROKE_METHODS",
+    "FitMethod",
+    "MethodContext",
+    "OracleMethod",
+    "Plan",
+    "PolicyMethod",
+    "make_stroke_method",
+    "resolve_press",
+]
 
 FALLBACKS = ("oracle", "error")
 
@@ -52,7 +62,9 @@ class OracleMethod:
         return Plan(wps.float(), [self.name] * len(wps), [[] for _ in range(len(wps))])
 
 
-def resolve_press(crop_waypoints: torch.Tensor, transforms: torch.Tensor, writer: WriterConfig) -> tuple[torch.Tensor, torch.Tensor]:
+def resolve_press(
+    crop_waypoints: torch.Tensor, transforms: torch.Tensor, writer: WriterConfig
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Crop-frame waypoints -> the character box, the press re-solved through the width law.
 
     The brush radius the actor asked for in the crop frame, r' = r_min + (r_max - r_min) z', is
@@ -95,7 +107,9 @@ class PolicyMethod:
         """The strokes as the actor was trained to see them, and the map of that frame to the character box."""
         data = self.ctx.policy.cfg.data
         if data.normalisation == "char_box":  # trained in the character box: nothing to map
-            return strokes.reference(self.ctx.writer.resolution)[:, None], torch.tensor([[1.0, 0.0, 0.0]]).double().repeat(len(strokes.types), 1)
+            return strokes.reference(self.ctx.writer.resolution)[:, None], torch.tensor(
+                [[1.0, 0.0, 0.0]]
+            ).double().repeat(len(strokes.types), 1)
         return strokes.crop(self.ctx.writer.resolution, float(data.margin))
 
     def plan(self, strokes) -> Plan:
@@ -108,15 +122,27 @@ class PolicyMethod:
             raise CharacterError(
                 f"stroke {k + 1} of {strokes.chars[k]} is of type {types[k]}, which the run does not write (it writes "
                 f"{', '.join(policy.classes)}): train with data=all_types"
-                + (", or let the oracle write it (fallback=oracle)" if strokes.has_oracle else " (a stroke folder has no oracle to fall back on)")
+                + (
+                    ", or let the oracle write it (fallback=oracle)"
+                    if strokes.has_oracle
+                    else " (a stroke folder has no oracle to fall back on)"
+                )
             )
         images, transforms = self.images(strokes)
         lab = torch.tensor([0 if v is None else v for v in labels])
         actions = policy(images, lab).float().cpu()
         crop = actions.reshape(len(types), writer.n_waypoints, 3)
         wps, outside = resolve_press(crop, transforms, writer)
-        notes = [["width outside the brush's range at waypoints " + ", ".join(str(i) for i in o.nonzero()[:, 0].tolist())
-                  + " (press clamped)"] if bool(o.any()) else [] for o in outside]
+        notes = [
+            [
+                "width outside the brush's range at waypoints "
+                + ", ".join(str(i) for i in o.nonzero()[:, 0].tolist())
+                + " (press clamped)"
+            ]
+            if bool(o.any())
+            else []
+            for o in outside
+        ]
         by = [self.name] * len(types)
         if missing:
             oracle = OracleMethod(self.ctx).plan(strokes).waypoints
@@ -137,7 +163,7 @@ class FitMethod:
     needs_run = False
     margin = 0.125  # the crop frame's margin (the data set's default, conf/data/default.yaml)
     resolution = 64  # the crop frame's pixels: a stroke spans up to the whole character box, so a fit at the
-                     # robot's 32 px would be coarser than the 64 and 128 px boxes it is written and judged in
+    # robot's 32 px would be coarser than the 64 and 128 px boxes it is written and judged in
 
     def __init__(self, ctx: MethodContext):
         self.ctx = ctx
@@ -153,8 +179,16 @@ class FitMethod:
             raise CharacterError(f"method=fit: {e}") from None
         crop = fitted.actions.reshape(len(strokes.types), writer.n_waypoints, 3)
         wps, outside = resolve_press(crop, transforms, writer)
-        notes = [["width outside the brush's range at waypoints " + ", ".join(str(i) for i in o.nonzero()[:, 0].tolist())
-                  + " (press clamped)"] if bool(o.any()) else [] for o in outside]
+        notes = [
+            [
+                "width outside the brush's range at waypoints "
+                + ", ".join(str(i) for i in o.nonzero()[:, 0].tolist())
+                + " (press clamped)"
+            ]
+            if bool(o.any())
+            else []
+            for o in outside
+        ]
         return Plan(wps, [self.name] * len(wps), notes)
 
 

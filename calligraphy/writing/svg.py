@@ -65,7 +65,7 @@ def _local(tag) -> str | None:
     if not isinstance(tag, str):
         return None
     if tag.startswith(SVG_NS):
-        return tag[len(SVG_NS):]
+        return tag[len(SVG_NS) :]
     return None if tag.startswith("{") else tag
 
 
@@ -82,7 +82,7 @@ def parse_transform(text: str) -> np.ndarray:
         if m is None:
             if not text[pos:].strip(" \t\n\r,"):
                 break
-            raise SvgError(f"transform {text!r}: cannot read {text[pos:pos + 20]!r}")
+            raise SvgError(f"transform {text!r}: cannot read {text[pos : pos + 20]!r}")
         name, args = m.group(1), _numbers(m.group(2))
         pos = m.end()
         n = len(args)
@@ -98,13 +98,19 @@ def parse_transform(text: str) -> np.ndarray:
             t = np.array([[np.cos(r), -np.sin(r), 0], [np.sin(r), np.cos(r), 0], [0, 0, 1]], float)
             if n == 3:
                 cx, cy = args[1:]
-                t = np.array([[1, 0, cx], [0, 1, cy], [0, 0, 1]], float) @ t @ np.array([[1, 0, -cx], [0, 1, -cy], [0, 0, 1]], float)
+                t = (
+                    np.array([[1, 0, cx], [0, 1, cy], [0, 0, 1]], float)
+                    @ t
+                    @ np.array([[1, 0, -cx], [0, 1, -cy], [0, 0, 1]], float)
+                )
         elif name in ("skewX", "skewY") and n == 1:
             t = np.eye(3)
             t[(0, 1) if name == "skewX" else (1, 0)] = np.tan(np.radians(args[0]))
         else:
-            raise SvgError(f"transform {text!r}: {name}({m.group(2).strip()}) is not a transform this reader knows "
-                           "(matrix(a b c d e f), translate(x [y]), scale(sx [sy]), rotate(a [cx cy]), skewX(a), skewY(a))")
+            raise SvgError(
+                f"transform {text!r}: {name}({m.group(2).strip()}) is not a transform this reader knows "
+                "(matrix(a b c d e f), translate(x [y]), scale(sx [sy]), rotate(a [cx cy]), skewX(a), skewY(a))"
+            )
         out = out @ t
     return out
 
@@ -141,12 +147,14 @@ def flatten_path(d: str, k: int = CURVE_SAMPLES) -> list[np.ndarray]:
             raise SvgError("numbers after Z")
         upper = cmd.upper()
         if upper == "A":
-            raise SvgError("it uses an arc (A or a), which this reader does not flatten: "
-                           "draw the outline with lines and Bézier curves (a font editor's 'convert arcs' does this)")
+            raise SvgError(
+                "it uses an arc (A or a), which this reader does not flatten: "
+                "draw the outline with lines and Bézier curves (a font editor's 'convert arcs' does this)"
+            )
         if last_cmd is None and upper != "M":
             raise SvgError(f"the path data starts with {cmd}, not with a move (M)")
         n = _ARGS[upper]
-        args = tokens[i:i + n]
+        args = tokens[i : i + n]
         if len(args) < n or any(isinstance(a, str) for a in args):
             raise SvgError(f"{cmd} needs {n} numbers, got {sum(1 for _ in args if not isinstance(_, str))}")
         i += n
@@ -199,14 +207,18 @@ def _box(root: ET.Element) -> tuple[float, float, float, float]:
     if view is not None:
         nums = _numbers(view)
         if len(nums) != 4 or nums[2] <= 0 or nums[3] <= 0:
-            raise SvgError(f"viewBox={view!r} is not four numbers 'min-x min-y width height' with a positive width and height")
+            raise SvgError(
+                f"viewBox={view!r} is not four numbers 'min-x min-y width height' with a positive width and height"
+            )
         return tuple(nums)
     sizes = []
     for key in ("width", "height"):
         m = _LENGTH.match(root.get(key, ""))
         if m is None or float(m.group(1)) <= 0:
-            raise SvgError(f"the <svg> element has no viewBox and its {key} ({root.get(key)!r}) is not a positive "
-                           "number of px: give it a viewBox=\"min-x min-y width height\" (the character's box)")
+            raise SvgError(
+                f"the <svg> element has no viewBox and its {key} ({root.get(key)!r}) is not a positive "
+                'number of px: give it a viewBox="min-x min-y width height" (the character\'s box)'
+            )
         sizes.append(float(m.group(1)))
     return 0.0, 0.0, sizes[0], sizes[1]
 
@@ -238,7 +250,9 @@ def read_svg(file: str | Path) -> list[SvgPath]:
     minx, miny, w, h = _box(root)
     side = max(w, h)
     # user units -> the square character box: the viewBox fitted in, centred
-    to_box = np.array([[1 / side, 0, ((side - w) / 2 - minx) / side], [0, 1 / side, ((side - h) / 2 - miny) / side], [0, 0, 1]])
+    to_box = np.array(
+        [[1 / side, 0, ((side - w) / 2 - minx) / side], [0, 1 / side, ((side - h) / 2 - miny) / side], [0, 0, 1]]
+    )
     found: list[SvgPath] = []
     seen = skipped = 0  # <path> elements met in document order; of them, drawn with fill="none"
 
@@ -252,7 +266,11 @@ def read_svg(file: str | Path) -> list[SvgPath]:
             return
         if name == "path":
             seen += 1
-        where = SvgPath(seen, dict(el.attrib), []).label if name == "path" else f"<{name}>" + (f" (id {el.get('id')!r})" if el.get("id") else "")
+        where = (
+            SvgPath(seen, dict(el.attrib), []).label
+            if name == "path"
+            else f"<{name}>" + (f" (id {el.get('id')!r})" if el.get("id") else "")
+        )
         if "transform" in el.attrib:
             try:
                 matrix = matrix @ parse_transform(el.get("transform"))
@@ -273,8 +291,11 @@ def read_svg(file: str | Path) -> list[SvgPath]:
 
     walk(root, to_box, False)
     if not found:
-        raise SvgError(f"{file} holds no <path> to write" + (f" ({skipped} drawn with fill=\"none\": lines, not outlines)" if skipped else "")
-                       + ": give one filled <path> per stroke, in writing order")
+        raise SvgError(
+            f"{file} holds no <path> to write"
+            + (f' ({skipped} drawn with fill="none": lines, not outlines)' if skipped else "")
+            + ": give one filled <path> per stroke, in writing order"
+        )
     return found
 
 

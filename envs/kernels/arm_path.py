@@ -52,7 +52,14 @@ def arm_path_kernel(scalar=wp.float32):
         in_reach = c3 >= scalar(-1.0) and c3 <= scalar(1.0) and r > scalar(0.0)
         j3 = -wp.acos(wp.clamp(c3, scalar(-1.0), scalar(1.0)))
         j2 = wp.atan2(h, r) - wp.atan2(l3 * wp.sin(j3), l2 + l3 * wp.cos(j3))
-        within = j1 >= limits[0] and j1 <= limits[1] and j2 >= limits[2] and j2 <= limits[3] and j3 >= limits[4] and j3 <= limits[5]
+        within = (
+            j1 >= limits[0]
+            and j1 <= limits[1]
+            and j2 >= limits[2]
+            and j2 <= limits[3]
+            and j3 >= limits[4]
+            and j3 <= limits[5]
+        )
         bad[b, s] = wp.where(in_reach and within, 0, 1)
         # clamp_joints (a reachable configuration is unchanged)
         q1 = wp.max(wp.min(j1, limits[1]), limits[0])

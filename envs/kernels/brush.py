@@ -112,7 +112,9 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         return c
 
     @wp.func
-    def capsule_of(path: wp.array2d(dtype=vec3), b: int, k: int, tail_length: scalar, tail_tip: scalar, pad: scalar) -> capsule:
+    def capsule_of(
+        path: wp.array2d(dtype=vec3), b: int, k: int, tail_length: scalar, tail_tip: scalar, pad: scalar
+    ) -> capsule:
         """Capsule k of stroke b: the hull swept between samples k and k + 1 (k < S - 1), else the tail of
         sample k - (S - 1)."""
         n = path.shape[1]
@@ -122,7 +124,9 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
             cn = path[b, k + 1]
             if cs[2] > zero or cn[2] > zero:
                 # a lifted end (radius <= 0) is a point: the hull tapers to it
-                return make_capsule(vec2(cs[0], cs[1]), vec2(cn[0], cn[1]), wp.max(cs[2], zero), wp.max(cn[2], zero), pad)
+                return make_capsule(
+                    vec2(cs[0], cs[1]), vec2(cn[0], cn[1]), wp.max(cs[2], zero), wp.max(cn[2], zero), pad
+                )
             return no_capsule()
         s = k - (n - 1)  # the tail of sample s
         cs = path[b, s]
@@ -236,7 +240,9 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
         bbox: wp.array2d(dtype=scalar),  # (B, 4): u0, v0, u1, v1 of everything the brush may touch
         edge: scalar,  # soft-edge width in image units
         ink: wp.array3d(dtype=scalar),  # (B, H, W) out
-        image: wp.array3d(dtype=scalar),  # (B, H, W) out: the binarised ink (1 where ink >= 0.5, else 0); shape (0, 0, 0): skip
+        image: wp.array3d(
+            dtype=scalar
+        ),  # (B, H, W) out: the binarised ink (1 where ink >= 0.5, else 0); shape (0, 0, 0): skip
         arg: wp.array3d(dtype=wp.int32),  # (B, H, W) out: the arg-min capsule in the soft band; shape (0, 0, 0): skip
     ):
         # Launched over (B, tiles, groups of a tile): a thread inks `group` consecutive pixels of one
@@ -333,9 +339,23 @@ def brush_kernels(scalar, group: int) -> SimpleNamespace:
             ink[b, y, x] = smooth_step(capsule_distance(p, caps[b, k]), edge)
 
     return SimpleNamespace(
-        scalar=scalar, vec2=vec2, vec3=vec3, vec4=vec4, vecg=vecg, vecgi=vecgi, capsule=capsule, group=group,
-        brush_capsules=brush_capsules, brush_tiles=brush_tiles, brush_ink=brush_ink, brush_ink_at=brush_ink_at,
-        capsule_of=capsule_of, capsule_distance=capsule_distance, pixel_centre=pixel_centre, smooth_step=smooth_step, reaches=reaches,
+        scalar=scalar,
+        vec2=vec2,
+        vec3=vec3,
+        vec4=vec4,
+        vecg=vecg,
+        vecgi=vecgi,
+        capsule=capsule,
+        group=group,
+        brush_capsules=brush_capsules,
+        brush_tiles=brush_tiles,
+        brush_ink=brush_ink,
+        brush_ink_at=brush_ink_at,
+        capsule_of=capsule_of,
+        capsule_distance=capsule_distance,
+        pixel_centre=pixel_centre,
+        smooth_step=smooth_step,
+        reaches=reaches,
     )
 
 
@@ -384,11 +404,19 @@ def brush_block_kernel(scalar, group: int, n_capsules: int, size: int):
     """
     k = brush_kernels(scalar, group)
     capsule, vec2, vec3, vec4, vecg, vecgi = k.capsule, k.vec2, k.vec3, k.vec4, k.vecg, k.vecgi
-    capsule_of, capsule_distance, pixel_centre, smooth_step, reaches = k.capsule_of, k.capsule_distance, k.pixel_centre, k.smooth_step, k.reaches
+    capsule_of, capsule_distance, pixel_centre, smooth_step, reaches = (
+        k.capsule_of,
+        k.capsule_distance,
+        k.pixel_centre,
+        k.smooth_step,
+        k.reaches,
+    )
     cell_w, cell_h = block_cells(group)
     MASK_WORDS, mask_length = block_mask_words(group, n_capsules, size)
 
-    @wp.kernel(module="unique", enable_backward=False)  # its gradient is brush_ink_at's and brush_capsules' (module docstring)
+    @wp.kernel(
+        module="unique", enable_backward=False
+    )  # its gradient is brush_ink_at's and brush_capsules' (module docstring)
     def brush_ink_blocks(
         path: wp.array2d(dtype=vec3),  # (B, S): u, v, radius, as brush_capsules takes it; 2S - 1 = n_capsules
         tail_length: scalar,  # tail length / radius (0: plain disc)
@@ -488,6 +516,8 @@ def brush_block_kernel(scalar, group: int, n_capsules: int, size: int):
                         if binarise:
                             image[b, y, x0 + j] = wp.where(v >= scalar(0.5), scalar(1.0), scalar(0.0))
                         if record:
-                            arg[b, y, x0 + j] = wp.where(inside[j] == 1 and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE)
+                            arg[b, y, x0 + j] = wp.where(
+                                inside[j] == 1 and d[j] > -pad and d[j] < pad, best[j], NO_CAPSULE
+                            )
 
     return brush_ink_blocks
