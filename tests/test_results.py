@@ -1,5 +1,6 @@
 """report.py --results: RESULTS.md from run folders, the paper's tables beside ours, orderings and
-verdicts computed from eval.json values set so that the right answer is known."""
+verdicts computed from eval.json values set so that the right answer is known; the notes at their
+places with their tables generated; and the committed RESULTS.md, rebuilt from the committed inputs."""
 
 import json
 import re
@@ -11,8 +12,11 @@ import torch
 import yaml
 from test_report import report_main, tiny_run  # the same tiny smoke run, trained once here
 
+from calligraphy.report import ReportError
+from calligraphy.report.notes import read_notes
+from calligraphy.report.orderings import compare, verdict
 from calligraphy.report.paper_tables import STROKE_CLASSES, TABLE2, TABLE3
-from calligraphy.report.results import compare, verdict
+from calligraphy.report.results import rebuild_results, render_results
 from calligraphy.report.stats import mean_ci
 from calligraphy.report.tables import format_cell
 
@@ -88,8 +92,16 @@ def sweep(tmp_path_factory):
 def results(sweep):
     repo = sweep.parent / "repo"
     (repo / "docs").mkdir(parents=True)
-    notes = repo / "docs" / "results_notes.md"
-    notes.write_text("The lead's discussion: *no number typed here*.\n\n- a point\n")
+    notes = repo / "docs" / "results_notes"
+    notes.mkdir()
+    (notes / "discussion.md").write_text(
+        "## Discussion\n\nThe lead's discussion: *no number typed here*.\n\n- a point\n"
+    )
+    (repo / "docs" / "measured.csv").write_text("class,elsewhere\nj,**1.5 ± 0.1**\nall,2.0\n")
+    (notes / "learners.md").write_text(
+        "## Elsewhere\n\nMeasured rows:\n\n<!-- table: csv docs/measured.csv align=lr -->\n\n"
+        "Beside a report's metric:\n<!-- table: metric ../report_out/report.json fid_stroke + docs/measured.csv -->\n"
+    )
     out = sweep.parent / "report_out"
     argv = [
         str(sweep),
@@ -138,7 +150,8 @@ def test_compare_and_verdict():
 def test_header(results, sweep):
     md = results["md"]
     assert md.startswith("# Results\n")
-    assert f"Command: `python report.py {sweep} --out " in md and "--machine 'test box, torch cpu'" in md
+    assert "Command: `python report.py RUNS_DIR --out " in md and "--machine 'test box, torch cpu'" in md
+    assert str(sweep) not in md  # no folder of this machine
     assert "Machine: test box, torch cpu; device in the runs' summary.json: cpu" in md
     assert "Wall time: 1500 s in all" in md  # 15 runs x total_wall_s 100
     assert "paper (Our method): 3 runs, seeds 0, 1, 2" in md and "conditional_reward: 3 runs, seeds 0, 1, 2" in md
@@ -234,6 +247,49 @@ def test_figures_links_and_notes(results):
     assert md.rstrip().endswith("## Discussion\n\nThe lead's discussion: *no number typed here*.\n\n- a point")
 
 
-def test_missing_notes_file_is_an_error(sweep, tmp_path):
-    assert report_main([str(sweep), "--results", str(tmp_path / "R.md"), "--notes", str(tmp_path / "none.md")]) == 2
+def test_notes_tables_generated_at_their_place(results):
+    md = results["md"]
+    here = _section(md, "## Elsewhere\n")
+    assert md.index("## Start vs end") < md.index("## Elsewhere") < md.index("## Full report and figures")
+    assert "Measured rows:\n\n| class | elsewhere |\n| --- | ---: |\n| j | **1.5 ± 0.1** |\n| all | 2.0 |\n" in here
+    header = next(line for line in here.splitlines() if line.startswith("| stroke class |"))
+    assert (
+        header
+        == "| stroke class | " + " | ".join(f"{m} (3 seeds)" for m in METHODS) + " | floor (real vs real) | elsewhere |"
+    )
+    assert _row(here, "j 横").endswith("| **1.5 ± 0.1** |") and _row(here, "l 捺").endswith("| – |")
+    assert "<!--" not in md
+
+
+def test_rebuilt_from_its_data_alone(results, tmp_path):
+    """Without the run folders, the page's data, the report.json and the notes give the same page."""
+    page = results["repo"] / "RESULTS.md"
+    data = json.loads((results["repo"] / "docs" / "results" / "results.json").read_text())
+    assert data["notes"] == "docs/results_notes" and data["report"] == "../report_out/report.json"
+    assert rebuild_results(page).read_text() == results["md"]
+    assert report_main(["--results", str(page)]) == 0 and page.read_text() == results["md"]
+
+
+def test_committed_results_md_is_generated():
+    """RESULTS.md is a function of committed inputs: a hand edit, or a section the generator would
+    lose, fails here.  To change the page, change its notes or data and run `python report.py
+    --results RESULTS.md`."""
+    data = json.loads((ROOT / "docs" / "results" / "results.json").read_text())
+    expected = render_results(data, ROOT, read_notes(ROOT / data["notes"]))
+    assert (ROOT / "RESULTS.md").read_text() == expected
+    assert "/work/" not in expected and "<!--" not in expected
+
+
+def test_missing_notes_folder_is_an_error(sweep, tmp_path):
+    assert report_main([str(sweep), "--results", str(tmp_path / "R.md"), "--notes", str(tmp_path / "none")]) == 2
     assert not (tmp_path / "R.md").exists()
+
+
+def test_notes_that_lose_or_type_a_table_are_errors(tmp_path):
+    (tmp_path / "discusion.md").write_text("a misspelt place\n")
+    with pytest.raises(ReportError, match="name no place"):
+        read_notes(tmp_path)
+    (tmp_path / "discusion.md").unlink()
+    (tmp_path / "discussion.md").write_text("typed:\n\n| a | b |\n| --- | --- |\n| 1 | 2 |\n")
+    with pytest.raises(ReportError, match="holds a table"):
+        read_notes(tmp_path)

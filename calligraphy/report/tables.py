@@ -5,10 +5,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from calligraphy.data import STROKE_TYPES
 from calligraphy.report.document import Cell, Heading, Para, Table
 from calligraphy.report.stats import mean_ci
 
-__all__ = ["METRICS", "Metric", "aggregate", "class_names", "fmt", "format_cell", "table_blocks"]
+__all__ = [
+    "METRICS",
+    "Metric",
+    "aggregate",
+    "class_names",
+    "fmt",
+    "format_cell",
+    "metric_table",
+    "seeds_label",
+    "table_blocks",
+]
 
 
 @dataclass(frozen=True)
@@ -74,12 +85,7 @@ def class_names(runs, classes) -> dict[str, str]:
             if c in names:
                 break
         if c not in names and c != "all":
-            try:
-                from calligraphy.data import STROKE_TYPES
-
-                names[c] = STROKE_TYPES[c].name
-            except (ImportError, KeyError):
-                names[c] = ""
+            names[c] = STROKE_TYPES[c].name if c in STROKE_TYPES else ""
     return names
 
 
@@ -143,49 +149,43 @@ def _row_label(c: str, names: dict) -> str:
     return "all" if c == "all" else f"{c} {names.get(c, '')}".strip()
 
 
+def seeds_label(m: str, n: int) -> str:
+    return f"{m} ({n} seed{'s' * (n != 1)})"
+
+
+def metric_table(e: dict, n_runs: dict[str, int], classes: list[str], names: dict, role: str = "end", caption=None):
+    """One metric's table: stroke class (rows) x method, then its reference and extra references;
+    ``e`` is one entry of aggregate() (or of a report.json's "metrics"), ``role`` "end" or "start"
+    (bold, the best method per row, only for "end")."""
+    extra = e.get("extra_references", {})
+    header = ["stroke class"] + [seeds_label(m, n) for m, n in n_runs.items()] + [e["reference_label"], *extra]
+    rows = []
+    for c in classes:
+        row = [_row_label(c, names)]
+        row += [Cell(format_cell(e[role][m][c], n_runs[m]), bold=role == "end" and m in e["best"][c]) for m in n_runs]
+        row.append(format_cell(e["reference"][c]))
+        row += [format_cell(cells[c]) for cells in extra.values()]
+        rows.append(row)
+    return Table(header, rows, caption=caption)
+
+
 def table_blocks(agg: dict, runs_by_method: dict, classes: list[str], names: dict) -> list:
     blocks = []
-    methods = list(runs_by_method)
     n_runs = {m: len(rs) for m, rs in runs_by_method.items()}
-    header_end = ["stroke class"] + [f"{m} ({n_runs[m]} seed{'s' * (n_runs[m] != 1)})" for m in methods]
-    for mid, e in agg.items():
+    for e in agg.values():
         blocks.append(Heading(3, f"{e['label']} — {e['better']} is better"))
         ref = e["reference_label"]
-        rows = []
-        for c in classes:
-            row = [_row_label(c, names)]
-            row += [Cell(format_cell(e["end"][m][c], n_runs[m]), bold=m in e["best"][c]) for m in methods]
-            row.append(format_cell(e["reference"][c]))
-            row += [format_cell(cells[c]) for cells in e["extra_references"].values()]
-            rows.append(row)
-        blocks.append(
-            Table(
-                header_end + [ref, *e["extra_references"]],
-                rows,
-                caption=(
-                    f"Trained actor (end). Mean ± 95% interval half-width over seeds (Student t); bold: the best "
-                    f"method per row. {ref}: averaged over all runs."
-                ),
-            )
+        end_caption = (
+            f"Trained actor (end). Mean ± 95% interval half-width over seeds (Student t); bold: the best "
+            f"method per row. {ref}: averaged over all runs."
         )
+        blocks.append(metric_table(e, n_runs, classes, names, "end", end_caption))
         if any(s["n"] for per in e["start"].values() for s in per.values()):
-            rows = [
-                [_row_label(c, names)]
-                + [format_cell(e["start"][m][c], n_runs[m]) for m in methods]
-                + [format_cell(e["reference"][c])]
-                + [format_cell(cells[c]) for cells in e["extra_references"].values()]
-                for c in classes
-            ]
-            blocks.append(
-                Table(
-                    header_end + [ref, *e["extra_references"]],
-                    rows,
-                    caption=(
-                        "Untrained actor (start: after GAN pre-training, before the first actor-critic update), "
-                        "same runs; – where a method has no start actor."
-                    ),
-                )
+            start_caption = (
+                "Untrained actor (start: after GAN pre-training, before the first actor-critic update), "
+                "same runs; – where a method has no start actor."
             )
+            blocks.append(metric_table(e, n_runs, classes, names, "start", start_caption))
     missing = [m.label for m in METRICS if m.id not in agg]
     if missing:
         blocks.append(
