@@ -7,9 +7,14 @@ import argparse
 import json
 import sys
 
+from calligraphy.config.values import make_writer_config
 from calligraphy.core.run_files import RunFolderError, check_run_folder
 from calligraphy.core.run_status import status_note
+from calligraphy.data import load_image_folder
+from calligraphy.eval.characters import main as characters
+from calligraphy.eval.fidelity import folder_fidelity
 from calligraphy.run.evaluation import add_inception, evaluate_run
+from calligraphy.run.folder import load_trainer
 
 
 def _positive_int(text: str) -> int:
@@ -24,11 +29,6 @@ def _positive_int(text: str) -> int:
 
 def _folder(a) -> dict:
     """The run's actor writing a folder's stroke images (preprocessed as the run's data were)."""
-    from calligraphy.config.values import make_writer_config
-    from calligraphy.data import load_image_folder
-    from calligraphy.eval.fidelity import folder_fidelity
-    from calligraphy.run.folder import load_trainer
-
     trainer = load_trainer(a.run_dir, a.device)
     d = trainer.cfg.data
     try:
@@ -56,8 +56,6 @@ def _folder(a) -> dict:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["characters"]:
-        from calligraphy.eval.characters import main as characters
-
         return characters(argv[1:])
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval", description=__doc__)
     p.add_argument("run_dir")

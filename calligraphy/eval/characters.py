@@ -23,12 +23,17 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+import cv2
 import numpy as np
 import torch
 
+from calligraphy.config.values import make_writer_config
+from calligraphy.core.images import grid_image
 from calligraphy.data import STROKE_TYPES, load_records
 from calligraphy.data.dataset import SPLITS, character_split
 from calligraphy.writing.character import DataStrokes
+from calligraphy.writing.errors import WriteError
+from calligraphy.writing.sources import load_run
 from calligraphy.writing.stroke_methods import FALLBACKS, STROKE_METHODS, MethodContext, make_stroke_method
 from envs import RobotWriter, WriterConfig
 
@@ -88,7 +93,7 @@ def _overall(scores: dict) -> dict:
     return {f"{k}_{r}": round(float(v[k].mean()), 4) for r, v in scores.items() for k in ("iou", "stroke_iou")}
 
 
-def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, ceilings=("oracle",)):
+def _check_methods(method: str, ceilings) -> None:
     for m in (method, *ceilings):
         if m not in STROKE_METHODS:
             raise ValueError(f"unknown method {m!r}; expected one of {', '.join(STROKE_METHODS)}")
@@ -96,39 +101,32 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
             raise ValueError(
                 f"a ceiling is a method that needs no run ({', '.join(k for k, v in STROKE_METHODS.items() if not v.needs_run)}), not {m!r}"
             )
-    test_fraction, seed, run_info, policy = 0.2, 0, None, None
-    writer = WriterConfig()
-    if run_dir is not None:
-        from calligraphy.config.values import make_writer_config
-        from calligraphy.writing.sources import load_run
 
-        policy, run_path = load_run(run_dir, device)
-        writer = make_writer_config(policy.cfg.robot)
-        test_fraction, seed = float(policy.cfg.data.test_fraction), int(policy.cfg.data.seed)  # the run's own split
-        run_info = {
-            "run_dir": str(run_path.resolve()),
-            "fingerprint": policy.fingerprint,
-            "classes": list(policy.classes),
-        }
-    elif STROKE_METHODS[method].needs_run:
-        raise ValueError(f"method={method} needs a run folder")
-    chars = split_characters(split, n, test_fraction, seed)
+
+def _run_setup(method: str, run_dir, device: str):
+    """(test_fraction, seed, run_info, policy, writer): the run's own split and robot, or the
+    defaults (no run: the data set's default split, the default writer)."""
+    if run_dir is None:
+        if STROKE_METHODS[method].needs_run:
+            raise ValueError(f"method={method} needs a run folder")
+        return 0.2, 0, None, None, WriterConfig()
+    policy, run_path = load_run(run_dir, device)
+    run_info = {"run_dir": str(run_path.resolve()), "fingerprint": policy.fingerprint, "classes": list(policy.classes)}
+    test_fraction, seed = float(policy.cfg.data.test_fraction), int(policy.cfg.data.seed)
+    return test_fraction, seed, run_info, policy, make_writer_config(policy.cfg.robot)
+
+
+def _character_strokes(chars: list[str]) -> tuple[DataStrokes, list[int]]:
+    """The characters' strokes, each character's contiguous and in stroke order, and their counts."""
     recs = load_records()
     groups = []
     for c in chars:
         idx = np.nonzero(recs.char_codes == ord(c))[0]
         groups.append(idx[np.argsort(recs.stroke_index[idx], kind="stable")])
-    strokes = DataStrokes(np.concatenate(groups))
-    counts = [len(g) for g in groups]
-    ctx = MethodContext(writer, policy, fallback, device=str(policy.device) if policy is not None else device)
-    plan = make_stroke_method(method, ctx).plan(strokes)
-    scores = {method: _score(plan, writer, strokes, counts, resolutions, batch)}
-    for m in ceilings:  # what the same robot reaches on the same characters without a policy
-        if m != method:
-            scores[m] = _score(make_stroke_method(m, ctx).plan(strokes), writer, strokes, counts, resolutions, batch)
-    main = scores[method]
-    types = np.array(strokes.types)
-    by = np.array([str(m) for m in plan.by])
+    return DataStrokes(np.concatenate(groups)), [len(g) for g in groups]
+
+
+def _character_rows(chars, counts, types: np.ndarray, by: np.ndarray, main: dict, resolutions) -> list[dict]:
     owner = np.repeat(np.arange(len(chars)), counts)
     rows = []
     for k, c in enumerate(chars):
@@ -139,6 +137,10 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
             row[f"stroke_iou_{r}"] = round(float(main[r]["stroke_iou"][k]), 4)
         row["written_by"] = _count(by[sel])
         rows.append(row)
+    return rows
+
+
+def _per_type(types: np.ndarray, by: np.ndarray, main: dict, resolutions) -> dict:
     per_type = {}
     for t in sorted(set(types)):
         sel = torch.from_numpy(types == t)
@@ -148,6 +150,23 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
             **{f"stroke_iou_{r}": round(float(main[r]["strokes"][sel].mean()), 4) for r in resolutions},
             "written_by": _count(by[sel.numpy()]),
         }
+    return per_type
+
+
+def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, ceilings=("oracle",)):
+    _check_methods(method, ceilings)
+    test_fraction, seed, run_info, policy, writer = _run_setup(method, run_dir, device)
+    chars = split_characters(split, n, test_fraction, seed)
+    strokes, counts = _character_strokes(chars)
+    ctx = MethodContext(writer, policy, fallback, device=str(policy.device) if policy is not None else device)
+    plan = make_stroke_method(method, ctx).plan(strokes)
+    scores = {method: _score(plan, writer, strokes, counts, resolutions, batch)}
+    for m in ceilings:  # what the same robot reaches on the same characters without a policy
+        if m != method:
+            scores[m] = _score(make_stroke_method(m, ctx).plan(strokes), writer, strokes, counts, resolutions, batch)
+    main = scores[method]
+    types = np.array(strokes.types)
+    by = np.array([str(m) for m in plan.by])
     out = {
         "method": method,
         "run": run_info,
@@ -157,8 +176,8 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
         "written_by": _count(by),
         "overall": _overall(main),
         "ceilings": {m: _overall(v) for m, v in scores.items() if m != method},
-        "per_type": per_type,
-        "characters": rows,
+        "per_type": _per_type(types, by, main, resolutions),
+        "characters": _character_rows(chars, counts, types, by, main, resolutions),
         "frame": "char_box: the writing area is the character's box",
         "brush": {"r_min": writer.brush.r_min, "r_max": writer.brush.r_max},
     }
@@ -188,10 +207,6 @@ def _column(item) -> int:
 
 def gallery_png(scores: dict, resolution: int, rows: int = 12) -> bytes:
     """Per character a row: reference | the oracle | each other method's writing, black on white."""
-    import cv2
-
-    from calligraphy.core.images import grid_image
-
     scores = dict(sorted(scores.items(), key=_column))
     first = next(iter(scores.values()))[resolution]
     k = min(rows, len(first["reference"]))
@@ -235,8 +250,6 @@ def main(argv=None) -> None:
         p.error(f"--method {method} needs a run folder")
     if a.n < 0:
         p.error("--n must be >= 0")
-    from calligraphy.writing.errors import WriteError
-
     try:
         ceilings = tuple(c for c in a.ceilings.split(",") if c)
         out, scores = _evaluate(

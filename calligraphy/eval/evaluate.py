@@ -13,7 +13,8 @@ from typing import Mapping
 import torch
 from torch import nn
 
-from calligraphy.core.checkpoint import save_atomic
+from calligraphy.core.checkpoint import save_atomic, write_json_atomic
+from calligraphy.eval.floor import floor
 from calligraphy.eval.inception import InceptionFeatures
 from calligraphy.eval.metrics import compare, compute_features
 from calligraphy.eval.stroke_features import dataset_settings, load_or_train_stroke_features
@@ -87,9 +88,6 @@ def cached_floor(
     """``floor`` (real vs real halves), one extractor at a time, each cached under ``cache_dir`` per
     (data set, extractor, seed): it is the same for every run on that data set, and its 2048-d
     FIDs and KIDs cost about as much as a run's own Inception metrics."""
-    from calligraphy.core.checkpoint import write_json_atomic
-    from calligraphy.eval.floor import floor
-
     feats = real_features(dataset, extractors, cache_dir)
     merged: dict = {}
     for name, ex in extractors.items():

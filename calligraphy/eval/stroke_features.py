@@ -183,6 +183,28 @@ def _held_out(dataset):
     return type(dataset)(classes=dataset.classes, split="test", **kwargs)
 
 
+def _load_cached(path: Path, device: str) -> StrokeFeatures:
+    blob = torch.load(path, map_location="cpu", weights_only=True)
+    cfg = blob["config"]
+    net = StrokeClassifier(cfg["n_classes"], cfg["feature_dim"], cfg["width"])
+    net.load_state_dict(blob["state_dict"])
+    meta = dict(blob["meta"], path=str(path), loaded=True)
+    return StrokeFeatures(net, meta=meta).to(device)
+
+
+def _train_meta(extractor: StrokeFeatures, dataset, test, key: str, settings: dict, recipe: dict, seconds: float):
+    return {
+        "key": key,
+        "data": settings,
+        "recipe": recipe,
+        "train_seconds": round(seconds, 2),
+        "train_accuracy": round(extractor.accuracy(dataset.images, dataset.labels), 4),
+        "test_accuracy": round(extractor.accuracy(test.images, test.labels), 4) if test is not None else None,
+        "n_test": len(test.labels) if test is not None else 0,
+        "torch": str(torch.__version__),
+    }
+
+
 def load_or_train_stroke_features(
     dataset,
     cache_dir: str | os.PathLike,
@@ -210,12 +232,7 @@ def load_or_train_stroke_features(
     key = hashlib.sha256(json.dumps({"data": settings, "recipe": recipe}, sort_keys=True).encode()).hexdigest()[:16]
     path = Path(cache_dir) / f"stroke_features_{key}.pt"
     if path.is_file():
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-        cfg = blob["config"]
-        net = StrokeClassifier(cfg["n_classes"], cfg["feature_dim"], cfg["width"])
-        net.load_state_dict(blob["state_dict"])
-        meta = dict(blob["meta"], path=str(path), loaded=True)
-        return StrokeFeatures(net, meta=meta).to(device)
+        return _load_cached(path, device)
 
     start = time.perf_counter()
     net = train_stroke_classifier(
@@ -231,16 +248,7 @@ def load_or_train_stroke_features(
     train_seconds = time.perf_counter() - start
     extractor = StrokeFeatures(net)
     test = test_dataset if test_dataset is not None else _held_out(dataset)
-    meta = {
-        "key": key,
-        "data": settings,
-        "recipe": recipe,
-        "train_seconds": round(train_seconds, 2),
-        "train_accuracy": round(extractor.accuracy(dataset.images, dataset.labels), 4),
-        "test_accuracy": round(extractor.accuracy(test.images, test.labels), 4) if test is not None else None,
-        "n_test": len(test.labels) if test is not None else 0,
-        "torch": str(torch.__version__),
-    }
+    meta = _train_meta(extractor, dataset, test, key, settings, recipe, train_seconds)
     cfg = {"n_classes": net.n_classes, "feature_dim": net.feature_dim, "width": net.width}
     state = {k: v.detach().cpu() for k, v in net.state_dict().items()}
     # atomic: a crash (or a second process) never leaves a half-written extractor under the final name

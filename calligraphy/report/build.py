@@ -100,34 +100,23 @@ def _header(folders, runs_by_method, unevaluated, base: Path, unfinished=()) -> 
     return blocks
 
 
-def build_report(folders, out_dir=None) -> dict:
-    """Write report.md, report.html (self-contained), report.json and the PNGs to ``out_dir``
-    (default ``<first folder>/report``); return their paths."""
-    folders = [Path(f) for f in ([folders] if isinstance(folders, (str, os.PathLike)) else folders)]
+def _load_finished(folders: list[Path]) -> tuple[list, list, list[Path]]:
+    """(finished runs, unfinished runs, folders without eval.json) under ``folders``."""
     if not folders:
         raise ReportError("no folders given")
     paths, unevaluated = find_runs(folders)
     runs = [load_run(p) for p in paths]
-    unfinished = [
-        r for r in runs if r.state != "finished"
-    ]  # killed, interrupted, failed: their numbers are not a run's
+    # killed, interrupted, failed: their numbers are not a run's
+    unfinished = [r for r in runs if r.state != "finished"]
     runs = [r for r in runs if r.state == "finished"]
     if not runs:
         raise ReportError("no finished runs: " + "; ".join(f"{r.path} ({r.state})" for r in unfinished))
-    out = Path(out_dir) if out_dir is not None else folders[0] / "report"
-    out.mkdir(parents=True, exist_ok=True)
-    base = Path(os.path.commonpath([str(f.resolve()) for f in folders]))
-    by_method = group_runs(runs)
-    classes = _classes(runs)
-    names = class_names(runs, classes)
+    return runs, unfinished, unevaluated
 
-    blocks = _header(folders, by_method, unevaluated, base, unfinished)
-    agg = aggregate(by_method, classes)
-    blocks += [Heading(2, "Metrics per stroke class (the paper's Tables 2 and 3)")]
-    blocks += table_blocks(agg, by_method, classes, names)
 
-    blocks.append(Heading(2, "What the robot writes (the paper's Figs. 11 and 12)"))
-    grids, notes = {}, []
+def _grid_blocks(by_method: dict, classes: list[str], names: dict, out: Path) -> tuple[list, dict]:
+    """One written-vs-training grid per method (its first run with a written.pt), and their paths."""
+    blocks, grids, notes = [Heading(2, "What the robot writes (the paper's Figs. 11 and 12)")], {}, []
     rows = ", ".join(f"{c} {names.get(c, '')}".strip() for c in classes if c != "all")
     for m, rs in by_method.items():
         run = next((r for r in rs if r.written is not None), None)
@@ -152,9 +141,12 @@ def build_report(folders, out_dir=None) -> dict:
         )
     if notes:
         blocks.append(Para("No grid: " + "; ".join(notes) + "."))
+    return blocks, grids
 
-    blocks.append(Heading(2, "Training curves"))
-    curves = {}
+
+def _curve_blocks(by_method: dict, runs: list, out: Path, base: Path) -> tuple[list, dict]:
+    """One PNG per logged training curve (CURVES), every method on it, and their paths."""
+    blocks, curves = [Heading(2, "Training curves")], {}
     for name in CURVES:
         path = curve_png(by_method, name, out / f"curve_{safe_name(name)}.png")
         if path is None:
@@ -171,22 +163,18 @@ def build_report(folders, out_dir=None) -> dict:
                 + "; their curves are left out."
             )
         )
+    return blocks, curves
 
-    md, html_path, json_path = out / "report.md", out / "report.html", out / "report.json"
-    md.write_text(render_markdown(blocks, out), encoding="utf-8")
-    html_path.write_text(render_html(blocks, "Calligraphy robot report"), encoding="utf-8")
-    data = {
+
+RUN_FIELDS = ("device", "wall_s", "total_wall_s", "stopped_by", "gan_iterations", "ac_iterations")
+
+
+def _report_data(folders, by_method: dict, classes: list[str], names: dict, agg: dict) -> dict:
+    """report.json: the runs (summary fields), methods, classes and the aggregated metrics."""
+    return {
         "folders": [str(f) for f in folders],
         "runs": [
-            {
-                "path": str(r.path),
-                "method": r.method,
-                "seed": r.seed,
-                **{
-                    k: r.summary.get(k)
-                    for k in ("device", "wall_s", "total_wall_s", "stopped_by", "gan_iterations", "ac_iterations")
-                },
-            }
+            {"path": str(r.path), "method": r.method, "seed": r.seed, **{k: r.summary.get(k) for k in RUN_FIELDS}}
             for rs in by_method.values()
             for r in rs
         ],
@@ -195,6 +183,32 @@ def build_report(folders, out_dir=None) -> dict:
         "interval": "95% Student t: t.ppf(0.975, n-1) * std(ddof=1) / sqrt(n)",
         "metrics": agg,
     }
+
+
+def build_report(folders, out_dir=None) -> dict:
+    """Write report.md, report.html (self-contained), report.json and the PNGs to ``out_dir``
+    (default ``<first folder>/report``); return their paths."""
+    folders = [Path(f) for f in ([folders] if isinstance(folders, (str, os.PathLike)) else folders)]
+    runs, unfinished, unevaluated = _load_finished(folders)
+    out = Path(out_dir) if out_dir is not None else folders[0] / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    base = Path(os.path.commonpath([str(f.resolve()) for f in folders]))
+    by_method = group_runs(runs)
+    classes = _classes(runs)
+    names = class_names(runs, classes)
+    agg = aggregate(by_method, classes)
+
+    blocks = _header(folders, by_method, unevaluated, base, unfinished)
+    blocks += [Heading(2, "Metrics per stroke class (the paper's Tables 2 and 3)")]
+    blocks += table_blocks(agg, by_method, classes, names)
+    grid_blocks, grids = _grid_blocks(by_method, classes, names, out)
+    curve_blocks, curves = _curve_blocks(by_method, runs, out, base)
+    blocks += grid_blocks + curve_blocks
+
+    md, html_path, json_path = out / "report.md", out / "report.html", out / "report.json"
+    md.write_text(render_markdown(blocks, out), encoding="utf-8")
+    html_path.write_text(render_html(blocks, "Calligraphy robot report"), encoding="utf-8")
+    data = _report_data(folders, by_method, classes, names, agg)
     json_path.write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
     return {
         "out_dir": out,

@@ -8,8 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from matplotlib.figure import Figure
+from omegaconf import OmegaConf
 from PIL import Image, ImageDraw, ImageFont
 
+from calligraphy.data.from_config import make_dataset
 from calligraphy.report.runs import Run, read_scalars
 
 __all__ = ["CURVES", "curve_png", "grid_png", "real_strokes", "safe_name"]
@@ -39,10 +42,6 @@ def real_strokes(run: Run):
     """The run's training set (``make_dataset(cfg.data, "train")``), built once per data config."""
     key = json.dumps(run.config.get("data"), sort_keys=True)
     if key not in _real_cache:
-        from omegaconf import OmegaConf
-
-        from calligraphy.data.from_config import make_dataset
-
         _real_cache[key] = make_dataset(OmegaConf.create(run.config["data"]), "train")
     return _real_cache[key]
 
@@ -112,16 +111,13 @@ def _method_curve(runs: list[Run], name: str):
 
 def curve_png(runs_by_method: dict[str, list[Run]], name: str, path: Path) -> Path | None:
     """One line per method (mean over seeds), shaded min-max; None when no run logged ``name``."""
-    import matplotlib
-
-    matplotlib.use("Agg")  # no display; and no window ever opens from a report
-    import matplotlib.pyplot as plt
-
     curves = {m: _method_curve(rs, name) for m, rs in runs_by_method.items()}
     curves = {m: c for m, c in curves.items() if c is not None}
     if not curves:
         return None
-    fig, ax = plt.subplots(figsize=(8, 3.6), dpi=100)
+    # a Figure of its own, not pyplot's: no backend is chosen for the process and no window opens
+    fig = Figure(figsize=(8, 3.6), dpi=100)
+    ax = fig.subplots()
     for m, (x, mean, lo, hi, n) in curves.items():
         (line,) = ax.plot(x, mean, lw=1.4, label=f"{m} (mean of {n})" if n > 1 else m)
         if n > 1:
@@ -138,5 +134,4 @@ def curve_png(runs_by_method: dict[str, list[Run]], name: str, path: Path) -> Pa
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
-    plt.close(fig)
     return path

@@ -14,31 +14,34 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import torch
 from torch import nn
 
+from calligraphy.config.compose import compose_config
 from calligraphy.core.cli import one_line_errors
+from calligraphy.data import StrokeDataset
+from calligraphy.data.from_config import make_dataset
+from calligraphy.learners.registry import make_trainer
+from calligraphy.nets.models import Critic, StructuredCritic
+from calligraphy.run.folder import load_trainer
+from envs import RobotWriter, WriterConfig
+from envs.env import cosine_similarity, iou
 
 
 def ActionEmbeddingCritic(image_dim=1024, action_dim=18, hidden=256, slope=0.2) -> nn.Module:
     """The image (flat, one layer) and the action (two layers) encoded apart, then three layers to the
     value: ``models.StructuredCritic`` with the flat image encoder (``model.critic_arch=action_embedding``),
     unconditional as the paper's critic here."""
-    from calligraphy.nets.models import StructuredCritic
-
     return StructuredCritic(
         int(round(image_dim**0.5)), action_dim, hidden, n_classes=0, slope=slope, layers=5, image="flat"
     )
 
 
 def critic_fit(samples: int, held_out: int, steps: int, batch: int, seed: int) -> list[dict]:
-    from calligraphy.data import StrokeDataset
-    from calligraphy.nets.models import Critic
-    from envs import RobotWriter, WriterConfig
-    from envs.env import cosine_similarity
-
     torch.manual_seed(seed)
     ds = StrokeDataset(split="train")
     writer = RobotWriter(WriterConfig(), seed=seed)
@@ -84,14 +87,6 @@ def learning_probe(overrides: list[str], iterations: int, every: int, strokes: i
     deterministic actor's mean IoU and cosine on ``strokes`` fixed held-out test strokes, the share of
     its outputs within 0.02 of a bound (saturation), the ink it lays down, the reward and critic loss.
     GAN pre-training runs first where the method needs it; the terminal threshold is not applied."""
-    import tempfile
-    from pathlib import Path
-
-    from calligraphy.config.compose import compose_config
-    from calligraphy.data.from_config import make_dataset
-    from calligraphy.learners.registry import make_trainer
-    from envs.env import cosine_similarity, iou
-
     cfg = compose_config(
         ["logger=none", "run.images_every=0", "run.checkpoint_every=0", "run.progress=false", *overrides]
     )
@@ -132,10 +127,6 @@ def discriminator_labels(run_dir, per_class: int = 300, device: str = "cpu") -> 
     under that label, D scores the class's own strokes above those of the other classes: one row per
     label, with the mean score of its own strokes and, per other class, how much higher (positive)
     or lower that class's strokes score under this label."""
-    from pathlib import Path
-
-    from calligraphy.run.evaluation import load_trainer
-
     trainer = load_trainer(Path(run_dir), device)
     if trainer.paired or not trainer.uses_discriminator:
         raise ValueError(
