@@ -15,7 +15,8 @@ same three plus ``writing.gif``, for the whole character as one arm trajectory, 
 point like train.py, so the same ``key=value`` overrides work; a value with Chinese characters
 (``character=永``, ``stroke=横``, a path) is quoted for Hydra here, so it can be typed as it is.  Any input it cannot
 use: ``error: ...`` on stderr, exit code 1, nothing written.  From Python:
-``calligraphy.writing.stroke.write_stroke``, ``write_character`` and ``write_text``.
+``calligraphy.writing.stroke.write_stroke``, ``write_character`` and ``write_text``
+(``calligraphy.writing.character_writer``); from this config, ``calligraphy.writing.from_config``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ import sys
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
+
+from calligraphy.core.image_file import ImageFileError, check_image_file
 
 CHARACTER_MODE = ("character", "text", "strokes")
 UNQUOTED_TEXT = re.compile(r"^([\w.]+)=([^'\"].*)$")
@@ -41,90 +44,39 @@ def quote_text_values(argv: list[str]) -> list[str]:
     return out
 
 
-def _value(cfg, key):
-    return None if OmegaConf.is_missing(cfg, key) else cfg[key]
-
-
-def write_characters(cfg: DictConfig) -> list[dict] | dict:
-    from calligraphy.writing.character_writer import write_text
-    from calligraphy.writing.errors import WriteError
-    from calligraphy.writing.stroke_methods import STROKE_METHODS
-
-    given = [k for k in CHARACTER_MODE if cfg[k] is not None]
-    if len(given) > 1:
-        raise WriteError(f"give one of {', '.join(f'{k}=...' for k in CHARACTER_MODE)}, not {' and '.join(given)}")
-    method = STROKE_METHODS.get(cfg.method)
-    if method is not None and method.needs_run and _value(cfg, "checkpoint") is None:
-        raise WriteError(
-            f"method={cfg.method} writes with a trained run: give checkpoint=<run folder> (or method=oracle, which needs none)"
+def refusal(cfg: DictConfig) -> str | None:
+    """What makes the arguments unusable, found without loading torch (so a typo answers at once), or None."""
+    modes = [k for k in CHARACTER_MODE if cfg[k] is not None]
+    if len(modes) > 1:
+        return f"give one of {', '.join(f'{k}=...' for k in CHARACTER_MODE)}, not {' and '.join(modes)}"
+    if modes:
+        return None
+    needs = ("checkpoint", "image") if cfg.method == "policy" else ("image",)
+    missing = [k for k in needs if OmegaConf.is_missing(cfg, k)]
+    if missing:
+        return (
+            f"give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
+            "or method=fit image=<png>), or character=<character> (see conf/write.yaml)"
         )
-    text = cfg.character if cfg.character is not None else cfg.text
-    if cfg.character is not None and len(str(cfg.character)) != 1:
-        raise WriteError(f"character must be one character, got {cfg.character!r} (several: text=...)")
-    results = write_text(
-        None if text is None else str(text),
-        strokes=cfg.strokes,
-        method=cfg.method,
-        checkpoint=_value(cfg, "checkpoint"),
-        out_dir=cfg.out,
-        control_rate_hz=cfg.control_rate_hz,
-        speed_m_s=cfg.speed_m_s,
-        duration_s=cfg.duration_s,
-        profile=cfg.profile,
-        lift_m=cfg.travel.lift_m,
-        travel_speed_m_s=cfg.travel.speed_m_s,
-        travel_profile=cfg.travel.profile,
-        resolution=cfg.resolution,
-        gif_fps=cfg.gif_fps,
-        device=cfg.device,
-        fallback=cfg.fallback,
-        invert=cfg.invert,
-        seed=cfg.seed,
-    )
-    return results if cfg.text is not None else results[0]
+    try:
+        check_image_file(cfg.image)
+    except ImageFileError as e:
+        return str(e)
+    return None
 
 
 @hydra.main(config_path="conf", config_name="write", version_base="1.3")
 def main(cfg: DictConfig):
-    characters = any(cfg[k] is not None for k in CHARACTER_MODE)
-    if not characters:  # a missing argument is named at once, before torch is imported
-        needs = ("checkpoint", "image") if cfg.method == "policy" else ("image",)
-        missing = [k for k in needs if OmegaConf.is_missing(cfg, k)]
-        if missing:
-            print(
-                f"error: give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
-                "or method=fit image=<png>), or character=<character> (see conf/write.yaml)",
-                file=sys.stderr,
-            )
-            sys.exit(1)
-        from calligraphy.core.image_file import ImageFileError, check_image_file
-
-        try:
-            check_image_file(cfg.image)
-        except ImageFileError as e:
-            print(f"error: {e}", file=sys.stderr)
-            sys.exit(1)
-    from calligraphy.writing.errors import WriteError
-    from calligraphy.writing.stroke import write_stroke
+    problem = refusal(cfg)
+    if problem is not None:
+        print(f"error: {problem}", file=sys.stderr)
+        sys.exit(1)
+    # the writer loads torch and Warp: a refusal above answers in 1 s, the writer's first error in 5 s
+    from calligraphy.writing.errors import WriteError  # noqa: PLC0415 (torch, Warp: 4 s; refusal() answers first)
+    from calligraphy.writing.from_config import write_characters, write_image  # noqa: PLC0415 (as WriteError)
 
     try:
-        if characters:
-            result = write_characters(cfg)
-        else:
-            result = write_stroke(
-                None if OmegaConf.is_missing(cfg, "checkpoint") else cfg.checkpoint,
-                cfg.image,
-                stroke=cfg.stroke,
-                out_dir=cfg.out,
-                control_rate_hz=cfg.control_rate_hz,
-                speed_m_s=cfg.speed_m_s,
-                duration_s=cfg.duration_s,
-                profile=cfg.profile,
-                device=cfg.device,
-                invert=cfg.invert,
-                seed=cfg.seed,
-                method=cfg.method,
-            )
+        result = write_characters(cfg) if any(cfg[k] is not None for k in CHARACTER_MODE) else write_image(cfg)
     except WriteError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)

@@ -3,6 +3,8 @@
 Nothing here knows about learning: the env hands out stroke images and writes actions.
 """
 
+import importlib
+
 from envs.config import ArmGeometry, BoardFrame, BrushConfig, CameraConfig, ServoModel, WriterConfig
 
 __all__ = [
@@ -21,9 +23,9 @@ __all__ = [
 ]
 
 
-# the settings (envs.config) load with `import envs`; the parts that do the work load on first use:
-# torch, Warp and OpenCV for the writer, TorchRL for the env.  A config can then be composed and
-# checked (calligraphy/config/schema.py) before any of them is imported.
+# the settings (envs.config) load with `import envs` (0.03 s); the parts that do the work load on first
+# use: torch, Warp and OpenCV for the writer, TorchRL for the env (3 s in all).  A config can then be
+# composed and checked (calligraphy/config/schema.py, calligraphy/config/check.py) before any of them is imported.
 _LAZY = {
     "Arm": "arm",
     "UnreachableWaypointError": "arm",
@@ -36,7 +38,5 @@ _LAZY = {
 
 def __getattr__(name):
     if name in _LAZY:
-        import importlib
-
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

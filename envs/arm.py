@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import torch
 
 from envs import warp_bridge
-from envs.config import ArmGeometry, BoardFrame, ServoModel  # noqa: F401  (the arm's settings, re-exported)
+from envs.config import ArmGeometry, BoardFrame, ServoModel, limits_tensor  # noqa: F401  (the arm's settings, re-exported)
 from envs.kernels.arm_path import arm_path_kernel
 from envs.kernels.fk import fk_kernel
 
@@ -27,12 +27,6 @@ FUSED_ON_GPU = True
 
 class UnreachableWaypointError(ValueError):
     """A brush target outside the arm's reach or joint limits (``on_unreachable='error'``)."""
-
-
-@functools.lru_cache(maxsize=32)
-def _limits_tensor(j1, j2, j3, device: torch.device) -> torch.Tensor:
-    # made once per device: a host-to-device copy on every call would also break CUDA-graph capture
-    return torch.tensor([j1, j2, j3], device=device).deg2rad()
 
 
 def inverse_kinematics(xyz: torch.Tensor, geo: ArmGeometry) -> tuple[torch.Tensor, torch.Tensor]:
@@ -119,7 +113,7 @@ def _arm_path_constants(geo: ArmGeometry, board: BoardFrame, device: torch.devic
 @functools.lru_cache(maxsize=32)
 def _constants(lengths: tuple, frame: tuple, limits_deg: tuple, device: torch.device, dtype: torch.dtype) -> tuple:
     # made once per arm, device and dtype: a host-to-device copy on every write would break CUDA-graph capture
-    limits = _limits_tensor(
+    limits = limits_tensor(
         *(tuple(limits_deg[i : i + 2]) for i in (0, 2, 4)), device
     )  # the radians clamp_joints compares with
     return (

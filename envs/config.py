@@ -9,7 +9,8 @@ import their settings from here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+import functools
+from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -44,13 +45,16 @@ class ArmGeometry:
                 raise ValueError(f"{name} must be (low, high) with low < high, got {(low, high)}")
 
     def limits(self, device=None) -> torch.Tensor:
-        import torch
+        return limits_tensor(tuple(self.j1_limits), tuple(self.j2_limits), tuple(self.j3_limits), device or "cpu")
 
-        from envs.arm import _limits_tensor
 
-        return _limits_tensor(
-            tuple(self.j1_limits), tuple(self.j2_limits), tuple(self.j3_limits), torch.device(device or "cpu")
-        )
+@functools.lru_cache(maxsize=32)
+def limits_tensor(j1, j2, j3, device) -> torch.Tensor:
+    """(3, 2) joint limits in radians: made once per device, as a host-to-device copy on every call
+    would also break CUDA-graph capture."""
+    import torch  # noqa: PLC0415 (torch: 2 s; the settings load without it, so a config is checked before it loads)
+
+    return torch.tensor([j1, j2, j3], device=torch.device(device)).deg2rad()
 
 
 @dataclass
@@ -73,7 +77,7 @@ class BoardFrame:
                 raise ValueError(f"BoardFrame.{name} must be > 0 metres, got {value!r}")
 
     def to_base(self, uvz: torch.Tensor) -> torch.Tensor:
-        import torch
+        import torch  # noqa: PLC0415 (torch: 2 s; the settings load without it, so a config is checked before it loads)
 
         u, v, z = uvz.unbind(-1)
         x = self.centre[0] + (0.5 - v) * self.side
@@ -81,7 +85,7 @@ class BoardFrame:
         return torch.stack([x, y, -z * self.press_max], dim=-1)
 
     def from_base(self, xyz: torch.Tensor) -> torch.Tensor:
-        import torch
+        import torch  # noqa: PLC0415 (as in to_base)
 
         x, y, zz = xyz.unbind(-1)
         v = 0.5 - (x - self.centre[0]) / self.side
@@ -210,8 +214,6 @@ class WriterConfig:
     def output_settings(self) -> dict:
         """Every setting that can change what is written: the config as a dict without the ones that only
         change speed (the brush's culling tiles and ink launch), for cache keys of results derived from the writing."""
-        from dataclasses import asdict
-
         d = asdict(self)
         d["brush"].pop("tile_px")
         d["brush"].pop("ink_launch")

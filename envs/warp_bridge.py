@@ -10,14 +10,13 @@ import os
 from typing import Sequence
 
 import torch
+import warp as wp
 
 _initialised = False
 
 
 def _warp():
     global _initialised
-    import warp as wp
-
     if not _initialised:
         # Warp greets and logs every module load at INFO; keep users' consoles for their own metrics
         if os.environ.get("CALLIGRAPHY_WARP_VERBOSE", "0") != "1":

@@ -8,6 +8,12 @@ not a traceback from deep inside the trainer after the run folder was made.
 from __future__ import annotations
 
 import math
+from pathlib import Path
+
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from calligraphy.config.schema import SCHEMAS
 
 # the largest settings a run may ask for: far above any real run, low enough that a typo (an extra
 # zero or three) is refused before it allocates gigabytes
@@ -21,8 +27,6 @@ class ConfigError(ValueError):
 
 
 def _int(cfg, key: str, low: int, high: int | None = None) -> None:
-    from omegaconf import OmegaConf
-
     value = OmegaConf.select(cfg, key)
     if isinstance(value, bool) or not isinstance(value, int):
         raise ConfigError(f"{key} must be an integer, got {value!r}")
@@ -32,8 +36,6 @@ def _int(cfg, key: str, low: int, high: int | None = None) -> None:
 
 
 def _positive(cfg, key: str, allow_none: bool = False) -> None:
-    from omegaconf import OmegaConf
-
     value = OmegaConf.select(cfg, key)
     if value is None and allow_none:
         return
@@ -46,11 +48,6 @@ def check_schema(cfg) -> None:
     """Every key of the typed groups (calligraphy/config/schema.py) is one of the schema's, with its type.  Hydra
     checks each override as it composes, but lets ``+key=value`` add a key; a run never reads such a key,
     so it is refused here rather than ignored."""
-    from omegaconf import OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
-
-    from calligraphy.config.schema import SCHEMAS
-
     for group, schema in SCHEMAS.items():
         try:
             OmegaConf.merge(OmegaConf.structured(schema), OmegaConf.to_container(cfg[group], resolve=False))
@@ -79,21 +76,17 @@ def check_config(cfg, schema: bool = True) -> None:
     _int(cfg, "robot.resolution", 8, MAX_RESOLUTION)
     folder = cfg.data.folder
     if folder:
-        from pathlib import Path
-
         if not Path(str(folder)).is_dir():
             raise ConfigError(f"data.folder={folder}: no such folder (one sub-folder of images per stroke class)")
     fraction = cfg.run.gpu_memory_fraction
     number = isinstance(fraction, (int, float)) and not isinstance(fraction, bool)
     if fraction not in (None, "auto") and not (number and 0 < fraction <= 1):
         raise ConfigError(f"run.gpu_memory_fraction must be a number in (0, 1], auto or null, got {fraction!r}")
-    from omegaconf import OmegaConf
-
     for key in ("overwrite", "run.flush_denormal"):
         value = OmegaConf.select(cfg, key, default=False)
         if not isinstance(value, bool):
             raise ConfigError(f"{key} must be true or false, got {value!r}")
-    from calligraphy.config.values import make_device  # torch: last, so the checks above answer before it loads
+    from calligraphy.config.values import make_device  # noqa: PLC0415 (torch: 3 s; every value above answers before it loads)
 
     device = cfg.device
     try:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+from hydra import compose, initialize_config_dir
+
 from calligraphy.config.paths import CONF
 
 
 def compose_config(overrides: list[str]):
     """The Hydra config train.py would run with these overrides."""
-    from hydra import compose, initialize_config_dir
-
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         return compose("config", overrides=overrides)

@@ -3,16 +3,16 @@ up to today's keys (every setting added to conf/ since, at the default the run's
 
 from __future__ import annotations
 
+import yaml
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
 from calligraphy.config.paths import CONF
 from calligraphy.core.run_files import CONFIG, RunFolderError, check_run_folder
 
 
 def load_config(folder):
     """The run's config.yaml, or a RunFolderError saying why it cannot be read."""
-    import yaml
-    from omegaconf import DictConfig, OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
-
     folder = check_run_folder(folder)
     try:
         cfg = OmegaConf.load(folder / CONFIG)
@@ -32,8 +32,6 @@ def load_config(folder):
 
 def default_config(algorithm: str = "paper"):
     """conf/'s defaults (config.yaml and its default groups, ``algorithm/<algorithm>.yaml``), unresolved."""
-    from omegaconf import OmegaConf
-
     conf = CONF
 
     def group(name: str, option: str):
@@ -55,8 +53,6 @@ def default_config(algorithm: str = "paper"):
 def upgraded(cfg):
     """A run's config with every setting added to conf/ since the run was made, at its default (the
     value the code of the run's time behaved as): one config shape for old and new run folders."""
-    from omegaconf import OmegaConf
-
     name = cfg.algorithm.get("name", "paper")  # a run folder from before algorithm.name existed
     conf = CONF / "algorithm"
     defaults = default_config(name if (conf / f"{name}.yaml").exists() else "paper")

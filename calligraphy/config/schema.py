@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, List, Optional
 
+from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from calligraphy.config.fit import FitConfig
@@ -151,8 +152,6 @@ SCHEMAS = {"algorithm": AlgorithmConfig, "model": ModelConfig, "robot": WriterCo
 
 def register() -> None:
     """Store the schemas in Hydra's ConfigStore as ``<group>/schema`` (idempotent)."""
-    from hydra.core.config_store import ConfigStore
-
     cs = ConfigStore.instance()
     for group, node in SCHEMAS.items():
         cs.store(group=group, name="schema", node=node)

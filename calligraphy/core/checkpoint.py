@@ -54,7 +54,7 @@ def write_atomic(path: str | Path, write) -> Path:
 
 def save_atomic(obj, path: str | Path) -> Path:
     """``torch.save`` that leaves either the old file or the new one, never half of one."""
-    import torch  # here, not at the top: run-folder checks (a busy folder) answer before torch loads
+    import torch  # noqa: PLC0415 (torch: 2 s; the run folder's checks, core/run_status.py, answer before it loads)
 
     return write_atomic(path, lambda f: torch.save(obj, f))
 
@@ -65,7 +65,7 @@ def write_json_atomic(path: str | Path, obj) -> Path:
 
 
 def load_checkpoint(path: str | Path, expect_fingerprint: str | None = None, map_location="cpu") -> dict:
-    import torch
+    import torch  # noqa: PLC0415 (torch: 2 s; as save_atomic's)
 
     path = Path(path)
     if not path.is_file():

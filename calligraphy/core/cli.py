@@ -5,11 +5,12 @@ from __future__ import annotations
 import functools
 import sys
 
+from calligraphy.core.run_files import RunFolderError
+
 
 def one_line_errors(main):
     """Wrap a CLI ``main(argv)``: a bad input (ValueError, a missing file, an unusable run folder) prints
     ``error: ...`` on stderr and returns exit status 1; argparse's usage errors keep their status 2."""
-    from calligraphy.core.run_files import RunFolderError
 
     @functools.wraps(main)
     def wrapped(argv=None) -> int:

@@ -7,6 +7,10 @@ import json
 import sys
 from pathlib import Path
 
+from calligraphy.data.build import build
+from calligraphy.data.records import DEFAULT_CLASSES
+from calligraphy.data.stats import format_table, split_stats
+
 _REPO = Path(__file__).resolve().parents[2]
 _SHARED = _REPO.parent / "shared" / "data"  # where the lead's checkout keeps the tarballs; only a default
 
@@ -43,14 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "build":
-            from calligraphy.data.build import build
-
             meta = build(args.hanzi, args.cnchar, args.out)
             print(f"wrote {args.out}: {meta['n_strokes']} strokes from {meta['n_characters']} characters")
             return 0
-        from calligraphy.data.records import DEFAULT_CLASSES
-        from calligraphy.data.stats import format_table, split_stats
-
         stats = split_stats(
             DEFAULT_CLASSES if args.classes is None else args.classes,  # '' is an error, not the default
             args.max_per_class,

@@ -16,6 +16,7 @@ from calligraphy.data.raster import (
     resample_polyline,
 )
 from calligraphy.data.records import DEFAULT_CLASSES, STROKE_TYPES, StrokeRecords, load_records, resolve_classes
+from envs.source import StrokeSource
 
 __all__ = ["SPLITS", "StrokeDataset", "select_strokes", "character_split"]
 
@@ -218,8 +219,6 @@ class StrokeDataset(torch.utils.data.Dataset):
 
     def as_source(self):
         """These strokes as the env's ``StrokeSource`` (what ``envs.CalligraphyEnv`` draws states from)."""
-        from envs.env import StrokeSource
-
         return StrokeSource(self.images, self.labels, tuple(self.class_names))
 
     def oracle_waypoints(

@@ -16,6 +16,7 @@ import torch
 
 from calligraphy.core.image_file import IMAGE_SUFFIXES
 from calligraphy.data.records import STROKE_TYPES, resolve_classes
+from envs.preprocess import preprocess_image
 
 __all__ = ["IMAGE_SUFFIXES", "PREPROCESS_NORMALISATION", "ImageFolderStrokes", "load_image_folder"]
 
@@ -41,8 +42,6 @@ class ImageFolderStrokes(torch.utils.data.Dataset):
         normalisation: str = "crop",
         margin: float = 0.125,
     ):
-        from envs.preprocess import preprocess_image  # the camera's own code; imported late, envs is heavier
-
         if normalisation not in PREPROCESS_NORMALISATION:
             raise ValueError(f"unknown normalisation {normalisation!r}; expected 'crop' or 'char_box'")
         root = Path(root)

@@ -5,13 +5,6 @@ starts read off each image's skeleton; ``python -m calligraphy.fit`` is the comm
 """
 
 from calligraphy.config.fit import FitConfig
+from calligraphy.fit.optimise import FitResult, fit_strokes, hard_iou
 
 __all__ = ["FitConfig", "FitResult", "fit_strokes", "hard_iou"]
-
-
-def __getattr__(name):  # the fitter itself loads torch and the writer: on first use
-    if name in ("FitResult", "fit_strokes", "hard_iou"):
-        from calligraphy.fit import optimise
-
-        return getattr(optimise, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -19,7 +19,13 @@ from pathlib import Path
 
 import torch
 
+from calligraphy.config.values import make_device
+from calligraphy.core.checkpoint import save_atomic
+from calligraphy.core.machine import describe
+from calligraphy.data import StrokeDataset, load_image_folder
 from calligraphy.fit.optimise import FitConfig, fit_strokes
+from calligraphy.writing.errors import WriteError
+from calligraphy.writing.stroke import write_stroke
 
 
 def _config(args) -> FitConfig:
@@ -48,12 +54,8 @@ def _per_class(classes, names, labels: torch.Tensor, scores: torch.Tensor) -> di
 def _strokes(args):
     """(images, labels, classes, class names, what) of --split or --folder."""
     if args.folder is not None:
-        from calligraphy.data import load_image_folder
-
         ds = load_image_folder(args.folder)
         return ds.images, ds.labels, ds.classes, ds.class_names, {"folder": str(Path(args.folder).resolve())}
-    from calligraphy.data import StrokeDataset
-
     kwargs = {} if args.classes is None else {"classes": args.classes.split(",")}
     ds = StrokeDataset(split=args.split, **kwargs)
     images, labels = ds.images, ds.labels
@@ -66,9 +68,6 @@ def _strokes(args):
 
 
 def fit_many(args) -> dict:
-    from calligraphy.config.values import make_device
-    from calligraphy.core.machine import describe
-
     device = make_device(args.device)
     images, labels, classes, names, what = _strokes(args)
     cfg = _config(args)
@@ -88,8 +87,6 @@ def fit_many(args) -> dict:
         "config": asdict(cfg),
     }
     if args.save is not None:
-        from calligraphy.core.checkpoint import save_atomic
-
         save_atomic(
             {
                 "actions": result.actions,
@@ -133,9 +130,6 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.image is not None:
-            from calligraphy.writing.errors import WriteError
-            from calligraphy.writing.stroke import write_stroke
-
             try:
                 out = write_stroke(
                     None,

@@ -13,6 +13,8 @@ from pathlib import Path
 import torch
 
 from calligraphy.core.cache import cache_dir
+from calligraphy.core.checkpoint import save_atomic
+from calligraphy.data.settings import dataset_settings
 from calligraphy.fit.optimise import FitConfig, FitResult, fit_strokes
 from envs import WriterConfig
 
@@ -20,8 +22,6 @@ __all__ = ["fitted"]
 
 
 def _key(dataset, writer: WriterConfig, config: FitConfig) -> str:
-    from calligraphy.data.settings import dataset_settings
-
     blob = json.dumps(
         [dataset_settings(dataset), writer.output_settings(), asdict(config)], sort_keys=True, default=str
     )
@@ -36,8 +36,6 @@ def fitted(
     cache: str | os.PathLike | None = None,
 ) -> FitResult:
     """``fit_strokes`` of every image of ``dataset``, read from the cache when it was fitted before."""
-    from calligraphy.core.checkpoint import save_atomic
-
     writer, config = writer or WriterConfig(), config or FitConfig()
     path = Path(cache if cache is not None else cache_dir()) / f"fitted_{_key(dataset, writer, config)}.pt"
     if path.is_file():

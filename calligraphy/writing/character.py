@@ -29,8 +29,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from calligraphy.core.image_file import IMAGE_SUFFIXES
 from calligraphy.data import StrokeDataset, load_records, resolve_classes
-from calligraphy.data.folder import IMAGE_SUFFIXES
+from calligraphy.data.dataset import SUPERSAMPLE
+from calligraphy.data.raster import normalising_transform, rasterise
+from calligraphy.writing.errors import WriteError
+from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
+from calligraphy.writing.svg import SVG_RESOLUTION, SvgError, rasterise_path, read_svg
+from envs.preprocess import binarize, fit_to_square, resize_binary
 
 __all__ = [
     "CharacterError",
@@ -145,14 +151,10 @@ class FolderStrokes:
         return list(range(len(self.types)))
 
     def reference(self, resolution: int) -> torch.Tensor:
-        from envs.preprocess import resize_binary
-
         return torch.from_numpy(np.stack([resize_binary(m, resolution) for m in self.ink]))
 
     def crop(self, resolution: int, margin: float = 0.125) -> tuple[torch.Tensor, torch.Tensor]:
         """As ``envs.preprocess.fit_to_square`` crops (the data set's crop, in pixels), with the transform."""
-        from envs.preprocess import fit_to_square, resize_binary
-
         size = self.ink.shape[-1]
         images, transforms = [], []
         for m in self.ink:
@@ -180,16 +182,10 @@ class SvgStrokes(FolderStrokes):
     polys: list[list[np.ndarray]] = None
 
     def reference(self, resolution: int) -> torch.Tensor:
-        from calligraphy.data.dataset import SUPERSAMPLE
-        from calligraphy.data.raster import rasterise
-
         return torch.from_numpy(np.stack([rasterise(p, resolution, SUPERSAMPLE) for p in self.polys]))
 
     def crop(self, resolution: int, margin: float = 0.125) -> tuple[torch.Tensor, torch.Tensor]:
         """The data set's crop normalisation of the outline (``normalising_transform``), with the transform."""
-        from calligraphy.data.dataset import SUPERSAMPLE
-        from calligraphy.data.raster import normalising_transform, rasterise
-
         transforms = [normalising_transform(p, "crop", margin) for p in self.polys]
         images = [
             rasterise([q * sc + (du, dv) for q in p], resolution, SUPERSAMPLE)
@@ -232,10 +228,6 @@ def _repeated(orders: list[int]) -> int | None:
 
 def folder_strokes(folder: str | Path, invert="auto") -> FolderStrokes:
     """A user's folder of one character's strokes (see the module's docstring); every file is checked."""
-    from calligraphy.writing.errors import WriteError
-    from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
-    from envs.preprocess import binarize
-
     folder = Path(folder)
     if not folder.is_dir():
         raise CharacterError(f"strokes: {folder} is not a folder ({FOLDER_HINT}) nor an .svg file ({SVG_HINT})")
@@ -294,8 +286,6 @@ def _stroke_type(path, file: Path) -> tuple[int | None, str]:
 
 def svg_strokes(file: str | Path) -> SvgStrokes:
     """A user's SVG file of one character's strokes, one ``<path>`` per stroke (see the module's docstring)."""
-    from calligraphy.writing.svg import SVG_RESOLUTION, SvgError, rasterise_path, read_svg
-
     file = Path(file)
     if not file.is_file():
         raise CharacterError(

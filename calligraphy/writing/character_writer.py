@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 import torch
 
+from calligraphy.config.values import make_device, make_writer_config
 from calligraphy.data import STROKE_TYPES
 from calligraphy.writing.animation import writing_gif
 from calligraphy.writing.character import CharacterError, character_strokes, user_strokes
@@ -214,8 +215,6 @@ def compose_character(
 def _context(method, checkpoint, device, fallback):
     if method not in STROKE_METHODS:
         raise WriteError(f"unknown method {method!r}; expected one of {', '.join(STROKE_METHODS)}")
-    from calligraphy.config.values import make_device, make_writer_config
-
     if checkpoint is None:
         try:
             dev = str(make_device(device))

@@ -7,14 +7,15 @@ from pathlib import Path
 
 import torch
 
+from calligraphy.config.values import make_device, make_writer_config, plain
+from calligraphy.core.checkpoint import CHECKPOINT
+from calligraphy.core.run_files import CONFIG, RunFolderError, check_run_folder
+from calligraphy.core.run_status import state_of, status_note
 from calligraphy.data import STROKE_TYPES, resolve_classes
-
-# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
-# given here is treated exactly as the same PNG in a user data folder
+from calligraphy.fit import FitConfig, fit_strokes
+from calligraphy.nets.policy import load_policy
 from calligraphy.writing.errors import WriteError
-from calligraphy.writing.image_input import (
-    preprocess_stroke,
-)
+from calligraphy.writing.image_input import preprocess_stroke
 from envs import WriterConfig
 from envs.writer import check_action
 
@@ -22,10 +23,6 @@ from envs.writer import check_action
 # ---- the run -------------------------------------------------------------------------------------
 def load_run(run_dir: str | Path, device: str = "cpu"):
     """A run folder (or its checkpoint.pt) -> its Policy (calligraphy/nets/policy.py), every failure as a WriteError naming it."""
-    from calligraphy.core.checkpoint import CHECKPOINT
-    from calligraphy.core.run_files import CONFIG, RunFolderError, check_run_folder
-    from calligraphy.nets.policy import load_policy
-
     try:
         run_dir = check_run_folder(run_dir, need=(CONFIG, CHECKPOINT))
         policy = load_policy(run_dir, device)
@@ -61,9 +58,6 @@ def class_label(policy, stroke) -> tuple[int, str | None]:
 def policy_source(run_dir, gray, image_path, stroke, invert, device):
     """The run's trained actor: its robot, its data preprocessing, its class label."""
     policy, run_dir = load_run(run_dir, device)
-    from calligraphy.config.values import make_writer_config, plain
-    from calligraphy.core.run_status import state_of, status_note
-
     cfg = policy.cfg
     writer_cfg = make_writer_config(cfg.robot)
     target, ink_dark = preprocess_stroke(
@@ -93,9 +87,6 @@ def policy_source(run_dir, gray, image_path, stroke, invert, device):
 
 def fit_source(run_dir, gray, image_path, stroke, invert, device, fit_config=None):
     """Waypoints fitted to the image itself (no run): the default robot and data preprocessing."""
-    from calligraphy.config.values import make_device
-    from calligraphy.fit import FitConfig, fit_strokes
-
     if run_dir is not None:
         raise WriteError("method=fit uses no checkpoint: leave checkpoint= out (or use method=policy)")
     try:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 
 import torch
 
+from calligraphy.fit import FitConfig, fit_strokes
 from calligraphy.writing.character import CharacterError, to_char_box
 from envs import WriterConfig
 
@@ -169,8 +170,6 @@ class FitMethod:
         self.ctx = ctx
 
     def plan(self, strokes) -> Plan:
-        from calligraphy.fit import FitConfig, fit_strokes
-
         writer = replace(self.ctx.writer, resolution=max(self.resolution, self.ctx.writer.resolution))
         images, transforms = strokes.crop(writer.resolution, self.margin)
         try:

@@ -1,0 +1,67 @@
+"""write.py's config (conf/write.yaml) to the writer's calls: a character, a text or a user's strokes
+(``write_text``), or one stroke image (``write_stroke``)."""
+
+from __future__ import annotations
+
+from omegaconf import DictConfig, OmegaConf
+
+from calligraphy.writing.character_writer import write_text
+from calligraphy.writing.errors import WriteError
+from calligraphy.writing.stroke import write_stroke
+from calligraphy.writing.stroke_methods import STROKE_METHODS
+
+
+def given(cfg: DictConfig, key: str):
+    """A value of the config, None where it is left at ``???``."""
+    return None if OmegaConf.is_missing(cfg, key) else cfg[key]
+
+
+def write_characters(cfg: DictConfig) -> list[dict] | dict:
+    """``character=``, ``text=`` or ``strokes=``: a text's summaries, or the one character's."""
+    method = STROKE_METHODS.get(cfg.method)
+    if method is not None and method.needs_run and given(cfg, "checkpoint") is None:
+        raise WriteError(
+            f"method={cfg.method} writes with a trained run: give checkpoint=<run folder> (or method=oracle, which needs none)"
+        )
+    text = cfg.character if cfg.character is not None else cfg.text
+    if cfg.character is not None and len(str(cfg.character)) != 1:
+        raise WriteError(f"character must be one character, got {cfg.character!r} (several: text=...)")
+    results = write_text(
+        None if text is None else str(text),
+        strokes=cfg.strokes,
+        method=cfg.method,
+        checkpoint=given(cfg, "checkpoint"),
+        out_dir=cfg.out,
+        control_rate_hz=cfg.control_rate_hz,
+        speed_m_s=cfg.speed_m_s,
+        duration_s=cfg.duration_s,
+        profile=cfg.profile,
+        lift_m=cfg.travel.lift_m,
+        travel_speed_m_s=cfg.travel.speed_m_s,
+        travel_profile=cfg.travel.profile,
+        resolution=cfg.resolution,
+        gif_fps=cfg.gif_fps,
+        device=cfg.device,
+        fallback=cfg.fallback,
+        invert=cfg.invert,
+        seed=cfg.seed,
+    )
+    return results if cfg.text is not None else results[0]
+
+
+def write_image(cfg: DictConfig) -> dict:
+    """``image=``: the one stroke it shows, by the run's policy or fitted to it."""
+    return write_stroke(
+        given(cfg, "checkpoint"),
+        cfg.image,
+        stroke=cfg.stroke,
+        out_dir=cfg.out,
+        control_rate_hz=cfg.control_rate_hz,
+        speed_m_s=cfg.speed_m_s,
+        duration_s=cfg.duration_s,
+        profile=cfg.profile,
+        device=cfg.device,
+        invert=cfg.invert,
+        seed=cfg.seed,
+        method=cfg.method,
+    )
