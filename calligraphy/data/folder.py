@@ -45,25 +45,7 @@ class ImageFolderStrokes(torch.utils.data.Dataset):
         if normalisation not in PREPROCESS_NORMALISATION:
             raise ValueError(f"unknown normalisation {normalisation!r}; expected 'crop' or 'char_box'")
         root = Path(root)
-        if not root.exists():
-            raise FileNotFoundError(f"image folder not found: {root}")
-        if not root.is_dir():
-            raise NotADirectoryError(f"not a folder: {root}")
-        folders = sorted(p for p in root.iterdir() if p.is_dir() and _visible(p))
-        if not folders:
-            raise ValueError(
-                f"image folder {root} has no class sub-folders (one per stroke class, named by "
-                f"letter or Chinese name, e.g. {root / 'j'} or {root / '横'})"
-            )
-        by_letter: dict[str, Path] = {}
-        for folder in folders:
-            try:
-                (letter,) = resolve_classes([folder.name])
-            except ValueError as err:
-                raise ValueError(f"unknown class sub-folder {folder}: {err}") from None
-            if letter in by_letter:
-                raise ValueError(f"sub-folders {by_letter[letter]} and {folder} name the same class {letter!r}")
-            by_letter[letter] = folder
+        by_letter = class_folders(root)
         if classes is None:
             self.classes = tuple(k for k in STROKE_TYPES if k in by_letter)
         else:
@@ -77,23 +59,10 @@ class ImageFolderStrokes(torch.utils.data.Dataset):
         images, labels, paths = [], [], []
         self.skipped: list[Path] = []  # files of other types in the class folders
         for label, letter in enumerate(self.classes):
-            found = sorted(p for p in by_letter[letter].iterdir() if p.is_file() and _visible(p))
-            # a stray readme.txt or notes file beside the scans is not an image: skipped and listed
-            files = [p for p in found if p.suffix.lower() in IMAGE_SUFFIXES]
-            self.skipped += [p for p in found if p.suffix.lower() not in IMAGE_SUFFIXES]
-            if not files:
-                raise ValueError(f"class folder {by_letter[letter]} holds no images ({', '.join(IMAGE_SUFFIXES)})")
+            files, others = image_files(by_letter[letter])
+            self.skipped += others
             for path in files:
-                gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-                if gray is None or gray.size == 0:
-                    raise ValueError(f"not a readable image: {path} (expected one of {', '.join(IMAGE_SUFFIXES)})")
-                try:
-                    img = preprocess_image(
-                        gray, size=self.resolution, normalisation=PREPROCESS_NORMALISATION[normalisation], margin=margin
-                    )
-                except ValueError as err:
-                    raise ValueError(f"{path}: {err}") from None
-                images.append(np.asarray(img, np.float32))
+                images.append(read_image(path, self.resolution, normalisation, margin))
                 labels.append(label)
                 paths.append(path)
         self.images = torch.from_numpy(np.stack(images)).unsqueeze(1)
@@ -109,6 +78,54 @@ class ImageFolderStrokes(torch.utils.data.Dataset):
     def counts(self) -> dict[str, int]:
         found = np.bincount(self.labels.numpy(), minlength=len(self.classes))
         return {c: int(n) for c, n in zip(self.classes, found)}
+
+
+def class_folders(root: Path) -> dict[str, Path]:
+    """Class letter -> its sub-folder of ``root``, each named by a letter or Chinese name of cnchar's table."""
+    if not root.exists():
+        raise FileNotFoundError(f"image folder not found: {root}")
+    if not root.is_dir():
+        raise NotADirectoryError(f"not a folder: {root}")
+    folders = sorted(p for p in root.iterdir() if p.is_dir() and _visible(p))
+    if not folders:
+        raise ValueError(
+            f"image folder {root} has no class sub-folders (one per stroke class, named by "
+            f"letter or Chinese name, e.g. {root / 'j'} or {root / '横'})"
+        )
+    by_letter: dict[str, Path] = {}
+    for folder in folders:
+        try:
+            (letter,) = resolve_classes([folder.name])
+        except ValueError as err:
+            raise ValueError(f"unknown class sub-folder {folder}: {err}") from None
+        if letter in by_letter:
+            raise ValueError(f"sub-folders {by_letter[letter]} and {folder} name the same class {letter!r}")
+        by_letter[letter] = folder
+    return by_letter
+
+
+def image_files(folder: Path) -> tuple[list[Path], list[Path]]:
+    """(the class folder's images, its other files) in file-name order: a stray readme.txt or notes
+    file beside the scans is not an image, so it is skipped and listed."""
+    found = sorted(p for p in folder.iterdir() if p.is_file() and _visible(p))
+    files = [p for p in found if p.suffix.lower() in IMAGE_SUFFIXES]
+    if not files:
+        raise ValueError(f"class folder {folder} holds no images ({', '.join(IMAGE_SUFFIXES)})")
+    return files, [p for p in found if p.suffix.lower() not in IMAGE_SUFFIXES]
+
+
+def read_image(path: Path, resolution: int, normalisation: str, margin: float) -> np.ndarray:
+    """One image file through the camera's preprocessing: (R, R) float32 in {0, 1}."""
+    gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if gray is None or gray.size == 0:
+        raise ValueError(f"not a readable image: {path} (expected one of {', '.join(IMAGE_SUFFIXES)})")
+    try:
+        img = preprocess_image(
+            gray, size=resolution, normalisation=PREPROCESS_NORMALISATION[normalisation], margin=margin
+        )
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
+    return np.asarray(img, np.float32)
 
 
 def load_image_folder(

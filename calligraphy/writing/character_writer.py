@@ -38,7 +38,8 @@ from calligraphy.writing.outputs import (
     PREVIEW,
     WAYPOINTS,
     joints_csv,
-    stage_and_publish,
+    publish,
+    trajectory_summary,
     waypoint_records,
 )
 from calligraphy.writing.sources import load_run
@@ -129,65 +130,27 @@ def compose_character(
         plan = make_stroke_method(method, ctx).plan(source)
     except CharacterError as e:
         raise WriteError(str(e)) from None
-    k, n = plan.waypoints.shape[:2]
-    try:
-        written = RobotWriter(paper, seed=seed).write(
-            plan.waypoints.reshape(k, 3 * n), torch.Generator().manual_seed(seed)
-        )
-    except UnreachableWaypointError as e:
-        raise WriteError(f"the robot cannot write {name}: {e}") from None
+    written = robot_writes(plan.waypoints, paper, seed, name)
     strokes = written.image[:, 0].float().cpu()
     reference = source.reference(paper.resolution)
     waypoints = plan.waypoints.double().numpy()
     traj = as_write_error(character_trajectory, list(waypoints), paper, law, travel)
-    stroke_ious = [iou(strokes[i], reference[i]) for i in range(k)]
-    char_iou = iou(strokes.amax(0), reference.amax(0))
-    spans = {}
-    for seg in traj.segments:
-        if seg["kind"] == "stroke":
-            spans[seg["stroke"]] = (seg["start_s"], seg["end_s"])
-    types = source.types
+    stroke_ious = [iou(strokes[i], reference[i]) for i in range(len(strokes))]
     record = {
         "character": name,
         "source": "built-in data" if source.has_oracle else str(Path(source.folder).resolve()),
         "method": method,
-        "strokes": [
-            {
-                "order": i + 1,
-                "type": {"letter": t, "name": STROKE_TYPES[t].name, "english": STROKE_TYPES[t].english},
-                "by": plan.by[i],
-                "notes": plan.notes[i],
-                "iou": round(stroke_ious[i], 4),
-                "written_s": list(spans[i]),
-                "waypoints": waypoint_records(waypoints[i], paper),
-            }
-            for i, t in enumerate(types)
-        ],
+        "strokes": stroke_records(source.types, plan, stroke_ious, stroke_spans(traj), waypoints, paper),
         "frames": {**FRAMES, "normalized": FRAMES["normalized"] + "; the writing area is the character's box"},
         "written": {
-            "iou": round(char_iou, 4),
+            "iou": round(iou(strokes.amax(0), reference.amax(0)), 4),
             "stroke_iou_in_order": round(float(np.mean(stroke_ious)), 4),
             "resolution": paper.resolution,
             "clamped": bool(written.flagged.any()) or traj.clamped_samples > 0,
-            "flagged_strokes": [i + 1 for i in range(k) if plan.notes[i]],
+            "flagged_strokes": [i + 1 for i in range(len(strokes)) if plan.notes[i]],
             "seed": seed,
         },
-        "trajectory": {
-            "file": JOINTS,
-            "control_rate_hz": float(law.control_rate_hz),
-            "samples": len(traj.t),
-            "duration_s": round(traj.duration_s, 6),
-            "path_length_m": round(traj.path_length_m, 6),
-            "profile": law.profile,
-            "speed_m_s": law.speed_m_s,
-            "travel": {"lift_m": travel.lift_m, "speed_m_s": travel.speed_m_s, "profile": travel.profile},
-            "max_joint_speed_rad_s": [round(float(v), 4) for v in traj.joint_speeds.max(axis=0)],
-            "joint_speed_limit_rad_s": round(float(np.radians(paper.geometry.max_joint_speed_deg_s)), 4),
-            "clamped_samples": traj.clamped_samples,
-            "pen": "joints.csv's pen column: 1 while the brush touches the paper (each stroke, with its press and rise), "
-            "0 in the air (lift, travel at lift_m above the paper, lower)",
-            "segments": traj.segments,
-        },
+        "trajectory": trajectory_record(traj, law, travel, paper),
         "run": run_info,
         "preview": f"{PREVIEW}: reference | written, strokes numbered in order",
         "animation": f"{ANIMATION}: the brush along the trajectory, {gif_fps:g} frames per second of arm time",
@@ -198,18 +161,67 @@ def compose_character(
         PREVIEW: preview_png(reference, strokes, waypoints[:, 0, :2]),
         ANIMATION: writing_gif(traj, paper, fps=gif_fps),
     }
-    summary = {
-        "character": name,
-        "method": method,
-        "strokes": k,
+    return files, character_summary(record, plan)
+
+
+def robot_writes(waypoints: torch.Tensor, paper: WriterConfig, seed: int, name: str):
+    """The simulated robot's ``Written`` for (K, N, 3) waypoints; an unreachable one as a WriteError."""
+    k, n = waypoints.shape[:2]
+    try:
+        return RobotWriter(paper, seed=seed).write(waypoints.reshape(k, 3 * n), torch.Generator().manual_seed(seed))
+    except UnreachableWaypointError as e:
+        raise WriteError(f"the robot cannot write {name}: {e}") from None
+
+
+def stroke_spans(traj) -> dict[int, tuple[float, float]]:
+    """Stroke index -> (start, end) in seconds of the trajectory, while the brush writes it."""
+    return {seg["stroke"]: (seg["start_s"], seg["end_s"]) for seg in traj.segments if seg["kind"] == "stroke"}
+
+
+def stroke_records(types, plan, stroke_ious, spans, waypoints, paper: WriterConfig) -> list[dict]:
+    """waypoints.json's ``strokes``: per stroke in order its type, the method that wrote it, its IoU and waypoints."""
+    return [
+        {
+            "order": i + 1,
+            "type": {"letter": t, "name": STROKE_TYPES[t].name, "english": STROKE_TYPES[t].english},
+            "by": plan.by[i],
+            "notes": plan.notes[i],
+            "iou": round(stroke_ious[i], 4),
+            "written_s": list(spans[i]),
+            "waypoints": waypoint_records(waypoints[i], paper),
+        }
+        for i, t in enumerate(types)
+    ]
+
+
+def trajectory_record(traj, law: TimeLaw, travel: Travel, paper: WriterConfig) -> dict:
+    """waypoints.json's ``trajectory``: the time law, the moves in the air, what joints.csv holds."""
+    return {
+        **trajectory_summary(traj, law.control_rate_hz, law.profile),
+        "speed_m_s": law.speed_m_s,
+        "travel": {"lift_m": travel.lift_m, "speed_m_s": travel.speed_m_s, "profile": travel.profile},
+        "max_joint_speed_rad_s": [round(float(v), 4) for v in traj.joint_speeds.max(axis=0)],
+        "joint_speed_limit_rad_s": round(float(np.radians(paper.geometry.max_joint_speed_deg_s)), 4),
+        "clamped_samples": traj.clamped_samples,
+        "pen": "joints.csv's pen column: 1 while the brush touches the paper (each stroke, with its press and rise), "
+        "0 in the air (lift, travel at lift_m above the paper, lower)",
+        "segments": traj.segments,
+    }
+
+
+def character_summary(record: dict, plan) -> dict:
+    """What write_text returns for a character: the gist of its waypoints.json."""
+    return {
+        "character": record["character"],
+        "method": record["method"],
+        "strokes": len(plan.waypoints),
         "iou": record["written"]["iou"],
         "stroke_iou_in_order": record["written"]["stroke_iou_in_order"],
         "flagged_strokes": record["written"]["flagged_strokes"],
         "written_by": {m: plan.by.count(m) for m in sorted(set(plan.by))},
-        "samples": len(traj.t),
+        "samples": record["trajectory"]["samples"],
         "duration_s": record["trajectory"]["duration_s"],
     }
-    return files, summary
 
 
 def _context(method, checkpoint, device, fallback):
@@ -295,39 +307,46 @@ def write_text(
         gif_fps,
         invert,
     )
-    if strokes is not None:
-        if text is not None:
-            raise WriteError("give one of character=/text= or strokes=<folder>, not both")
-        source = _source(None, strokes, invert)
-        sources = [(source, source.name)]
-    else:
-        if not isinstance(text, str) or not text.strip():
-            raise WriteError(
-                "give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>"
-            )
-        chars = [c for c in text if not c.isspace()]
-        sources = [(_source(c, None, invert), c) for c in chars]  # every character checked before the run loads
+    sources = character_sources(text, strokes, invert)  # every character checked before the run loads
     ctx, run_info = _context(method, checkpoint, device, fallback)
     paper = replace(ctx.writer, resolution=int(resolution))
     composed = [
         compose_character(src, name, method, ctx, paper, law, travel, run_info, gif_fps, seed) for src, name in sources
     ]
-    if len(composed) == 1:
-        targets = [Path(out_dir) if out_dir is not None else Path(f"{sources[0][1]}_write")]
+    targets = out_folders([name for _, name in sources], out_dir)
+    results = []
+    for target, (files, summary) in zip(targets, composed):
+        publish(target, files)
+        results.append({"out_dir": str(target), "files": [str(target / n) for n in CHARACTER_OUTPUTS], **summary})
+    return results
+
+
+def character_sources(text: str | None, strokes, invert) -> list[tuple[object, str]]:
+    """(strokes, name) of each character to write: the user's ``strokes``, or each of ``text``'s characters."""
+    if strokes is not None:
+        if text is not None:
+            raise WriteError("give one of character=/text= or strokes=<folder>, not both")
+        source = _source(None, strokes, invert)
+        return [(source, source.name)]
+    if not isinstance(text, str) or not text.strip():
+        raise WriteError(
+            "give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>"
+        )
+    return [(_source(c, None, invert), c) for c in text if not c.isspace()]
+
+
+def out_folders(names: list[str], out_dir: str | Path | None) -> list[Path]:
+    """One out folder per character: ``out_dir`` (default ``./<character>_write/``) for one,
+    ``out_dir/<nn>_<character>/`` (default ``./<text>_write/``) for several; none may be a file."""
+    if len(names) == 1:
+        targets = [Path(out_dir) if out_dir is not None else Path(f"{names[0]}_write")]
     else:
-        root = Path(out_dir) if out_dir is not None else Path(f"{''.join(n for _, n in sources)}_write")
-        targets = [root / f"{i + 1:02d}_{name}" for i, (_, name) in enumerate(sources)]
+        root = Path(out_dir) if out_dir is not None else Path(f"{''.join(names)}_write")
+        targets = [root / f"{i + 1:02d}_{name}" for i, name in enumerate(names)]
     for target in targets:
         if target.exists() and not target.is_dir():
             raise WriteError(f"out: {target} exists and is not a folder")
-    results = []
-    for target, (files, summary) in zip(targets, composed):
-        try:
-            stage_and_publish(target, files)
-        except OSError as e:
-            raise WriteError(f"out: could not write to {target}: {e}") from None
-        results.append({"out_dir": str(target), "files": [str(target / n) for n in CHARACTER_OUTPUTS], **summary})
-    return results
+    return targets
 
 
 def write_character(character: str | None = None, **kwargs) -> dict:

@@ -123,6 +123,26 @@ FRAMES = {
 }
 
 
+def trajectory_summary(traj: Trajectory, control_rate_hz: float, profile: str) -> dict:
+    """The keys that open waypoints.json's ``trajectory``, a stroke's or a character's: joints.csv's samples and length."""
+    return {
+        "file": JOINTS,
+        "control_rate_hz": float(control_rate_hz),
+        "samples": len(traj.t),
+        "duration_s": round(traj.duration_s, 6),
+        "path_length_m": round(traj.path_length_m, 6),
+        "profile": profile,
+    }
+
+
+def publish(out_dir: Path, files: dict[str, bytes]) -> None:
+    """``stage_and_publish``, a folder that cannot be written as a WriteError naming it."""
+    try:
+        stage_and_publish(out_dir, files)
+    except OSError as e:
+        raise WriteError(f"out: could not write to {out_dir}: {e}") from None
+
+
 def stage_and_publish(out_dir: Path, files: dict[str, bytes]) -> None:
     """Write every file to a hidden folder beside ``out_dir``, then move them in: all or nothing."""
     out_dir.parent.mkdir(parents=True, exist_ok=True)

@@ -28,13 +28,8 @@ import numpy as np
 import torch
 
 from calligraphy.data import STROKE_TYPES
-
-# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
-# given here is treated exactly as the same PNG in a user data folder
 from calligraphy.writing.errors import WriteError, check_settings
-from calligraphy.writing.image_input import (
-    read_stroke_image,
-)
+from calligraphy.writing.image_input import read_stroke_image
 from calligraphy.writing.outputs import (
     FRAMES,
     JOINTS,
@@ -46,7 +41,8 @@ from calligraphy.writing.outputs import (
     joint_trajectory,
     joints_csv,
     preview_png,
-    stage_and_publish,
+    publish,
+    trajectory_summary,
     waypoint_records,
 )
 from calligraphy.writing.sources import fit_source, policy_source
@@ -80,9 +76,7 @@ def write_stroke(
     are replaced.  Raises ``WriteError`` (and writes nothing) for any input it cannot use.
     """
     image_path = Path(image_path)
-    out_dir = Path(out_dir) if out_dir is not None else default_out_dir(image_path)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise WriteError(f"out: {out_dir} exists and is not a folder")
+    out_dir = checked_out_dir(image_path, out_dir)
     control_rate_hz, speed_m_s, duration_s = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
     if method not in METHODS:
         raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
@@ -91,70 +85,102 @@ def write_stroke(
     actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = source(
         run_dir, gray, image_path, stroke, invert, device
     )
-    try:
-        written = RobotWriter(writer_cfg, seed=seed).write(
-            actions, torch.Generator(device=actions.device).manual_seed(seed)
-        )
-    except UnreachableWaypointError as e:
-        raise WriteError(f"the robot cannot write this stroke: {e}") from None
+    written = robot_writes(actions, writer_cfg, seed)
     written_img = written.image[0, 0].float().cpu().numpy()
     waypoints = actions[0].double().cpu().numpy().reshape(writer_cfg.n_waypoints, 3)
     traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile)
-
-    inter, union = float((target * written_img).sum()), float(np.maximum(target, written_img).sum())
-    speeds = traj.joint_speeds if len(traj.t) > 1 else np.zeros((1, 4))
-    info = STROKE_TYPES[letter] if letter is not None else None
     record = {
-        "class": None
-        if info is None
-        else {"letter": letter, "name": info.name, "english": info.english, "label": label},
+        "class": class_record(letter, label),
         "waypoints": waypoint_records(waypoints, writer_cfg),
         "frames": FRAMES,
-        "written": {
-            "iou": round(inter / union, 4) if union else 0.0,
-            "clamped": bool(written.flagged.any()) or traj.clamped_samples > 0,
-            "path": writer_cfg.path,
-            "seed": seed,
-        },
-        "trajectory": {
-            "file": JOINTS,
-            "control_rate_hz": float(control_rate_hz),
-            "samples": len(traj.t),
-            "duration_s": round(traj.duration_s, 6),
-            "path_length_m": round(traj.path_length_m, 6),
-            "profile": profile,
-            "mean_speed_m_s": round(traj.path_length_m / traj.duration_s, 6),
-            "max_joint_speed_rad_s": [round(float(v), 4) for v in speeds.max(axis=0)],
-            "pen": "joints.csv's pen column: 1 while the brush touches the paper (all of a single stroke)",
-            "clamped_samples": traj.clamped_samples,
-            "interpolation": writer_cfg.interpolation,
-        },
-        "image": {
-            "path": str(image_path.resolve()),
-            "ink_is_dark": bool(ink_dark),
-            "resolution": writer_cfg.resolution,
-            "normalisation": data_norm,
-        },
+        "written": written_record(target, written_img, bool(written.flagged.any()), traj, writer_cfg, seed),
+        "trajectory": trajectory_record(traj, control_rate_hz, profile, writer_cfg),
+        "image": image_record(image_path, ink_dark, writer_cfg.resolution, data_norm),
         "method": method,
         "run": run_record,
         "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",
     }
-    files = {
-        WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
-        JOINTS: joints_csv(traj),
-        PREVIEW: preview_png(gray, ink_dark, target, written_img),
-    }
+    publish(
+        out_dir,
+        {
+            WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
+            JOINTS: joints_csv(traj),
+            PREVIEW: preview_png(gray, ink_dark, target, written_img),
+        },
+    )
+    return summary(out_dir, record, run_record.get("warning"))
+
+
+def checked_out_dir(image_path: Path, out_dir: str | Path | None) -> Path:
+    """The out folder asked for, or the default beside the image; a WriteError where a file is in its place."""
+    out_dir = Path(out_dir) if out_dir is not None else default_out_dir(image_path)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise WriteError(f"out: {out_dir} exists and is not a folder")
+    return out_dir
+
+
+def robot_writes(actions: torch.Tensor, writer_cfg, seed: int):
+    """The simulated robot's ``Written`` for ``actions``; an unreachable stroke as a WriteError."""
     try:
-        stage_and_publish(out_dir, files)
-    except OSError as e:
-        raise WriteError(f"out: could not write to {out_dir}: {e}") from None
+        return RobotWriter(writer_cfg, seed=seed).write(
+            actions, torch.Generator(device=actions.device).manual_seed(seed)
+        )
+    except UnreachableWaypointError as e:
+        raise WriteError(f"the robot cannot write this stroke: {e}") from None
+
+
+def class_record(letter: str | None, label: int | None) -> dict | None:
+    """waypoints.json's ``class``: the stroke type written, None for an unconditional model's stroke."""
+    if letter is None:
+        return None
+    info = STROKE_TYPES[letter]
+    return {"letter": letter, "name": info.name, "english": info.english, "label": label}
+
+
+def written_record(target, written_img, flagged: bool, traj, writer_cfg, seed: int) -> dict:
+    """waypoints.json's ``written``: the IoU of target and written stroke, whether the arm was clamped."""
+    inter, union = float((target * written_img).sum()), float(np.maximum(target, written_img).sum())
+    return {
+        "iou": round(inter / union, 4) if union else 0.0,
+        "clamped": flagged or traj.clamped_samples > 0,
+        "path": writer_cfg.path,
+        "seed": seed,
+    }
+
+
+def image_record(image_path: Path, ink_dark: bool, resolution: int, normalisation: str) -> dict:
+    """waypoints.json's ``image``: the file and how it was read."""
+    return {
+        "path": str(image_path.resolve()),
+        "ink_is_dark": bool(ink_dark),
+        "resolution": resolution,
+        "normalisation": normalisation,
+    }
+
+
+def summary(out_dir: Path, record: dict, warning: str | None) -> dict:
+    """What write_stroke returns: the files and the gist of waypoints.json; ``warning`` is the run's
+    status note, None for a finished run (or a fit, which has no run)."""
     return {
         "out_dir": str(out_dir),
         "files": [str(out_dir / name) for name in OUTPUTS],
-        "class": letter,
+        "class": None if record["class"] is None else record["class"]["letter"],
         "iou": record["written"]["iou"],
         "clamped": record["written"]["clamped"],
-        "samples": len(traj.t),
+        "samples": record["trajectory"]["samples"],
         "duration_s": record["trajectory"]["duration_s"],
-        "warning": run_record.get("warning"),  # None for a finished run (or a fit, which has no run)
+        "warning": warning,
+    }
+
+
+def trajectory_record(traj, control_rate_hz: float, profile: str, writer_cfg) -> dict:
+    """waypoints.json's ``trajectory``: the time law and what joints.csv holds."""
+    speeds = traj.joint_speeds if len(traj.t) > 1 else np.zeros((1, 4))
+    return {
+        **trajectory_summary(traj, control_rate_hz, profile),
+        "mean_speed_m_s": round(traj.path_length_m / traj.duration_s, 6),
+        "max_joint_speed_rad_s": [round(float(v), 4) for v in speeds.max(axis=0)],
+        "pen": "joints.csv's pen column: 1 while the brush touches the paper (all of a single stroke)",
+        "clamped_samples": traj.clamped_samples,
+        "interpolation": writer_cfg.interpolation,
     }

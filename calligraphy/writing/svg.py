@@ -121,16 +121,7 @@ def flatten_path(d: str, k: int = CURVE_SAMPLES) -> list[np.ndarray]:
     M and L (and H, V) give their end point, each Q, T, C or S segment ``k`` points at t = j/k,
     j = 1..k, Z closes the subpath (the polygon is closed by filling it).  Raises ``SvgError``
     for an arc or anything unreadable."""
-    tokens, pos = [], 0
-    while pos < len(d):
-        m = _TOKEN.match(d, pos)
-        if m is None:
-            rest = d[pos:].strip(" \t\n\r,")
-            if not rest:
-                break
-            raise SvgError(f"cannot read the path data at {rest[:20]!r}")
-        tokens.append(m.group(1) or float(m.group(2)))
-        pos = m.end()
+    tokens = path_tokens(d)
     polys: list[list[np.ndarray]] = []
     cur = np.zeros(2)
     start = np.zeros(2)
@@ -146,22 +137,10 @@ def flatten_path(d: str, k: int = CURVE_SAMPLES) -> list[np.ndarray]:
         elif cmd in "Zz":
             raise SvgError("numbers after Z")
         upper = cmd.upper()
-        if upper == "A":
-            raise SvgError(
-                "it uses an arc (A or a), which this reader does not flatten: "
-                "draw the outline with lines and Bézier curves (a font editor's 'convert arcs' does this)"
-            )
-        if last_cmd is None and upper != "M":
-            raise SvgError(f"the path data starts with {cmd}, not with a move (M)")
-        n = _ARGS[upper]
-        args = tokens[i : i + n]
-        if len(args) < n or any(isinstance(a, str) for a in args):
-            raise SvgError(f"{cmd} needs {n} numbers, got {sum(1 for _ in args if not isinstance(_, str))}")
-        i += n
+        a = command_args(tokens, i, cmd, last_cmd)
+        i += len(a)
         rel = cmd.islower() and upper != "Z"
-        a = np.array(args, float)
-        if upper in "MLQTCS":
-            pts = a.reshape(-1, 2) + (cur if rel else 0.0)
+        pts = a.reshape(-1, 2) + (cur if rel else 0.0) if upper in "MLQTCS" else None  # absolute points
         if upper == "M":
             cur = start = pts[0]
             polys.append([cur[None]])
@@ -174,32 +153,70 @@ def flatten_path(d: str, k: int = CURVE_SAMPLES) -> list[np.ndarray]:
             continue
         if last_cmd == "Z":  # a command right after Z starts a new subpath at the old one's start
             polys.append([start[None]])
-        if upper in "HV":
-            end = cur.copy()
-            end[0 if upper == "H" else 1] = a[0] + (cur[0 if upper == "H" else 1] if rel else 0.0)
-            out, ctrl = end[None], None
-        elif upper == "L":
-            end = pts[0]
-            out, ctrl = end[None], None
-        elif upper in "QT":
-            if upper == "Q":
-                c1, end = pts
-            else:
-                c1 = 2 * cur - last_ctrl if last_cmd in ("Q", "T") else cur
-                end = pts[0]
-            out = (1 - t) ** 2 * cur + 2 * (1 - t) * t * c1 + t**2 * end
-            ctrl = c1
-        else:  # C, S
-            if upper == "C":
-                c1, c2, end = pts
-            else:
-                c1 = 2 * cur - last_ctrl if last_cmd in ("C", "S") else cur
-                c2, end = pts
-            out = (1 - t) ** 3 * cur + 3 * (1 - t) ** 2 * t * c1 + 3 * (1 - t) * t**2 * c2 + t**3 * end
-            ctrl = c2
+        out, end, ctrl = segment_points(upper, a, pts, cur, rel, t, last_ctrl, last_cmd)
         polys[-1].append(out)
         cur, last_ctrl, last_cmd = end, ctrl, upper
     return [p for p in (np.concatenate(s) for s in polys) if len(p) >= 3]
+
+
+def path_tokens(d: str) -> list[str | float]:
+    """Path data -> its command letters and numbers, in order; an SvgError at anything else."""
+    tokens, pos = [], 0
+    while pos < len(d):
+        m = _TOKEN.match(d, pos)
+        if m is None:
+            rest = d[pos:].strip(" \t\n\r,")
+            if not rest:
+                break
+            raise SvgError(f"cannot read the path data at {rest[:20]!r}")
+        tokens.append(m.group(1) or float(m.group(2)))
+        pos = m.end()
+    return tokens
+
+
+def command_args(tokens: list[str | float], i: int, cmd: str, last_cmd: str | None) -> np.ndarray:
+    """The numbers of the command ``cmd`` from ``tokens[i]`` on; an SvgError for an arc, for a path
+    that does not start with a move, or for too few numbers."""
+    upper = cmd.upper()
+    if upper == "A":
+        raise SvgError(
+            "it uses an arc (A or a), which this reader does not flatten: "
+            "draw the outline with lines and Bézier curves (a font editor's 'convert arcs' does this)"
+        )
+    if last_cmd is None and upper != "M":
+        raise SvgError(f"the path data starts with {cmd}, not with a move (M)")
+    n = _ARGS[upper]
+    args = tokens[i : i + n]
+    if len(args) < n or any(isinstance(a, str) for a in args):
+        raise SvgError(f"{cmd} needs {n} numbers, got {sum(1 for _ in args if not isinstance(_, str))}")
+    return np.array(args, float)
+
+
+def segment_points(upper, a, pts, cur, rel, t, last_ctrl, last_cmd) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(the points a drawing command H V L Q T C S adds, its end point, its last control point or None).
+
+    ``a`` its numbers, ``pts`` them as absolute points (not for H, V), ``cur`` the current point; T and
+    S reflect the last control point of a Q or T (C or S) just before them."""
+    if upper in "HV":
+        axis = 0 if upper == "H" else 1
+        end = cur.copy()
+        end[axis] = a[0] + (cur[axis] if rel else 0.0)
+        return end[None], end, None
+    if upper == "L":
+        return pts[0][None], pts[0], None
+    if upper in "QT":
+        if upper == "Q":
+            c1, end = pts
+        else:
+            c1 = 2 * cur - last_ctrl if last_cmd in ("Q", "T") else cur
+            end = pts[0]
+        return (1 - t) ** 2 * cur + 2 * (1 - t) * t * c1 + t**2 * end, end, c1
+    if upper == "C":
+        c1, c2, end = pts
+    else:
+        c1 = 2 * cur - last_ctrl if last_cmd in ("C", "S") else cur
+        c2, end = pts
+    return (1 - t) ** 3 * cur + 3 * (1 - t) ** 2 * t * c1 + 3 * (1 - t) * t**2 * c2 + t**3 * end, end, c2
 
 
 def _box(root: ET.Element) -> tuple[float, float, float, float]:
@@ -235,6 +252,19 @@ def read_svg(file: str | Path) -> list[SvgPath]:
     the module's docstring).  Raises ``SvgError`` for a file that cannot be read or parsed, a root
     that is not ``<svg>``, no box, a path that cannot be flattened (naming it) or no path at all."""
     file = Path(file)
+    root = svg_root(file)
+    found, skipped = drawn_paths(root, box_matrix(root), file)
+    if not found:
+        raise SvgError(
+            f"{file} holds no <path> to write"
+            + (f' ({skipped} drawn with fill="none": lines, not outlines)' if skipped else "")
+            + ": give one filled <path> per stroke, in writing order"
+        )
+    return found
+
+
+def svg_root(file: Path) -> ET.Element:
+    """The file's ``<svg>`` element; an SvgError for a file that cannot be read, is not XML or not SVG."""
     try:
         raw = file.read_bytes()
     except OSError as e:
@@ -247,12 +277,21 @@ def read_svg(file: str | Path) -> list[SvgPath]:
         raise SvgError(f"{file} is not valid XML ({e})") from None
     if _local(root.tag) != "svg":
         raise SvgError(f"{file} is not an SVG file: its root element is <{root.tag}>, not <svg>")
+    return root
+
+
+def box_matrix(root: ET.Element) -> np.ndarray:
+    """The 3x3 matrix from the file's user units to the square character box: its box fitted in, centred."""
     minx, miny, w, h = _box(root)
     side = max(w, h)
-    # user units -> the square character box: the viewBox fitted in, centred
-    to_box = np.array(
+    return np.array(
         [[1 / side, 0, ((side - w) / 2 - minx) / side], [0, 1 / side, ((side - h) / 2 - miny) / side], [0, 0, 1]]
     )
+
+
+def drawn_paths(root: ET.Element, to_box: np.ndarray, file: Path) -> tuple[list[SvgPath], int]:
+    """(every drawn ``<path>`` under ``root`` with its outline through ``to_box`` and the transforms
+    above it, the number of paths skipped for ``fill="none"``)."""
     found: list[SvgPath] = []
     seen = skipped = 0  # <path> elements met in document order; of them, drawn with fill="none"
 
@@ -290,13 +329,7 @@ def read_svg(file: str | Path) -> list[SvgPath]:
             walk(child, matrix, fill_none)
 
     walk(root, to_box, False)
-    if not found:
-        raise SvgError(
-            f"{file} holds no <path> to write"
-            + (f' ({skipped} drawn with fill="none": lines, not outlines)' if skipped else "")
-            + ": give one filled <path> per stroke, in writing order"
-        )
-    return found
+    return found, skipped
 
 
 def rasterise_path(path: SvgPath, resolution: int = SVG_RESOLUTION) -> np.ndarray:
