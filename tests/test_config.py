@@ -3,6 +3,7 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
+from calligraphy.config.schema import CROP_MARGIN, DataConfig
 from envs import WriterConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -18,6 +19,12 @@ def test_robot_yaml_matches_the_dataclass_defaults():
     assert WriterConfig.from_dict(values) == WriterConfig()
     schema = OmegaConf.to_container(OmegaConf.structured(WriterConfig))
     assert OmegaConf.to_container(OmegaConf.merge(schema, values)) == schema | values  # no key left out or added
+
+
+def test_data_yaml_margin_is_the_codes_crop_margin():
+    """conf/data/default.yaml documents data.margin; the code crops with CROP_MARGIN where no config
+    says (a fit without a run, a user's folder, a character's crop frame): one value, not two."""
+    assert OmegaConf.load(ROOT / "conf/data/default.yaml").margin == CROP_MARGIN == DataConfig.margin
 
 
 def test_typed_configs_refuse_a_misspelt_key_or_a_wrong_type():

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import torch
 
+from calligraphy.config.schema import CROP_MARGIN
 from calligraphy.core.checkpoint import CHECKPOINT
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.image_input import preprocess_stroke, read_stroke_image
@@ -135,16 +136,16 @@ def test_unreachable_stroke_errors_or_clamps_as_the_robot_config_says():
 
 
 def test_light_ink_on_dark_and_transparent_backgrounds_read_like_dark_ink(tmp_path):
-    data = {"normalisation": "crop", "margin": 0.125}
-    dark, dark_ink = preprocess_stroke(read_stroke_image(draw_stroke(tmp_path / "a.png")), data, 32)
-    light, light_ink = preprocess_stroke(read_stroke_image(draw_stroke(tmp_path / "b.png", dark_ink=False)), data, 32)
+    data = ("crop", CROP_MARGIN)
+    dark, dark_ink = preprocess_stroke(read_stroke_image(draw_stroke(tmp_path / "a.png")), *data, 32)
+    light, light_ink = preprocess_stroke(read_stroke_image(draw_stroke(tmp_path / "b.png", dark_ink=False)), *data, 32)
     assert dark_ink and not light_ink and np.array_equal(dark, light)
     rgba = np.zeros((200, 200, 4), np.uint8)  # a drawing tool's export: black ink, transparent black paper
     cv2.line(rgba, (40, 110), (165, 92), (0, 0, 0, 255), 16)
     cv2.imwrite(str(tmp_path / "c.png"), rgba)
-    clear, _ = preprocess_stroke(read_stroke_image(tmp_path / "c.png"), data, 32)
+    clear, _ = preprocess_stroke(read_stroke_image(tmp_path / "c.png"), *data, 32)
     assert np.array_equal(dark, clear)
-    forced, _ = preprocess_stroke(read_stroke_image(tmp_path / "a.png"), data, 32, invert=False)
+    forced, _ = preprocess_stroke(read_stroke_image(tmp_path / "a.png"), *data, 32, invert=False)
     assert np.array_equal(forced, dark)
 
 

@@ -135,6 +135,11 @@ class ModelConfig:
     actor_trains_trunk: bool = MISSING
 
 
+# the crop frame's blank border round a stroke's ink, a fraction of the image side: data.margin's
+# default (conf/data/default.yaml holds it for the config), and the code's wherever it crops unconfigured
+CROP_MARGIN = 0.125
+
+
 @dataclass
 class DataConfig:
     classes: Any = MISSING  # a list of cnchar letters or Chinese names, or "all"
@@ -143,7 +148,7 @@ class DataConfig:
     seed: int = MISSING
     resolution: int = MISSING
     normalisation: str = MISSING
-    margin: float = MISSING
+    margin: float = CROP_MARGIN
     folder: Optional[str] = MISSING
 
 

@@ -7,6 +7,7 @@ from typing import Iterable, Sequence
 import numpy as np
 import torch
 
+from calligraphy.config.schema import CROP_MARGIN
 from calligraphy.data.raster import (
     NORMALISATIONS,
     flatten,
@@ -91,7 +92,7 @@ class StrokeDataset(torch.utils.data.Dataset):
         seed: int = 0,
         resolution: int = 32,
         normalisation: str = "crop",
-        margin: float = 0.125,
+        margin: float = CROP_MARGIN,
         record_indices: Sequence[int] | None = None,
     ):
         """``record_indices``: exactly these records, in this order (a character's strokes), instead

@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 import torch
 
+from calligraphy.config.schema import CROP_MARGIN
 from calligraphy.core.image_file import IMAGE_SUFFIXES
 from calligraphy.data.records import STROKE_TYPES, resolve_classes
 from envs.preprocess import preprocess_image
@@ -40,7 +41,7 @@ class ImageFolderStrokes(torch.utils.data.Dataset):
         classes: str | Iterable[str] | None = None,
         resolution: int = 32,
         normalisation: str = "crop",
-        margin: float = 0.125,
+        margin: float = CROP_MARGIN,
     ):
         if normalisation not in PREPROCESS_NORMALISATION:
             raise ValueError(f"unknown normalisation {normalisation!r}; expected 'crop' or 'char_box'")
@@ -133,6 +134,6 @@ def load_image_folder(
     classes: str | Iterable[str] | None = None,
     resolution: int = 32,
     normalisation: str = "crop",
-    margin: float = 0.125,
+    margin: float = CROP_MARGIN,
 ) -> ImageFolderStrokes:
     return ImageFolderStrokes(path, classes=classes, resolution=resolution, normalisation=normalisation, margin=margin)

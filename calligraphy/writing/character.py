@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from calligraphy.config.schema import CROP_MARGIN
 from calligraphy.core.image_file import IMAGE_SUFFIXES
 from calligraphy.data import StrokeDataset, load_records, resolve_classes
 from calligraphy.data.dataset import SUPERSAMPLE
@@ -93,7 +94,7 @@ class DataStrokes:
 
     has_oracle = True
 
-    def _ds(self, resolution: int, normalisation: str, margin: float = 0.125) -> StrokeDataset:
+    def _ds(self, resolution: int, normalisation: str, margin: float = CROP_MARGIN) -> StrokeDataset:
         return StrokeDataset(
             classes="all",
             resolution=resolution,
@@ -106,7 +107,7 @@ class DataStrokes:
         """(K, R, R) each stroke's outline in the character box, {0, 1}."""
         return self._ds(resolution, "char_box").images[:, 0]
 
-    def crop(self, resolution: int, margin: float = 0.125) -> tuple[torch.Tensor, torch.Tensor]:
+    def crop(self, resolution: int, margin: float = CROP_MARGIN) -> tuple[torch.Tensor, torch.Tensor]:
         """((K, 1, r, r) crop-frame images, (K, 3) transforms (scale, du, dv))."""
         ds = self._ds(resolution, "crop", margin)
         return ds.images, torch.tensor(ds.transforms, dtype=torch.float64)
@@ -153,7 +154,7 @@ class FolderStrokes:
     def reference(self, resolution: int) -> torch.Tensor:
         return torch.from_numpy(np.stack([resize_binary(m, resolution) for m in self.ink]))
 
-    def crop(self, resolution: int, margin: float = 0.125) -> tuple[torch.Tensor, torch.Tensor]:
+    def crop(self, resolution: int, margin: float = CROP_MARGIN) -> tuple[torch.Tensor, torch.Tensor]:
         """As ``envs.preprocess.fit_to_square`` crops (the data set's crop, in pixels), with the transform."""
         size = self.ink.shape[-1]
         images, transforms = [], []
@@ -184,7 +185,7 @@ class SvgStrokes(FolderStrokes):
     def reference(self, resolution: int) -> torch.Tensor:
         return torch.from_numpy(np.stack([rasterise(p, resolution, SUPERSAMPLE) for p in self.polys]))
 
-    def crop(self, resolution: int, margin: float = 0.125) -> tuple[torch.Tensor, torch.Tensor]:
+    def crop(self, resolution: int, margin: float = CROP_MARGIN) -> tuple[torch.Tensor, torch.Tensor]:
         """The data set's crop normalisation of the outline (``normalising_transform``), with the transform."""
         transforms = [normalising_transform(p, "crop", margin) for p in self.polys]
         images = [

@@ -57,9 +57,10 @@ def detect_ink_is_dark(gray: np.ndarray) -> bool:
 
 
 def preprocess_stroke(
-    gray: np.ndarray, data_cfg: dict, resolution: int, invert="auto", where="image"
+    gray: np.ndarray, normalisation: str, margin: float, resolution: int, invert="auto", where="image"
 ) -> tuple[np.ndarray, bool]:
-    """Grey image -> ((R, R) float32 target in {0, 1}, 1 = ink; whether the ink was dark)."""
+    """Grey image -> ((R, R) float32 target in {0, 1}, 1 = ink; whether the ink was dark), in the
+    frame of the data set's ``normalisation`` (and crop ``margin``)."""
     if min(gray.shape[:2]) < MIN_SIDE_PX:
         raise WriteError(
             f"{where} is {gray.shape[1]}x{gray.shape[0]} px: too small for a stroke (each side must be >= {MIN_SIDE_PX} px)"
@@ -83,12 +84,11 @@ def preprocess_stroke(
             f"{where} holds {int(ink.sum())} ink pixels after binarisation, less than a stroke's minimum of {need} "
             f"(>= {MIN_INK_PX} px and >= {MIN_INK_FRACTION:.2%} of the image): dust or noise, no stroke"
         )
-    norm = data_cfg["normalisation"]
     target = preprocess_image(
         gray,
         size=resolution,
-        normalisation=PREPROCESS_NORMALISATION[norm],
-        margin=data_cfg["margin"],
+        normalisation=PREPROCESS_NORMALISATION[normalisation],
+        margin=margin,
         ink_is_dark=ink_dark,
     )
     if not target.any():

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import torch
 
-from calligraphy.config.values import make_device, make_writer_config, plain
+from calligraphy.config.schema import CROP_MARGIN
+from calligraphy.config.values import make_device, make_writer_config
 from calligraphy.core.checkpoint import CHECKPOINT
 from calligraphy.core.run_files import CONFIG, RunFolderError, check_run_folder
 from calligraphy.core.run_status import state_of, status_note
@@ -61,7 +62,7 @@ def policy_source(run_dir, gray, image_path, stroke, invert, device):
     cfg = policy.cfg
     writer_cfg = make_writer_config(cfg.robot)
     target, ink_dark = preprocess_stroke(
-        gray, plain(cfg.data), writer_cfg.resolution, invert, where=f"image {image_path}"
+        gray, cfg.data.normalisation, cfg.data.margin, writer_cfg.resolution, invert, where=f"image {image_path}"
     )
     label, letter = class_label(policy, stroke)
     actions = policy(torch.from_numpy(target)[None, None], torch.tensor([label])).float()
@@ -93,8 +94,10 @@ def fit_source(run_dir, gray, image_path, stroke, invert, device, fit_config=Non
         dev = make_device(device)
     except (ValueError, RuntimeError) as e:
         raise WriteError(f"device: {e}") from None
-    writer_cfg, data_cfg = WriterConfig(), {"normalisation": "crop", "margin": 0.125}
-    target, ink_dark = preprocess_stroke(gray, data_cfg, writer_cfg.resolution, invert, where=f"image {image_path}")
+    writer_cfg = WriterConfig()
+    target, ink_dark = preprocess_stroke(
+        gray, "crop", CROP_MARGIN, writer_cfg.resolution, invert, where=f"image {image_path}"
+    )
     letter = None
     if stroke is not None:
         try:
@@ -112,4 +115,4 @@ def fit_source(run_dir, gray, image_path, stroke, invert, device, fit_config=Non
             **asdict(fit_config),
         }
     }
-    return fitted.actions.to(dev), writer_cfg, target, ink_dark, None, letter, record, data_cfg["normalisation"]
+    return fitted.actions.to(dev), writer_cfg, target, ink_dark, None, letter, record, "crop"

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 
 import torch
 
+from calligraphy.config.schema import CROP_MARGIN
 from calligraphy.fit import FitConfig, fit_strokes
 from calligraphy.writing.character import CharacterError, to_char_box
 from envs import WriterConfig
@@ -162,7 +163,7 @@ class FitMethod:
 
     name = "fit"
     needs_run = False
-    margin = 0.125  # the crop frame's margin (the data set's default, conf/data/default.yaml)
+    margin = CROP_MARGIN  # the crop frame's margin: the data set's default
     resolution = 64  # the crop frame's pixels: a stroke spans up to the whole character box, so a fit at the
     # robot's 32 px would be coarser than the 64 and 128 px boxes it is written and judged in
 

@@ -10,5 +10,5 @@ test_fraction: 0.2           # held-out characters (split by character, so none 
 seed: 0                      # selection and split seed (independent of the training seed)
 resolution: ${robot.resolution}
 normalisation: crop          # crop: the stroke's bounding box fills the image; char_box: its place in the character
-margin: 0.125
+margin: 0.125                # the blank border round the ink in the crop frame, a fraction of the side (CROP_MARGIN in calligraphy/config/schema.py)
 folder: null                 # a folder of your own images (one sub-folder per class) instead of the built-in data
