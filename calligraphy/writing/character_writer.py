@@ -14,7 +14,7 @@ out folder:
 * ``writing.gif``: the brush writing it along the trajectory.
 
 Everything is computed before anything is written; the files are staged and moved into place
-together (``calligraphy.writing.stroke._stage_and_publish``), so an error leaves nothing behind.
+together (``calligraphy.writing.outputs.stage_and_publish``), so an error leaves nothing behind.
 """
 
 from __future__ import annotations

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 
-# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
-# given here is treated exactly as the same PNG in a user data folder
 from envs import UnreachableWaypointError
 from envs.trajectory import PROFILES, JointSpeedError, TrajectoryTooLongError
 
@@ -23,6 +21,7 @@ def as_write_error(make, *args):
 
 
 def check_number(name: str, value, allow_none: bool = False) -> float | None:
+    """``value`` as a finite number > 0 (or None where ``allow_none``), else a WriteError naming the setting."""
     if value is None and allow_none:
         return None
     try:
@@ -35,6 +34,7 @@ def check_number(name: str, value, allow_none: bool = False) -> float | None:
 
 
 def check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert) -> tuple[float, float, float | None]:
+    """The time law's settings and ``invert`` checked: (control rate, speed, duration), as numbers."""
     rate = check_number("control_rate_hz", control_rate_hz)
     duration = check_number("duration_s", duration_s, allow_none=True)
     speed = check_number("speed_m_s", speed_m_s) if duration is None else speed_m_s  # unused when duration is set

@@ -10,8 +10,8 @@ import numpy as np
 
 from calligraphy.core.image_file import ImageFileError, check_image_file
 
-# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
-# given here is treated exactly as the same PNG in a user data folder
+# the folder loader's data-set-normalisation -> preprocess_image mapping, so a PNG given here is
+# treated exactly as the same PNG in a user data folder
 from calligraphy.data.folder import PREPROCESS_NORMALISATION
 from calligraphy.writing.errors import WriteError
 from envs.preprocess import binarize, preprocess_image
@@ -19,15 +19,10 @@ from envs.preprocess import binarize, preprocess_image
 # what a stroke image must hold: smaller images, or less ink (a speck of dust, which crop
 # normalisation would blow up into a block), make no stroke
 MIN_SIDE_PX = 16
-
-
 MIN_INK_PX = 16
-
-
 MIN_INK_FRACTION = 5e-4  # of the image's pixels: 8,000 of a 4000x4000 scan
 
 
-# ---- the image -----------------------------------------------------------------------------------
 def read_stroke_image(path: str | Path) -> np.ndarray:
     """The image file -> HxW uint8 grey, as the folder loader reads it (plus transparency on white)."""
     try:

@@ -1,4 +1,7 @@
-"""The files a write leaves: ``waypoints.json``, ``joints.csv``, ``preview.png`` (and a character's ``writing.gif``), staged in a hidden folder and moved into place together, so an error leaves no partial output."""
+"""The files a write leaves: ``waypoints.json``, ``joints.csv``, ``preview.png`` (and a character's
+``writing.gif``), what goes in them (the arm's joint trajectory, each waypoint in every frame), and
+the out folder they are staged beside, in a hidden folder, and moved into together, so an error
+leaves no partial output."""
 
 from __future__ import annotations
 
@@ -13,26 +16,15 @@ import numpy as np
 import torch
 
 from calligraphy.core.images import grid_image
-
-# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
-# given here is treated exactly as the same PNG in a user data folder
 from calligraphy.writing.errors import WriteError, as_write_error
 from envs import UnreachableWaypointError, WriterConfig
 from envs.arm import Arm
 from envs.trajectory import TimeLaw, Trajectory, stroke_trajectory
 
 WAYPOINTS, JOINTS, PREVIEW = "waypoints.json", "joints.csv", "preview.png"
-
-
 OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW)
-
-
 PREVIEW_SCALE = 8  # 32 px panels become 256 px: big enough to judge a stroke by eye
-
-
 PREVIEW_GAP = 16  # grey pixels between the panels
-
-
 CSV_HEADER = ("t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m", "pen")
 
 
@@ -166,5 +158,9 @@ def stage_and_publish(out_dir: Path, files: dict[str, bytes]) -> None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def default_out_dir(image_path: Path) -> Path:
-    return image_path.parent / f"{image_path.stem}_write"
+def stroke_out_dir(image_path: Path, out_dir: str | Path | None) -> Path:
+    """The out folder asked for, or ``<image folder>/<image stem>_write/``; a WriteError where a file is in its place."""
+    out_dir = Path(out_dir) if out_dir is not None else image_path.parent / f"{image_path.stem}_write"
+    if out_dir.exists() and not out_dir.is_dir():
+        raise WriteError(f"out: {out_dir} exists and is not a folder")
+    return out_dir

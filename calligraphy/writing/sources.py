@@ -1,4 +1,7 @@
-"""Where a stroke's waypoints come from: a trained run's policy (``load_run``, ``class_label``) or the per-image fitter."""
+"""Where a stroke's waypoints come from: a trained run's policy (``policy_source``; the run read by
+``load_run``, the class by ``class_label``) or the per-image fitter (``fit_source``).  Either gives
+(actions, the robot that writes them, the preprocessed target, whether its ink was dark, the class
+label and letter, the record of where they came from, the data normalisation the target is in)."""
 
 from __future__ import annotations
 
@@ -21,7 +24,6 @@ from envs import WriterConfig
 from envs.writer import check_action
 
 
-# ---- the run -------------------------------------------------------------------------------------
 def load_run(run_dir: str | Path, device: str = "cpu"):
     """A run folder (or its checkpoint.pt) -> its Policy (calligraphy/nets/policy.py), every failure as a WriteError naming it."""
     try:

@@ -37,11 +37,11 @@ from calligraphy.writing.outputs import (
     PREVIEW,
     PREVIEW_SCALE,
     WAYPOINTS,
-    default_out_dir,
     joint_trajectory,
     joints_csv,
     preview_png,
     publish,
+    stroke_out_dir,
     trajectory_summary,
     waypoint_records,
 )
@@ -76,7 +76,7 @@ def write_stroke(
     are replaced.  Raises ``WriteError`` (and writes nothing) for any input it cannot use.
     """
     image_path = Path(image_path)
-    out_dir = checked_out_dir(image_path, out_dir)
+    out_dir = stroke_out_dir(image_path, out_dir)
     control_rate_hz, speed_m_s, duration_s = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
     if method not in METHODS:
         raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
@@ -109,14 +109,6 @@ def write_stroke(
         },
     )
     return summary(out_dir, record, run_record.get("warning"))
-
-
-def checked_out_dir(image_path: Path, out_dir: str | Path | None) -> Path:
-    """The out folder asked for, or the default beside the image; a WriteError where a file is in its place."""
-    out_dir = Path(out_dir) if out_dir is not None else default_out_dir(image_path)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise WriteError(f"out: {out_dir} exists and is not a folder")
-    return out_dir
 
 
 def robot_writes(actions: torch.Tensor, writer_cfg, seed: int):
