@@ -29,39 +29,34 @@ def write_characters(cfg: DictConfig) -> list[dict] | dict:
     results = write_text(
         None if text is None else str(text),
         strokes=cfg.strokes,
-        method=cfg.method,
         checkpoint=given(cfg, "checkpoint"),
-        out_dir=cfg.out,
-        control_rate_hz=cfg.control_rate_hz,
-        speed_m_s=cfg.speed_m_s,
-        duration_s=cfg.duration_s,
-        profile=cfg.profile,
         lift_m=cfg.travel.lift_m,
         travel_speed_m_s=cfg.travel.speed_m_s,
         travel_profile=cfg.travel.profile,
         resolution=cfg.resolution,
         gif_fps=cfg.gif_fps,
-        device=cfg.device,
         fallback=cfg.fallback,
-        invert=cfg.invert,
-        seed=cfg.seed,
+        **shared_settings(cfg),
     )
     return results if cfg.text is not None else results[0]
 
 
 def write_image(cfg: DictConfig) -> dict:
     """``image=``: the one stroke it shows, by the run's policy or fitted to it."""
-    return write_stroke(
-        given(cfg, "checkpoint"),
-        cfg.image,
-        stroke=cfg.stroke,
-        out_dir=cfg.out,
-        control_rate_hz=cfg.control_rate_hz,
-        speed_m_s=cfg.speed_m_s,
-        duration_s=cfg.duration_s,
-        profile=cfg.profile,
-        device=cfg.device,
-        invert=cfg.invert,
-        seed=cfg.seed,
-        method=cfg.method,
-    )
+    return write_stroke(given(cfg, "checkpoint"), cfg.image, stroke=cfg.stroke, **shared_settings(cfg))
+
+
+def shared_settings(cfg: DictConfig) -> dict:
+    """The settings a stroke and a character take alike: the method, the out folder, the time law,
+    the device, the ink's polarity and the seed."""
+    return {
+        "method": cfg.method,
+        "out_dir": cfg.out,
+        "control_rate_hz": cfg.control_rate_hz,
+        "speed_m_s": cfg.speed_m_s,
+        "duration_s": cfg.duration_s,
+        "profile": cfg.profile,
+        "device": cfg.device,
+        "invert": cfg.invert,
+        "seed": cfg.seed,
+    }
