@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, List, Optional
 
+from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from calligraphy.config.fit import FitConfig
@@ -134,6 +135,11 @@ class ModelConfig:
     actor_trains_trunk: bool = MISSING
 
 
+# the crop frame's blank border round a stroke's ink, a fraction of the image side: data.margin's
+# default (conf/data/default.yaml holds it for the config), and the code's wherever it crops unconfigured
+CROP_MARGIN = 0.125
+
+
 @dataclass
 class DataConfig:
     classes: Any = MISSING  # a list of cnchar letters or Chinese names, or "all"
@@ -142,7 +148,7 @@ class DataConfig:
     seed: int = MISSING
     resolution: int = MISSING
     normalisation: str = MISSING
-    margin: float = MISSING
+    margin: float = CROP_MARGIN
     folder: Optional[str] = MISSING
 
 
@@ -151,8 +157,6 @@ SCHEMAS = {"algorithm": AlgorithmConfig, "model": ModelConfig, "robot": WriterCo
 
 def register() -> None:
     """Store the schemas in Hydra's ConfigStore as ``<group>/schema`` (idempotent)."""
-    from hydra.core.config_store import ConfigStore
-
     cs = ConfigStore.instance()
     for group, node in SCHEMAS.items():
         cs.store(group=group, name="schema", node=node)

@@ -7,6 +7,7 @@ from typing import Iterable, Sequence
 import numpy as np
 import torch
 
+from calligraphy.config.schema import CROP_MARGIN
 from calligraphy.data.raster import (
     NORMALISATIONS,
     flatten,
@@ -16,6 +17,7 @@ from calligraphy.data.raster import (
     resample_polyline,
 )
 from calligraphy.data.records import DEFAULT_CLASSES, STROKE_TYPES, StrokeRecords, load_records, resolve_classes
+from envs.source import StrokeSource
 
 __all__ = ["SPLITS", "StrokeDataset", "select_strokes", "character_split"]
 
@@ -90,7 +92,7 @@ class StrokeDataset(torch.utils.data.Dataset):
         seed: int = 0,
         resolution: int = 32,
         normalisation: str = "crop",
-        margin: float = 0.125,
+        margin: float = CROP_MARGIN,
         record_indices: Sequence[int] | None = None,
     ):
         """``record_indices``: exactly these records, in this order (a character's strokes), instead
@@ -218,8 +220,6 @@ class StrokeDataset(torch.utils.data.Dataset):
 
     def as_source(self):
         """These strokes as the env's ``StrokeSource`` (what ``envs.CalligraphyEnv`` draws states from)."""
-        from envs.env import StrokeSource
-
         return StrokeSource(self.images, self.labels, tuple(self.class_names))
 
     def oracle_waypoints(

@@ -10,8 +10,8 @@ import numpy as np
 
 from calligraphy.core.image_file import ImageFileError, check_image_file
 
-# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
-# given here is treated exactly as the same PNG in a user data folder
+# the folder loader's data-set-normalisation -> preprocess_image mapping, so a PNG given here is
+# treated exactly as the same PNG in a user data folder
 from calligraphy.data.folder import PREPROCESS_NORMALISATION
 from calligraphy.writing.errors import WriteError
 from envs.preprocess import binarize, preprocess_image
@@ -19,15 +19,10 @@ from envs.preprocess import binarize, preprocess_image
 # what a stroke image must hold: smaller images, or less ink (a speck of dust, which crop
 # normalisation would blow up into a block), make no stroke
 MIN_SIDE_PX = 16
-
-
 MIN_INK_PX = 16
-
-
 MIN_INK_FRACTION = 5e-4  # of the image's pixels: 8,000 of a 4000x4000 scan
 
 
-# ---- the image -----------------------------------------------------------------------------------
 def read_stroke_image(path: str | Path) -> np.ndarray:
     """The image file -> HxW uint8 grey, as the folder loader reads it (plus transparency on white)."""
     try:
@@ -57,9 +52,10 @@ def detect_ink_is_dark(gray: np.ndarray) -> bool:
 
 
 def preprocess_stroke(
-    gray: np.ndarray, data_cfg: dict, resolution: int, invert="auto", where="image"
+    gray: np.ndarray, normalisation: str, margin: float, resolution: int, invert="auto", where="image"
 ) -> tuple[np.ndarray, bool]:
-    """Grey image -> ((R, R) float32 target in {0, 1}, 1 = ink; whether the ink was dark)."""
+    """Grey image -> ((R, R) float32 target in {0, 1}, 1 = ink; whether the ink was dark), in the
+    frame of the data set's ``normalisation`` (and crop ``margin``)."""
     if min(gray.shape[:2]) < MIN_SIDE_PX:
         raise WriteError(
             f"{where} is {gray.shape[1]}x{gray.shape[0]} px: too small for a stroke (each side must be >= {MIN_SIDE_PX} px)"
@@ -83,12 +79,11 @@ def preprocess_stroke(
             f"{where} holds {int(ink.sum())} ink pixels after binarisation, less than a stroke's minimum of {need} "
             f"(>= {MIN_INK_PX} px and >= {MIN_INK_FRACTION:.2%} of the image): dust or noise, no stroke"
         )
-    norm = data_cfg["normalisation"]
     target = preprocess_image(
         gray,
         size=resolution,
-        normalisation=PREPROCESS_NORMALISATION[norm],
-        margin=data_cfg["margin"],
+        normalisation=PREPROCESS_NORMALISATION[normalisation],
+        margin=margin,
         ink_is_dark=ink_dark,
     )
     if not target.any():

@@ -1,4 +1,7 @@
-"""The files a write leaves: ``waypoints.json``, ``joints.csv``, ``preview.png`` (and a character's ``writing.gif``), staged in a hidden folder and moved into place together, so an error leaves no partial output."""
+"""The files a write leaves: ``waypoints.json``, ``joints.csv``, ``preview.png`` (and a character's
+``writing.gif``), what goes in them (the arm's joint trajectory, each waypoint in every frame), and
+the out folder they are staged beside, in a hidden folder, and moved into together, so an error
+leaves no partial output."""
 
 from __future__ import annotations
 
@@ -13,26 +16,15 @@ import numpy as np
 import torch
 
 from calligraphy.core.images import grid_image
-
-# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
-# given here is treated exactly as the same PNG in a user data folder
 from calligraphy.writing.errors import WriteError, as_write_error
 from envs import UnreachableWaypointError, WriterConfig
 from envs.arm import Arm
 from envs.trajectory import TimeLaw, Trajectory, stroke_trajectory
 
 WAYPOINTS, JOINTS, PREVIEW = "waypoints.json", "joints.csv", "preview.png"
-
-
 OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW)
-
-
 PREVIEW_SCALE = 8  # 32 px panels become 256 px: big enough to judge a stroke by eye
-
-
 PREVIEW_GAP = 16  # grey pixels between the panels
-
-
 CSV_HEADER = ("t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m", "pen")
 
 
@@ -123,6 +115,26 @@ FRAMES = {
 }
 
 
+def trajectory_summary(traj: Trajectory, control_rate_hz: float, profile: str) -> dict:
+    """The keys that open waypoints.json's ``trajectory``, a stroke's or a character's: joints.csv's samples and length."""
+    return {
+        "file": JOINTS,
+        "control_rate_hz": float(control_rate_hz),
+        "samples": len(traj.t),
+        "duration_s": round(traj.duration_s, 6),
+        "path_length_m": round(traj.path_length_m, 6),
+        "profile": profile,
+    }
+
+
+def publish(out_dir: Path, files: dict[str, bytes]) -> None:
+    """``stage_and_publish``, a folder that cannot be written as a WriteError naming it."""
+    try:
+        stage_and_publish(out_dir, files)
+    except OSError as e:
+        raise WriteError(f"out: could not write to {out_dir}: {e}") from None
+
+
 def stage_and_publish(out_dir: Path, files: dict[str, bytes]) -> None:
     """Write every file to a hidden folder beside ``out_dir``, then move them in: all or nothing."""
     out_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -146,5 +158,9 @@ def stage_and_publish(out_dir: Path, files: dict[str, bytes]) -> None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def default_out_dir(image_path: Path) -> Path:
-    return image_path.parent / f"{image_path.stem}_write"
+def stroke_out_dir(image_path: Path, out_dir: str | Path | None) -> Path:
+    """The out folder asked for, or ``<image folder>/<image stem>_write/``; a WriteError where a file is in its place."""
+    out_dir = Path(out_dir) if out_dir is not None else image_path.parent / f"{image_path.stem}_write"
+    if out_dir.exists() and not out_dir.is_dir():
+        raise WriteError(f"out: {out_dir} exists and is not a folder")
+    return out_dir

@@ -1,4 +1,7 @@
-"""Where a stroke's waypoints come from: a trained run's policy (``load_run``, ``class_label``) or the per-image fitter."""
+"""Where a stroke's waypoints come from: a trained run's policy (``policy_source``; the run read by
+``load_run``, the class by ``class_label``) or the per-image fitter (``fit_source``).  Either gives
+(actions, the robot that writes them, the preprocessed target, whether its ink was dark, the class
+label and letter, the record of where they came from, the data normalisation the target is in)."""
 
 from __future__ import annotations
 
@@ -7,25 +10,22 @@ from pathlib import Path
 
 import torch
 
+from calligraphy.config.schema import CROP_MARGIN
+from calligraphy.config.values import make_device, make_writer_config
+from calligraphy.core.checkpoint import CHECKPOINT
+from calligraphy.core.run_files import CONFIG, RunFolderError, check_run_folder
+from calligraphy.core.run_status import state_of, status_note
 from calligraphy.data import STROKE_TYPES, resolve_classes
-
-# the folder loader's suffixes and its data-set-normalisation -> preprocess_image mapping, so a PNG
-# given here is treated exactly as the same PNG in a user data folder
+from calligraphy.fit import FitConfig, fit_strokes
+from calligraphy.nets.policy import load_policy
 from calligraphy.writing.errors import WriteError
-from calligraphy.writing.image_input import (
-    preprocess_stroke,
-)
+from calligraphy.writing.image_input import preprocess_stroke
 from envs import WriterConfig
 from envs.writer import check_action
 
 
-# ---- the run -------------------------------------------------------------------------------------
 def load_run(run_dir: str | Path, device: str = "cpu"):
     """A run folder (or its checkpoint.pt) -> its Policy (calligraphy/nets/policy.py), every failure as a WriteError naming it."""
-    from calligraphy.core.checkpoint import CHECKPOINT
-    from calligraphy.core.run_files import CONFIG, RunFolderError, check_run_folder
-    from calligraphy.nets.policy import load_policy
-
     try:
         run_dir = check_run_folder(run_dir, need=(CONFIG, CHECKPOINT))
         policy = load_policy(run_dir, device)
@@ -61,13 +61,10 @@ def class_label(policy, stroke) -> tuple[int, str | None]:
 def policy_source(run_dir, gray, image_path, stroke, invert, device):
     """The run's trained actor: its robot, its data preprocessing, its class label."""
     policy, run_dir = load_run(run_dir, device)
-    from calligraphy.config.values import make_writer_config, plain
-    from calligraphy.core.run_status import state_of, status_note
-
     cfg = policy.cfg
     writer_cfg = make_writer_config(cfg.robot)
     target, ink_dark = preprocess_stroke(
-        gray, plain(cfg.data), writer_cfg.resolution, invert, where=f"image {image_path}"
+        gray, cfg.data.normalisation, cfg.data.margin, writer_cfg.resolution, invert, where=f"image {image_path}"
     )
     label, letter = class_label(policy, stroke)
     actions = policy(torch.from_numpy(target)[None, None], torch.tensor([label])).float()
@@ -93,17 +90,16 @@ def policy_source(run_dir, gray, image_path, stroke, invert, device):
 
 def fit_source(run_dir, gray, image_path, stroke, invert, device, fit_config=None):
     """Waypoints fitted to the image itself (no run): the default robot and data preprocessing."""
-    from calligraphy.config.values import make_device
-    from calligraphy.fit import FitConfig, fit_strokes
-
     if run_dir is not None:
         raise WriteError("method=fit uses no checkpoint: leave checkpoint= out (or use method=policy)")
     try:
         dev = make_device(device)
     except (ValueError, RuntimeError) as e:
         raise WriteError(f"device: {e}") from None
-    writer_cfg, data_cfg = WriterConfig(), {"normalisation": "crop", "margin": 0.125}
-    target, ink_dark = preprocess_stroke(gray, data_cfg, writer_cfg.resolution, invert, where=f"image {image_path}")
+    writer_cfg = WriterConfig()
+    target, ink_dark = preprocess_stroke(
+        gray, "crop", CROP_MARGIN, writer_cfg.resolution, invert, where=f"image {image_path}"
+    )
     letter = None
     if stroke is not None:
         try:
@@ -121,4 +117,4 @@ def fit_source(run_dir, gray, image_path, stroke, invert, device, fit_config=Non
             **asdict(fit_config),
         }
     }
-    return fitted.actions.to(dev), writer_cfg, target, ink_dark, None, letter, record, data_cfg["normalisation"]
+    return fitted.actions.to(dev), writer_cfg, target, ink_dark, None, letter, record, "crop"
