@@ -369,12 +369,16 @@ def block_cells(group: int) -> tuple:
     return cell_w, WARP_SIZE // cell_w
 
 
+def ceil_div(a: int, b: int) -> int:
+    return -(-a // b)
+
+
 def block_mask_words(group: int, n_capsules: int, size: int) -> tuple:
     """``brush_ink_blocks``' capsule masks: words a cell (a bit per capsule), and words for all the warp
     cells of a ``size`` x ``size`` image."""
     cell_w, cell_h = block_cells(group)
-    words = -(-n_capsules // 32)
-    return words, -(-(-(-size // group)) // cell_w) * -(-size // cell_h) * words
+    words = ceil_div(n_capsules, 32)
+    return words, ceil_div(ceil_div(size, group), cell_w) * ceil_div(size, cell_h) * words
 
 
 def block_shared_bytes(scalar_bytes: int, group: int, n_capsules: int, size: int) -> int:
