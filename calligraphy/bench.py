@@ -417,17 +417,27 @@ def bench_writing(args) -> None:
 def bench_iterations(args) -> None:
     """Median wall time of one training iteration of each phase (synchronised), at the config's batch."""
     import statistics
-    import tempfile
 
+    from calligraphy.learners.progress import RunProgress
     from calligraphy.learners.registry import make_trainer
 
     device = torch.device(args.device)
     cfg = compose_config([f"device={args.device}", "logger=none", "run.progress=false", *args.overrides])
-    trainer = make_trainer(cfg, tempfile.mkdtemp(prefix="bench-"))
-    phases = {"gan": trainer.gan_iteration_step, "actor_critic": lambda: trainer.ac_iteration_step()}
+    trainer = make_trainer(cfg)
+    progress = RunProgress()
+
+    def gan_iteration():
+        trainer.gan_iteration_step(progress)
+        progress.gan_done()
+
+    def ac_iteration():
+        trainer.ac_iteration_step(progress)
+        progress.ac_done()
+
+    phases = {"gan": gan_iteration, "actor_critic": ac_iteration}
     for phase, fn in phases.items():
         if phase == "actor_critic":
-            trainer.phase = "actor_critic"
+            progress.start_actor_critic(trainer.nets["actor"].state_dict())
             trainer.cfg.algorithm.actor_critic.discriminator_every = 0  # time the per-iteration work alone
         times = _times_ms(fn, device, args.iterations, warmup=args.warmup)
         row = {
@@ -441,9 +451,7 @@ def bench_iterations(args) -> None:
             "p10_ms": round(times[len(times) // 10], 3),
             "p90_ms": round(times[(9 * len(times)) // 10], 3),
             "iterations": args.iterations,
-            "cuda_graph": trainer.graph_note
-            if phase == "actor_critic"
-            else trainer.gan_graph_note,  # "captured" or why not
+            "cuda_graph": trainer.graph_notes()["cuda_graph" if phase == "actor_critic" else "gan_cuda_graph"],
         }
         print(json.dumps(row) if args.json else "  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 

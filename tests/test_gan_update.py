@@ -11,10 +11,11 @@ import torch
 from tensordict import TensorDict
 from test_update import CUDA, RefusedCapture, assert_same_parameters, config
 
-from calligraphy.learners.paper import NonFiniteLossError, Trainer
+from calligraphy.learners.paper import Trainer
+from calligraphy.learners.progress import NonFiniteLossError, RunProgress
 
 
-def reference_gan_iteration(tr: Trainer) -> None:
+def reference_gan_iteration(tr: Trainer, p: RunProgress) -> None:
     """Lines 2-10 of Algorithm 1: D once, then G twice, each a loss, a backward and an Adam step."""
     g = tr.cfg.algorithm.gan
     for _ in range(g.d_steps):
@@ -23,12 +24,18 @@ def reference_gan_iteration(tr: Trainer) -> None:
             {"real": tr.sampler.real_pairs(real), "generated": tr.sampler.fakes(labels), "label": labels},
             batch_size=[tr.batch],
         )
-        tr.step("discriminator", tr.losses["discriminator"](td))
+        tr.eager_step("discriminator", tr.losses["discriminator"](td), p)
     for _ in range(g.g_steps):
         labels = tr.sampler.sample_labels(tr.batch)
         td = TensorDict({"noise": tr.sampler.noise_batch(tr.batch), "label": labels}, batch_size=[tr.batch])
-        tr.step("generator", tr.losses["generator"](td))
-    tr.gan_iteration += 1
+        tr.eager_step("generator", tr.losses["generator"](td), p)
+    p.gan_done()
+
+
+def gan_iteration(tr: Trainer, p: RunProgress) -> None:
+    """One GAN iteration as the loop makes it."""
+    tr.gan_iteration_step(p)
+    p.gan_done()
 
 
 CASES = [
@@ -41,23 +48,24 @@ CASES = [
 
 @pytest.mark.parametrize("experiment, extra", CASES)
 def test_gan_update_makes_algorithm_1s_gan_steps(tmp_path, experiment, extra):
-    reference = Trainer(config(experiment, "cpu", *extra), tmp_path / "reference")
-    trainer = Trainer(config(experiment, "cpu", *extra), tmp_path / "update")
-    for tr, iteration in ((reference, reference_gan_iteration), (trainer, Trainer.gan_iteration_step)):
+    reference = Trainer(config(experiment, "cpu", *extra))
+    trainer = Trainer(config(experiment, "cpu", *extra))
+    ref, mine = RunProgress(), RunProgress()
+    for tr, iteration, p in ((reference, reference_gan_iteration, ref), (trainer, gan_iteration, mine)):
         torch.manual_seed(0)  # the gradient penalty draws from torch's generator
         for _ in range(3):
-            iteration(tr)
-    assert trainer.gan_graph_note == "CUDA graphs need a CUDA device"
-    assert trainer.counts == reference.counts and trainer.counts["generator"] == 3 * trainer.cfg.algorithm.gan.g_steps
+            iteration(tr, p)
+    assert trainer.gan_update.graph_note == "CUDA graphs need a CUDA device"
+    assert mine.counts == ref.counts and mine.counts["generator"] == 3 * trainer.cfg.algorithm.gan.g_steps
     assert_same_parameters(reference, trainer, exact=True)
     assert torch.equal(trainer.sampler.rng.get_state(), reference.sampler.rng.get_state())  # the same draws, no more
-    assert set(trainer.metrics) == set(reference.metrics)
-    for k, v in reference.metrics.items():
-        assert trainer.metrics[k] == pytest.approx(v, rel=1e-5, abs=1e-6), k
+    assert set(mine.metrics) == set(ref.metrics)
+    for k, v in ref.metrics.items():
+        assert mine.metrics[k] == pytest.approx(v, rel=1e-5, abs=1e-6), k
 
 
 def test_gan_nan_guard_names_the_network_and_the_iteration(tmp_path):
-    trainer = Trainer(config("smoke", "cpu"), tmp_path)
+    trainer = Trainer(config("smoke", "cpu"))
     real = trainer.losses["generator"].forward
 
     def poisoned(td):
@@ -65,10 +73,12 @@ def test_gan_nan_guard_names_the_network_and_the_iteration(tmp_path):
         out["loss_generator"] = out["loss_generator"] * float("nan")
         return out
 
-    trainer.gan_iteration_step()
+    p = RunProgress()
+    gan_iteration(trainer, p)
     trainer.losses["generator"].forward = poisoned
     with pytest.raises(NonFiniteLossError, match="generator loss became nan at gan iteration 2"):
-        trainer.gan_iteration_step()
+        gan_iteration(trainer, p)
+    assert p.gan_iteration == 1
 
 
 def test_a_refused_gan_capture_falls_back_to_the_uncaptured_update(tmp_path, monkeypatch):
@@ -76,29 +86,31 @@ def test_a_refused_gan_capture_falls_back_to_the_uncaptured_update(tmp_path, mon
     import tensordict.nn
 
     monkeypatch.setattr(tensordict.nn, "CudaGraphModule", RefusedCapture)
-    plain = Trainer(config("paper", "cpu"), tmp_path / "plain")
-    refused = Trainer(config("paper", "cpu"), tmp_path / "refused")
-    refused.gan_updater().run.capture = True  # as on a GPU
+    plain = Trainer(config("paper", "cpu"))
+    refused = Trainer(config("paper", "cpu"))
+    refused.gan_update.run.capture = True  # as on a GPU
     with pytest.warns(UserWarning, match="capture failed"):
         for tr in (plain, refused):
             torch.manual_seed(0)
+            p = RunProgress()
             for _ in range(4):
-                tr.gan_iteration_step()
-    assert refused.gan_graph_note.startswith("capture failed") and not refused.gan_update.capture
+                gan_iteration(tr, p)
+    assert refused.gan_update.graph_note.startswith("capture failed") and not refused.gan_update.capture
     assert_same_parameters(plain, refused, exact=True)
 
 
 @CUDA
 @pytest.mark.parametrize("experiment, extra", CASES)
 def test_captured_gan_update_makes_the_uncaptured_updates(tmp_path, experiment, extra):
-    eager = Trainer(config(experiment, "cuda", "algorithm.cuda_graph=false", *extra), tmp_path / "eager")
-    graphed = Trainer(config(experiment, "cuda", *extra), tmp_path / "graphed")
+    eager = Trainer(config(experiment, "cuda", "algorithm.cuda_graph=false", *extra))
+    graphed = Trainer(config(experiment, "cuda", *extra))
+    progress = {eager: RunProgress(), graphed: RunProgress()}
     for tr in (eager, graphed):
         torch.manual_seed(0)
         for _ in range(6):
-            tr.gan_iteration_step()
-    assert graphed.gan_graph_note == "captured" and eager.gan_graph_note == "algorithm.cuda_graph=false"
-    assert graphed.counts == eager.counts
+            gan_iteration(tr, progress[tr])
+    assert graphed.gan_update.graph_note == "captured" and eager.gan_update.graph_note == "algorithm.cuda_graph=false"
+    assert progress[graphed].counts == progress[eager].counts
     assert_same_parameters(eager, graphed, exact=False)
     for k in ("train/loss_discriminator", "train/loss_generator"):
-        assert graphed.metrics[k] == pytest.approx(eager.metrics[k], rel=1e-3, abs=1e-4), k
+        assert progress[graphed].metrics[k] == pytest.approx(progress[eager].metrics[k], rel=1e-3, abs=1e-4), k

@@ -10,6 +10,7 @@ from tensordict import TensorDict
 
 from calligraphy.learn.exploration import GaussianNoise
 from calligraphy.learners.paper import Trainer
+from calligraphy.learners.progress import RunProgress
 from calligraphy.nets.models import StructuredCritic
 from calligraphy.run.loop import run as run_loop
 
@@ -59,7 +60,7 @@ def test_defaults_are_the_papers(tmp_path):
 def test_class_mismatch_fakes_are_real_strokes_of_another_class(tmp_path):
     """With class_mismatch_fraction f, the first f of D's fakes are training strokes of a class other
     than the label they are scored under; the rest stay G(z); at 0 the fakes are G(z) alone."""
-    trainer = Trainer(config("algorithm.gan.class_mismatch_fraction=0.5"), tmp_path)
+    trainer = Trainer(config("algorithm.gan.class_mismatch_fraction=0.5"))
     labels = trainer.sampler.sample_labels(16)
     fakes = trainer.sampler.fakes(labels)
     real, real_labels = trainer.sampler.images.flatten(1), trainer.sampler.labels
@@ -69,7 +70,7 @@ def test_class_mismatch_fakes_are_real_strokes_of_another_class(tmp_path):
             assert same.any() and bool((real_labels[same] != labels[i]).all()), i
         else:
             assert not same.any(), i  # a generated image, not a training stroke
-    plain = Trainer(config(), tmp_path / "b")
+    plain = Trainer(config())
     assert not any(
         ((plain.sampler.images.flatten(1) == f.flatten()).all(dim=1)).any() for f in plain.sampler.fakes(labels)
     )
@@ -85,9 +86,9 @@ def test_options_run_and_count_critic_steps(tmp_path):
         "algorithm.actor_critic.max_iterations=6",
         "algorithm.stop.min_iterations=1000",
     )
-    summary = run_loop(Trainer(cfg, tmp_path), progress=False)
+    summary = run_loop(Trainer(cfg), RunProgress(), tmp_path, show_progress=False)
     assert summary["counts"]["critic"] == 3 * 6
-    assert isinstance(Trainer(cfg, tmp_path / "b").nets["critic"], StructuredCritic)
+    assert isinstance(Trainer(cfg).nets["critic"], StructuredCritic)
 
 
 def test_replay_rescore_runs_with_the_discriminator_reward(tmp_path):
@@ -98,10 +99,11 @@ def test_replay_rescore_runs_with_the_discriminator_reward(tmp_path):
         "algorithm.actor_critic.max_iterations=6",
         "algorithm.stop.min_iterations=1000",
     )
-    trainer = Trainer(cfg, tmp_path)
-    run_loop(trainer, progress=False)
+    trainer = Trainer(cfg)
+    progress = RunProgress()
+    run_loop(trainer, progress, tmp_path, show_progress=False)
     assert ("next", "written") in trainer.replay[:].keys(include_nested=True)
-    assert trainer.counts["critic"] == 6
+    assert progress.counts["critic"] == 6
 
 
 def test_inverting_gradients_move_a_saturated_actor_back():

@@ -12,6 +12,7 @@ from torch import nn
 from calligraphy.config.values import make_writer_config
 from calligraphy.data.from_config import make_dataset
 from calligraphy.eval.fidelity import fidelity
+from calligraphy.learners.progress import RunProgress
 from calligraphy.learners.registry import make_trainer
 from calligraphy.nets.models import Actor, Discriminator
 from calligraphy.run.loop import run as run_loop
@@ -115,41 +116,38 @@ def _fidelity(trainer, actor, test):
 
 
 def test_tiny_pathwise_fidelity_run_improves_on_its_start(tmp_path):
-    trainer = make_trainer(config("pathwise_fidelity", "algorithm.actor_critic.max_iterations=40"), tmp_path)
+    trainer = make_trainer(config("pathwise_fidelity", "algorithm.actor_critic.max_iterations=40"))
     test = make_dataset(trainer.cfg.data, "test")
     start = _fidelity(trainer, trainer.nets["actor"], test)
-    run_loop(trainer, progress=False)
-    assert trainer.counts["actor"] == 40 and "critic" not in trainer.nets
+    summary = run_loop(trainer, RunProgress(), tmp_path, show_progress=False)
+    assert summary["counts"]["actor"] == 40 and "critic" not in trainer.nets and "critic" not in trainer.opt
+    assert summary["cuda_graph"] == "CUDA graphs need a CUDA device"
     assert _fidelity(trainer, trainer.nets["actor"], test) > start + 0.1
 
 
 def test_tiny_pathwise_discriminator_run_trains_d_on_the_writing(tmp_path):
-    trainer = make_trainer(config("pathwise", "algorithm.actor_critic.max_iterations=6"), tmp_path)
-    summary = run_loop(trainer, progress=False)
+    trainer = make_trainer(config("pathwise", "algorithm.actor_critic.max_iterations=6"))
+    progress = RunProgress()
+    summary = run_loop(trainer, progress, tmp_path, show_progress=False)
     pre = trainer.cfg.algorithm.gan.pretrain_iterations
     assert summary["counts"]["actor"] == 6 and summary["counts"]["discriminator"] == pre + 6
-    assert trainer.metrics["train/loss_discriminator"] == trainer.metrics["train/loss_discriminator"]  # finite
+    assert progress.metrics["train/loss_discriminator"] == progress.metrics["train/loss_discriminator"]  # finite
 
 
 @pytest.mark.parametrize("experiment", ["pathwise", "pathwise_pair"])
 def test_d_sees_each_real_stroke_under_its_own_class(tmp_path, experiment):
     """Eq. 7 on the robot's writing is conditional: a row's real stroke, G(z) and written stroke are all
     judged under that row's label, so each real stroke must be one of the label's class."""
-    trainer = make_trainer(config(experiment, "algorithm.gan.pretrain_iterations=1"), tmp_path)
+    trainer = make_trainer(config(experiment, "algorithm.gan.pretrain_iterations=1"))
     seen, loss = [], trainer.losses["discriminator_mixed"]
     trainer.losses["discriminator_mixed"] = lambda td: seen.append(td.clone()) or loss(td)
-    td = trainer.sample_states()
-    trainer.train_discriminator(
-        trainer.env.writer.write(trainer.nets["actor"](td["observation"], td["label"]), check=False).image,
-        td["observation"],
-        td["label"],
-    )
+    trainer.ac_iteration_step(RunProgress(phase="actor_critic"))  # an iteration's D steps on the robot's writing
     images, labels = trainer.sampler.images, trainer.sampler.labels
     for row in seen:
         real = row["real"][:, :1]  # a paired D's real pair is (x, x)
         match = (real.flatten(1)[:, None] == images.flatten(1)[None]).all(-1)  # (batch, data set)
         assert match.any(1).all() and all(bool((labels[m] == y).any()) for m, y in zip(match, row["label"]))
-    assert len(seen) == trainer.cfg.algorithm.pathwise.d_steps and len(set(td["label"].tolist())) > 1
+    assert len(seen) == trainer.cfg.algorithm.pathwise.d_steps and len(set(seen[0]["label"].tolist())) > 1
 
 
 def test_tiny_fidelity_and_discriminator_run_trains_both(tmp_path):
@@ -159,26 +157,25 @@ def test_tiny_fidelity_and_discriminator_run_trains_both(tmp_path):
             "pathwise_fidelity_adversarial",
             "algorithm.gan.pretrain_iterations=3",
             "algorithm.actor_critic.max_iterations=4",
-        ),
-        tmp_path,
+        )
     )
     reward = trainer.losses["actor"].reward_network.module
     assert type(reward).__name__ == "FidelityAndScore" and reward.weight == 0.02
     td = trainer.sample_states()
+    td["chamfer_weight"] = torch.full((trainer.batch,), 0.5)
     fid = trainer.losses["actor"](td)["reward"]
     reward.weight = 0.0  # the same batch with D's weight off is the fidelity reward alone
     assert trainer.losses["actor"](td)["reward"] != fid
     reward.weight = 0.02
-    summary = run_loop(trainer, progress=False)
+    progress = RunProgress()
+    summary = run_loop(trainer, progress, tmp_path, show_progress=False)
     assert summary["counts"]["actor"] == 4 and summary["counts"]["discriminator"] == 3 + 4
-    assert trainer.metrics["train/reward"] == trainer.metrics["train/reward"]  # finite
+    assert progress.metrics["train/reward"] == progress.metrics["train/reward"]  # finite
 
 
 def test_tiny_supervised_run_clones_the_fitted_waypoints(tmp_path, monkeypatch):
     monkeypatch.setenv("CALLIGRAPHY_CACHE", str(tmp_path / "cache"))
-    trainer = make_trainer(
-        config("supervised", "algorithm.actor_critic.max_iterations=60", "algorithm.fit.steps=15"), tmp_path
-    )
+    trainer = make_trainer(config("supervised", "algorithm.actor_critic.max_iterations=60", "algorithm.fit.steps=15"))
     assert list((tmp_path / "cache").glob("fitted_*.pt"))  # the fitted training split is cached
     first = trainer.losses["actor"](
         TensorDict(
@@ -186,7 +183,8 @@ def test_tiny_supervised_run_clones_the_fitted_waypoints(tmp_path, monkeypatch):
             batch_size=[len(trainer.sampler.images)],
         )
     )
-    run_loop(trainer, progress=False)
+    summary = run_loop(trainer, RunProgress(), tmp_path, show_progress=False)
+    assert summary["gan_cuda_graph"] is None and summary["counts"] == {"actor": 60}
     last = trainer.losses["actor"](
         TensorDict(
             {"observation": trainer.sampler.images, "label": trainer.sampler.labels, "target_action": trainer.fitted},
@@ -197,20 +195,22 @@ def test_tiny_supervised_run_clones_the_fitted_waypoints(tmp_path, monkeypatch):
 
 
 def test_actor_init_warm_starts_the_papers_actor_critic(tmp_path):
-    donor = make_trainer(config("pathwise_fidelity", "algorithm.actor_critic.max_iterations=5"), tmp_path / "donor")
-    run_loop(donor, progress=False)
+    donor = make_trainer(config("pathwise_fidelity", "algorithm.actor_critic.max_iterations=5"))
+    run_loop(donor, RunProgress(), tmp_path / "donor", show_progress=False)
     trainer = make_trainer(
-        config("smoke", f"actor_init={tmp_path / 'donor'}", "algorithm.actor_critic.max_iterations=3"),
-        tmp_path / "warm",
+        config("smoke", f"actor_init={tmp_path / 'donor'}", "algorithm.actor_critic.max_iterations=3")
     )
     assert trainer.nets["actor"].trunk is not trainer.nets["discriminator"].trunk
     for k, v in donor.nets["actor"].state_dict().items():
         assert torch.equal(trainer.nets["actor"].state_dict()[k], v), k
-    run_loop(trainer, progress=False)  # GAN pre-training moves D's trunk, not the warm-started actor's
-    start = trainer.actor_at_start
+    progress = RunProgress()
+    run_loop(
+        trainer, progress, tmp_path / "warm", show_progress=False
+    )  # GAN pre-training moves D's trunk, not the warm-started actor's
+    start = progress.actor_at_start
     assert all(torch.equal(start[k], v) for k, v in donor.nets["actor"].state_dict().items())
     with pytest.raises(ValueError, match="actor_init"):
-        make_trainer(config("smoke", f"actor_init={tmp_path / 'nowhere'}"), tmp_path / "bad")
+        make_trainer(config("smoke", f"actor_init={tmp_path / 'nowhere'}"))
 
 
 def test_augmented_and_self_written_states_are_strokes():

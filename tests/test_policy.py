@@ -9,11 +9,11 @@ import calligraphy.data.from_config as from_config
 import calligraphy.learn.factory as factory
 from calligraphy.core.run_files import RunFolderError
 from calligraphy.nets.policy import POLICY, load_policy
-from calligraphy.run.folder import load_trainer
+from calligraphy.run.folder import load_run
 
 
 def test_policy_acts_as_the_trained_actor_without_building_training(tiny_run, monkeypatch):
-    trainer = load_trainer(tiny_run)
+    trainer, progress = load_run(tiny_run)
     images, labels = trainer.train_ds.images[:8], trainer.train_ds.labels[:8]
     expected = trainer.policy(images, labels)
 
@@ -29,7 +29,7 @@ def test_policy_acts_as_the_trained_actor_without_building_training(tiny_run, mo
         monkeypatch.setattr(module, name, refuse)
     policy = load_policy(tiny_run)
     assert policy.classes == tuple(trainer.train_ds.classes) and policy.fingerprint == trainer.fingerprint
-    assert (policy.gan_iteration, policy.ac_iteration) == (trainer.gan_iteration, trainer.ac_iteration)
+    assert (policy.gan_iteration, policy.ac_iteration) == (progress.gan_iteration, progress.ac_iteration)
     torch.testing.assert_close(policy(images, labels), expected, rtol=0, atol=0)
 
 

@@ -25,7 +25,7 @@ from omegaconf import OmegaConf
 
 from calligraphy.core.checkpoint import CHECKPOINT
 from calligraphy.core.run_status import read_status, state_of
-from calligraphy.learners.paper import NAN_HINT
+from calligraphy.learners.progress import NAN_HINT
 from calligraphy.run.training import RunError, RunInterrupted, train
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,9 +163,9 @@ def test_sigint_checkpoints_and_an_unfinished_run_is_stated_everywhere(finished,
 
     original = loop.after_iteration
 
-    def ctrl_c(self, it, bar, last):
-        out = original(self, it, bar, last)
-        if self.phase == "actor_critic" and it == 13:
+    def ctrl_c(run, it, bar, last):
+        out = original(run, it, bar, last)
+        if run.progress.phase == "actor_critic" and it == 13:
             os.kill(os.getpid(), signal.SIGINT)  # the real signal, through the run's handler
         return out
 
@@ -398,9 +398,9 @@ def _attempt(run_dir: str, resume: bool, phase: str, at: int) -> None:
 
     original = loop.after_iteration
 
-    def dying(self, it, bar, last):
-        out = original(self, it, bar, last)
-        if self.phase == phase and it == at:
+    def dying(run, it, bar, last):
+        out = original(run, it, bar, last)
+        if run.progress.phase == phase and it == at:
             os.kill(os.getpid(), signal.SIGKILL)
         return out
 

@@ -15,7 +15,8 @@ from hydra import compose, initialize_config_dir
 from calligraphy.core.checkpoint import CHECKPOINT
 from calligraphy.learn.exploration import SharedOUNoise
 from calligraphy.learn.stopping import TerminalThreshold
-from calligraphy.learners.paper import NonFiniteLossError, Trainer
+from calligraphy.learners.paper import Trainer
+from calligraphy.learners.progress import NonFiniteLossError, RunProgress
 from calligraphy.run.loop import run as run_loop
 from calligraphy.run.state import restore
 
@@ -36,8 +37,8 @@ def test_schedule_of_algorithm_1(tmp_path):
         "algorithm.exploration.reset_every=8",
         "algorithm.stop.min_iterations=1000",  # the cap ends this run
     )
-    trainer = Trainer(cfg, tmp_path)
-    summary = run_loop(trainer, progress=False)
+    trainer = Trainer(cfg)
+    summary = run_loop(trainer, RunProgress(), tmp_path, show_progress=False)
     counts = summary["counts"]
     assert counts["generator"] == 2 * 7  # generator twice per GAN iteration
     assert counts["discriminator_refreshes"] == 2  # at t = 10 and 20
@@ -91,7 +92,7 @@ def test_stop_rule_on_a_synthetic_loss_curve():
 
 
 def test_nan_loss_stops_with_a_checkpoint(tmp_path, monkeypatch):
-    trainer = Trainer(config(), tmp_path)
+    trainer = Trainer(config())
     real_step = trainer.losses["critic"].forward
 
     def poisoned(td):
@@ -100,8 +101,9 @@ def test_nan_loss_stops_with_a_checkpoint(tmp_path, monkeypatch):
         return out
 
     monkeypatch.setattr(trainer.losses["critic"], "forward", poisoned)
-    with pytest.raises(NonFiniteLossError, match="critic loss became nan at actor_critic iteration 2"):
-        run_loop(trainer, progress=False)
+    with pytest.raises(NonFiniteLossError, match="critic loss became nan at actor_critic iteration 2") as err:
+        run_loop(trainer, RunProgress(), tmp_path, show_progress=False)
+    assert f"the checkpoint {tmp_path / CHECKPOINT} (actor-critic iteration 0)" in str(err.value)
     # nothing saved on the NaN: the checkpoint is the last one written before it (the phase change)
     state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
     assert state["phase"] == "actor_critic" and state["ac_iteration"] == 0 and state["counts"].get("critic", 0) == 0
@@ -150,13 +152,13 @@ def test_hydra_names_bad_overrides():
 
 
 def test_replay_buffer_option_feeds_the_critic_and_is_checkpointed(tmp_path):
-    trainer = Trainer(config("algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.size=200"), tmp_path)
-    summary = run_loop(trainer, progress=False)
+    trainer = Trainer(config("algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.size=200"))
+    summary = run_loop(trainer, RunProgress(), tmp_path, show_progress=False)
     assert len(trainer.replay) == 200  # 30 iterations x 16 strokes, capped at the buffer size
     assert summary["counts"]["critic"] == 15
     state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
-    again = Trainer(config("algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.size=200"), tmp_path / "b")
-    restore(again, state)
+    again = Trainer(config("algorithm.replay_buffer.enabled=true", "algorithm.replay_buffer.size=200"))
+    assert restore(again, state).counts == summary["counts"]
     assert len(again.replay) == 200
     assert torch.equal(again.replay[:5]["action"], trainer.replay[:5]["action"])
 
@@ -164,9 +166,9 @@ def test_replay_buffer_option_feeds_the_critic_and_is_checkpointed(tmp_path):
 def test_every_network_can_have_its_own_learning_rate(tmp_path):
     """algorithm.<net>_lr (null: algorithm.lr, the paper's one rate): the NaN hint's remedy, per network."""
     rates = {"actor": 1e-4, "critic": 5e-4, "generator": 2e-4, "discriminator": 3e-4}
-    trainer = Trainer(config(*(f"algorithm.{k}_lr={v}" for k, v in rates.items())), tmp_path / "own")
+    trainer = Trainer(config(*(f"algorithm.{k}_lr={v}" for k, v in rates.items())))
     assert {k: opt.param_groups[0]["lr"] for k, opt in trainer.opt.items()} == rates
-    default = Trainer(config("algorithm.lr=0.002"), tmp_path / "one")
+    default = Trainer(config("algorithm.lr=0.002"))
     assert {opt.param_groups[0]["lr"] for opt in default.opt.values()} == {0.002}
 
 
@@ -179,22 +181,23 @@ def test_ou_noise_one_process_per_stroke_when_not_shared(tmp_path):
     ou(td)
     noise = td["action"] - 0.5
     assert noise.std(dim=0).min() > 0.05  # the strokes of a batch move apart
-    trainer = Trainer(config("algorithm.exploration.shared=false"), tmp_path)
-    trainer.phase = "actor_critic"
-    trainer.ac_iteration_step()
+    trainer = Trainer(config("algorithm.exploration.shared=false"))
+    trainer.ac_iteration_step(RunProgress(phase="actor_critic"))
     assert trainer.noise.state.shape == (trainer.batch, trainer.action_dim)
     assert trainer.noise.state.std(dim=0).min() > 0
 
 
 def test_an_unconditional_model_trains(tmp_path):
     """model.conditional=false: no label embedding in any network (one model for whatever it is shown)."""
-    trainer = Trainer(config("model.conditional=false"), tmp_path)
+    trainer = Trainer(config("model.conditional=false"))
     assert not any("embed" in name for net in trainer.nets.values() for name, _ in net.named_parameters())
-    trainer.gan_iteration_step()
-    trainer.phase = "actor_critic"
-    trainer.ac_iteration_step()
-    assert math.isfinite(trainer.metrics["train/loss_actor"]) and math.isfinite(
-        trainer.metrics["train/loss_discriminator"]
+    progress = RunProgress()
+    trainer.gan_iteration_step(progress)
+    progress.gan_done()
+    progress.start_actor_critic(trainer.nets["actor"].state_dict())
+    trainer.ac_iteration_step(progress)
+    assert math.isfinite(progress.metrics["train/loss_actor"]) and math.isfinite(
+        progress.metrics["train/loss_discriminator"]
     )
 
 

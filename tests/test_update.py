@@ -15,7 +15,8 @@ from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 
 from calligraphy.core.checkpoint import CHECKPOINT
-from calligraphy.learners.paper import NonFiniteLossError, Trainer
+from calligraphy.learners.paper import Trainer
+from calligraphy.learners.progress import NonFiniteLossError, RunProgress
 from calligraphy.nets.models import pair
 from calligraphy.run.loop import run as run_loop
 from calligraphy.run.state import restore, state_of
@@ -40,10 +41,10 @@ def config(experiment, device, *overrides):
         )
 
 
-def reference_iteration(tr: Trainer) -> None:
+def reference_iteration(tr: Trainer, p: RunProgress) -> None:
     """Lines 12-17 of Algorithm 1 through the TorchRL env and the losses, one operation at a time."""
     ac = tr.cfg.algorithm.actor_critic
-    t = tr.ac_iteration + 1
+    t = p.ac_iteration + 1
     state, labels = tr.sampler.states(tr.batch)
     td = tr.env.reset(TensorDict({"observation": state, "label": labels}, batch_size=[tr.batch], device=tr.device))
     with torch.no_grad():
@@ -56,22 +57,33 @@ def reference_iteration(tr: Trainer) -> None:
         with torch.no_grad():
             td["next", "reward"] = tr.nets["discriminator"](pair(state, written) if tr.paired else written, labels)
     if t % ac.actor_every == 0:
-        tr.step("actor", tr.losses["actor"](td))
+        tr.eager_step("actor", tr.losses["actor"](td), p)
     if t % ac.critic_every == 0:
         out = tr.losses["critic"](td)
-        tr.step("critic", out)
-        tr.last_critic_loss = float(out["loss_critic"].detach())
+        tr.eager_step("critic", out, p)
+        p.critic_stepped(float(out["loss_critic"].detach()))
     if ac.discriminator_every and t % ac.discriminator_every == 0 and tr.uses_discriminator:
-        tr.refresh_discriminator()
-    tr.metrics["train/reward"] = float(td["next", "reward"].mean())
-    tr.ac_iteration = t
+        tr.refresh_discriminator(p)
+    p.note(reward=float(td["next", "reward"].mean()))
+    p.ac_done()
 
 
-def to_actor_critic(trainer) -> None:
+def ac_iteration(tr: Trainer, p: RunProgress) -> bool:
+    """One actor-critic iteration as the loop makes it."""
+    stop = tr.ac_iteration_step(p)
+    p.ac_done()
+    return stop
+
+
+def to_actor_critic(trainer) -> RunProgress:
+    """GAN pre-training as the loop makes it; the progress at the first actor-critic iteration."""
     torch.manual_seed(trainer.cfg.seed)  # the gradient penalty draws from torch's global generator
-    while trainer.gan_iteration < trainer.cfg.algorithm.gan.pretrain_iterations:
-        trainer.gan_iteration_step()
-    trainer.phase = "actor_critic"
+    p = RunProgress()
+    while p.gan_iteration < trainer.cfg.algorithm.gan.pretrain_iterations:
+        trainer.gan_iteration_step(p)
+        p.gan_done()
+    p.start_actor_critic(trainer.nets["actor"].state_dict())
+    return p
 
 
 def assert_same_parameters(a: Trainer, b: Trainer, exact: bool) -> None:
@@ -101,18 +113,22 @@ SCHEDULE = ("algorithm.actor_critic.discriminator_every=5", "algorithm.explorati
     "experiment, extra", [("paper", ()), ("ablation_cosine_ddpg", ()), ("conditional_reward", ()), ("paper", GAUSSIAN)]
 )
 def test_update_makes_algorithm_1s_updates(tmp_path, experiment, extra):
-    reference = Trainer(config(experiment, "cpu", *SCHEDULE, *extra), tmp_path / "reference")
-    trainer = Trainer(config(experiment, "cpu", *SCHEDULE, *extra), tmp_path / "update")
+    reference = Trainer(config(experiment, "cpu", *SCHEDULE, *extra))
+    trainer = Trainer(config(experiment, "cpu", *SCHEDULE, *extra))
     n = 11  # two OU resets, two discriminator refreshes, critic on even iterations
-    for tr, iteration in ((reference, reference_iteration), (trainer, Trainer.ac_iteration_step)):
-        to_actor_critic(tr)  # one after the other: the gradient penalty draws from torch's global generator
+    progress = {}
+    for tr, iteration in ((reference, reference_iteration), (trainer, ac_iteration)):
+        p = progress[tr] = to_actor_critic(
+            tr
+        )  # one after the other: the gradient penalty draws from torch's global generator
         for _ in range(n):
-            iteration(tr)
-    assert trainer.counts == reference.counts and trainer.counts["actor"] == n and trainer.counts["critic"] == n // 2
+            iteration(tr, p)
+    ref, mine = progress[reference], progress[trainer]
+    assert mine.counts == ref.counts and mine.counts["actor"] == n and mine.counts["critic"] == n // 2
     assert_same_parameters(reference, trainer, exact=True)
     for k in ("train/loss_actor", "train/loss_critic", "train/reward"):
-        assert trainer.metrics[k] == pytest.approx(reference.metrics[k], rel=1e-5, abs=1e-6), k
-    assert trainer.last_critic_loss == pytest.approx(reference.last_critic_loss, rel=1e-5, abs=1e-7)
+        assert mine.metrics[k] == pytest.approx(ref.metrics[k], rel=1e-5, abs=1e-6), k
+    assert mine.last_critic_loss == pytest.approx(ref.last_critic_loss, rel=1e-5, abs=1e-7)
 
 
 @CUDA
@@ -126,35 +142,36 @@ def test_update_makes_algorithm_1s_updates(tmp_path, experiment, extra):
     ],
 )
 def test_captured_update_makes_the_uncaptured_updates(tmp_path, experiment, extra):
-    eager = Trainer(config(experiment, "cuda", "algorithm.cuda_graph=false", *SCHEDULE, *extra), tmp_path / "eager")
-    graphed = Trainer(config(experiment, "cuda", *SCHEDULE, *extra), tmp_path / "graphed")
+    eager = Trainer(config(experiment, "cuda", "algorithm.cuda_graph=false", *SCHEDULE, *extra))
+    graphed = Trainer(config(experiment, "cuda", *SCHEDULE, *extra))
+    progress = {}
     for tr in (eager, graphed):
-        to_actor_critic(tr)
+        p = progress[tr] = to_actor_critic(tr)
         for _ in range(11):
-            tr.ac_iteration_step()
-    assert graphed.graph_note == "captured" and eager.graph_note == "algorithm.cuda_graph=false"
-    assert graphed.counts == eager.counts
+            ac_iteration(tr, p)
+    assert graphed.update.graph_note == "captured" and eager.update.graph_note == "algorithm.cuda_graph=false"
+    assert progress[graphed].counts == progress[eager].counts
     assert_same_parameters(eager, graphed, exact=False)
     for k in ("train/loss_actor", "train/loss_critic", "train/reward"):
-        assert graphed.metrics[k] == pytest.approx(eager.metrics[k], rel=1e-3, abs=1e-4), k
+        assert progress[graphed].metrics[k] == pytest.approx(progress[eager].metrics[k], rel=1e-3, abs=1e-4), k
 
 
 def test_replayed_critic_steps_are_counted_and_resumed(tmp_path, device):
     over = ("learner=stable_adversarial", "algorithm.replay_buffer.size=40", "algorithm.gan.pretrain_iterations=2")
-    trainer = Trainer(config("paper", device, *over), tmp_path)
-    to_actor_critic(trainer)
+    trainer = Trainer(config("paper", device, *over))
+    p = to_actor_critic(trainer)
     for _ in range(4):
-        trainer.ac_iteration_step()
-    assert trainer.counts["critic"] == 4 * 2 and len(trainer.replay) == 40  # 4 x 16 rows, the last 40 kept
+        ac_iteration(trainer, p)
+    assert p.counts["critic"] == 4 * 2 and len(trainer.replay) == 40  # 4 x 16 rows, the last 40 kept
     assert ("next", "written") in trainer.replay[:].keys(include_nested=True)  # re-scored when read
-    again = Trainer(config("paper", device, *over), tmp_path / "b")
-    restore(again, state_of(trainer))
+    again = Trainer(config("paper", device, *over))
+    assert restore(again, state_of(trainer, p)).counts == p.counts
     assert again.replay.count == trainer.replay.count
     assert torch.equal(again.replay[:]["action"], trainer.replay[:]["action"])
 
 
 def test_nan_guard_keeps_the_last_good_state(tmp_path, device):
-    trainer = Trainer(config("smoke", device), tmp_path)
+    trainer = Trainer(config("smoke", device))
     real = trainer.losses["critic"].forward
 
     def poisoned(td):
@@ -164,7 +181,7 @@ def test_nan_guard_keeps_the_last_good_state(tmp_path, device):
 
     trainer.losses["critic"].forward = poisoned
     with pytest.raises(NonFiniteLossError, match="critic loss became nan at actor_critic iteration 2"):
-        run_loop(trainer, progress=False)
+        run_loop(trainer, RunProgress(), tmp_path, show_progress=False)
     # nothing saved on the NaN: the checkpoint is the last one written before it (the phase change)
     state = torch.load(tmp_path / CHECKPOINT, weights_only=False)
     assert state["phase"] == "actor_critic" and state["ac_iteration"] == 0 and state["counts"].get("critic", 0) == 0
@@ -173,25 +190,29 @@ def test_nan_guard_keeps_the_last_good_state(tmp_path, device):
 
 def test_update_reports_the_writer_errors(tmp_path):
     """An action the checked writer would refuse still stops the run with the writer's own message."""
-    trainer = Trainer(config("smoke", "cpu"), tmp_path)
-    to_actor_critic(trainer)
-    trainer.ac_iteration_step()
+    trainer = Trainer(config("smoke", "cpu"))
+    p = to_actor_critic(trainer)
+    ac_iteration(trainer, p)
     bad = {**dict.fromkeys(("loss_actor", "loss_critic", "reward"), 0.0), "action_ok": 0.0, "unreachable": 0.0}
     trainer.update.last_action = torch.full((trainer.batch, 18), 2.0)
     trainer.update.__class__ = type(
         "Refused", (trainer.update.__class__,), {"__call__": lambda self, actor, critic: bad}
     )
     with pytest.raises(ValueError, match=r"outside \[0, 1\]"):
-        trainer.ac_iteration_step()
+        ac_iteration(trainer, p)
+    trainer.update.last_action = torch.full((trainer.batch, 18), float("nan"))
+    with pytest.raises(NonFiniteLossError, match="actions became non-finite"):
+        ac_iteration(trainer, p)
 
 
 def test_cuda_graph_setting():
     with pytest.raises(ValueError, match="cannot use a CUDA graph: CUDA graphs need a CUDA device"):
-        Trainer(config("smoke", "cpu", "algorithm.cuda_graph=true"), "unused")
+        Trainer(config("smoke", "cpu", "algorithm.cuda_graph=true"))
     with pytest.raises(ValueError, match="must be auto, true or false"):
-        Trainer(config("smoke", "cpu", "algorithm.cuda_graph=sometimes"), "unused")
-    trainer = Trainer(config("smoke", "cpu"), "unused")
-    assert trainer.updater().capture is False and trainer.graph_note == "CUDA graphs need a CUDA device"
+        Trainer(config("smoke", "cpu", "algorithm.cuda_graph=sometimes"))
+    trainer = Trainer(config("smoke", "cpu"))
+    assert trainer.update.capture is False and trainer.update.graph_note == "CUDA graphs need a CUDA device"
+    assert trainer.graph_notes() == dict.fromkeys(("cuda_graph", "gan_cuda_graph"), "CUDA graphs need a CUDA device")
 
 
 def test_resume_is_exact_with_servo_noise_on_the_camera_path(tmp_path):
@@ -205,19 +226,20 @@ def test_resume_is_exact_with_servo_noise_on_the_camera_path(tmp_path):
         "algorithm.gan.pretrain_iterations=2",
         "algorithm.actor_critic.critic_every=1",
     )
-    whole = Trainer(config("smoke", "cpu", *over), tmp_path / "whole")
-    to_actor_critic(whole)
+    whole = Trainer(config("smoke", "cpu", *over))
+    p = to_actor_critic(whole)
     for _ in range(2):
-        whole.ac_iteration_step()
-    part = Trainer(config("smoke", "cpu", *over), tmp_path / "part")
-    to_actor_critic(part)
-    part.ac_iteration_step()
-    state = state_of(part)
+        ac_iteration(whole, p)
+    part = Trainer(config("smoke", "cpu", *over))
+    p = to_actor_critic(part)
+    ac_iteration(part, p)
+    state = state_of(part, p)
     torch.manual_seed(12345)  # whatever ran in between: the state, not the process, decides what follows
-    resumed = Trainer(config("smoke", "cpu", *over), tmp_path / "resumed")
-    restore(resumed, state)
-    resumed.ac_iteration_step()  # draws the camera's and the servo's noise from the restored generators
-    assert resumed.graph_note == "CUDA graphs need a CUDA device" and whole.env.writer.camera is not None
+    resumed = Trainer(config("smoke", "cpu", *over))
+    p = restore(resumed, state)
+    assert p.ac_iteration == 1 and p.saved_at == "actor-critic iteration 1"
+    ac_iteration(resumed, p)  # draws the camera's and the servo's noise from the restored generators
+    assert resumed.update.graph_note == "CUDA graphs need a CUDA device" and whole.env.writer.camera is not None
     assert_same_parameters(whole, resumed, exact=True)
 
 
@@ -286,15 +308,13 @@ def test_a_refused_capture_falls_back_to_the_uncaptured_update(tmp_path, monkeyp
     import tensordict.nn
 
     monkeypatch.setattr(tensordict.nn, "CudaGraphModule", RefusedCapture)
-    plain = Trainer(config("smoke", "cpu"), tmp_path / "plain")
-    refused = Trainer(config("smoke", "cpu"), tmp_path / "refused")
-    for tr in (plain, refused):
-        to_actor_critic(tr)
-        tr.updater()
+    plain = Trainer(config("smoke", "cpu"))
+    refused = Trainer(config("smoke", "cpu"))
+    progress = {tr: to_actor_critic(tr) for tr in (plain, refused)}
     refused.update.capture = True  # as on a GPU
     with pytest.warns(UserWarning, match="capture failed"):
         for tr in (plain, refused):
             for _ in range(4):
-                tr.ac_iteration_step()
-    assert refused.graph_note.startswith("capture failed") and not refused.update.capture
+                ac_iteration(tr, progress[tr])
+    assert refused.update.graph_note.startswith("capture failed") and not refused.update.capture
     assert_same_parameters(plain, refused, exact=True)

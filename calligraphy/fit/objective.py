@@ -22,12 +22,14 @@ def soft_iou(ink: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return inter / union.clamp_min(1e-6)
 
 
-def fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, chamfer_w: float) -> torch.Tensor:
+def fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, chamfer_w: float | torch.Tensor) -> torch.Tensor:
     """(B,) loss of soft ink (B, 1, H, W) written along ``tip`` (B, S, >= 2: u, v in image units) for
     ``target`` (B, 1, H, W), with the target's ``distance`` to ink (B, 1, H, W, image units) and its
-    skeleton pixel centres ``skel_pts`` (B, P, 2) with their mask (B, P) (``skeleton_points``)."""
+    skeleton pixel centres ``skel_pts`` (B, P, 2) with their mask (B, P) (``skeleton_points``).
+    ``chamfer_w``: the chamfer terms' weight, a number (0: no chamfer terms) or a (B,) tensor on the
+    device (the terms computed: a CUDA graph replays it with each iteration's weight, no host test)."""
     loss = 1.0 - soft_iou(ink, target)
-    if chamfer_w > 0:
+    if torch.is_tensor(chamfer_w) or chamfer_w > 0:
         grid = tip[:, None, :, :2] * 2.0 - 1.0  # pixel centres (x + 0.5) / W sit at grid (2u - 1)
         along = F.grid_sample(distance, grid, align_corners=False, padding_mode="border")[:, 0, 0]
         d = torch.cdist(skel_pts, tip[..., :2]).amin(-1)  # (B, P): skeleton pixel -> path

@@ -15,7 +15,7 @@ every random number from the run's generators, in the same order on every device
 a GPU run follow the same streams.
 
 The NaN guard reads the vector after the steps: a non-finite loss or action raises before anything
-is saved, so the checkpoint on disk stays the last good state (``Trainer._nonfinite``).
+is saved, so the checkpoint on disk stays the last good state (``RunProgress.nonfinite``).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-from calligraphy.learn.capture import WARMUP, CapturedUpdate  # noqa: F401  (WARMUP: the capture's schedule, for tests)
+from calligraphy.learn.capture import CapturedUpdate, cuda_graph_mode
 from calligraphy.nets.models import pair
 
 # the read-back vector, in this order
@@ -41,31 +41,17 @@ STATS = (
 )
 
 
-def unsupported(trainer) -> str | None:
-    """Why this run's actor-critic iteration cannot be a CUDA graph (None: it can)."""
-    if trainer.device.type != "cuda":
-        return "CUDA graphs need a CUDA device"
-    if not trainer.env.writer.capturable:
-        return "the camera path and servo noise run on the host"
-    return None
-
-
 class ActorCriticUpdate:
     """Lines 12-17 of Algorithm 1 for ``trainer``'s networks, losses, optimisers, writer and replay ring."""
 
-    def __init__(self, trainer, capture: bool):
+    def __init__(self, trainer, unsupported: str | None):
+        """``unsupported``: why the update runs uncaptured (None: it is a CUDA graph)."""
         t = self.t = trainer
         ac = t.cfg.algorithm.actor_critic
         self.from_dataset = ac.state == "dataset"
         self.critic_steps = int(ac.critic_steps) if t.replay is not None else 1
         self.rescore = t.replay is not None and t.uses_discriminator and bool(t.cfg.algorithm.replay_buffer.rescore)
-        self.run = CapturedUpdate(
-            self.body,
-            capture,
-            t.device,
-            t.cuda_graph_mode == "true",
-            on_refused=lambda note: setattr(t, "graph_note", note),
-        )
+        self.run = CapturedUpdate(self.body, unsupported, t.device, cuda_graph_mode(t.cfg) == "true")
         self.last_action: torch.Tensor | None = None  # the last iteration's actions, for the writer's error message
 
     # ---- the host's part: the random draws, in the eager order --------------------------------------
@@ -98,6 +84,11 @@ class ActorCriticUpdate:
     @capture.setter
     def capture(self, value: bool) -> None:
         self.run.capture = value
+
+    @property
+    def graph_note(self) -> str:
+        """ "captured", or why the update runs uncaptured."""
+        return self.run.graph_note
 
     # ---- the device's part ---------------------------------------------------------------------------
     def states(self, td: TensorDict) -> torch.Tensor:

@@ -33,18 +33,21 @@ REWARDS = ("cosine", "discriminator", "iou", "paired_discriminator")
 
 
 def as_modules(nets: dict, paired: bool = False) -> dict[str, TensorDictModule]:
-    """TensorDict views of the networks, with the keys the losses and the env use."""
+    """TensorDict views of the networks, with the keys the losses and the env use (the critic's where
+    ``nets`` has one)."""
     generator = PairedGenerator(nets["generator"]) if paired else nets["generator"]
-    return {
+    modules = {
         "generator": TensorDictModule(generator, in_keys=["noise", "label"], out_keys=["generated"]),
         "discriminator": TensorDictModule(nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]),
         "actor": TensorDictModule(
             ActorWithLogits(nets["actor"]), in_keys=["observation", "label"], out_keys=["action", "action_logits"]
         ),
-        "critic": TensorDictModule(
-            nets["critic"], in_keys=["observation", "action", "label"], out_keys=["state_action_value"]
-        ),
     }
+    if "critic" in nets:
+        modules["critic"] = TensorDictModule(
+            nets["critic"], in_keys=["observation", "action", "label"], out_keys=["state_action_value"]
+        )
+    return modules
 
 
 def lipschitz_settings(algo_cfg) -> dict:
@@ -86,22 +89,25 @@ def load_optimizer(opt: torch.optim.Optimizer, state: dict) -> None:
 
 
 def make_losses(algo_cfg, modules: dict) -> dict:
+    """The GAN's losses (Eq. 3, 4, 7) and, where ``modules`` has a critic, the actor-critic's (Eq. 5, 6)."""
     a = plain(algo_cfg)
     lipschitz = lipschitz_settings(a)
-    return {
+    losses = {
         "discriminator": WGANDiscriminatorLoss(modules["discriminator"], **lipschitz),
         "discriminator_mixed": WGANDiscriminatorLoss(
             modules["discriminator"], mix_lambda=a["actor_critic"]["mix_lambda"], **lipschitz
         ),
         "generator": WGANGeneratorLoss(modules["generator"], modules["discriminator"]),
-        "critic": RewardRegressionLoss(modules["critic"]),
-        "actor": DeterministicPolicyGradientLoss(
+    }
+    if "critic" in modules:
+        losses["critic"] = RewardRegressionLoss(modules["critic"])
+        losses["actor"] = DeterministicPolicyGradientLoss(
             modules["actor"],
             modules["critic"],
             logits_penalty=a["actor_critic"]["logits_penalty"],
             invert_gradients=a["actor_critic"]["invert_gradients"],
-        ),
-    }
+        )
+    return losses
 
 
 def make_replay_buffer(algo_cfg, device: torch.device):
@@ -119,15 +125,18 @@ def make_optimizers(
     algo_cfg, nets: dict, capturable: bool = False, gan_capturable: bool = False
 ) -> dict[str, torch.optim.Optimizer]:
     """``capturable``: the actor's and the critic's steps run inside the CUDA-graph iteration;
-    ``gan_capturable``: the generator's and the discriminator's, inside the GAN iteration's graph."""
+    ``gan_capturable``: the generator's and the discriminator's, inside the GAN iteration's graph.
+    The critic's where ``nets`` has one."""
     actor = nets["actor"]
     # the actor's own layers; the shared convolutions belong to the discriminator's optimiser
     actor_params = [p for n, p in actor.named_parameters() if not n.startswith("trunk.")]
     if actor.train_trunk:
         actor_params += list(actor.trunk.parameters())
-    return {
+    opts = {
         "generator": make_adam(algo_cfg, nets["generator"].parameters(), "generator", gan_capturable),
         "discriminator": make_adam(algo_cfg, nets["discriminator"].parameters(), "discriminator", gan_capturable),
         "actor": make_adam(algo_cfg, actor_params, "actor", capturable),
-        "critic": make_adam(algo_cfg, nets["critic"].parameters(), "critic", capturable),
     }
+    if "critic" in nets:
+        opts["critic"] = make_adam(algo_cfg, nets["critic"].parameters(), "critic", capturable)
+    return opts

@@ -17,38 +17,38 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-from calligraphy.learn.capture import CapturedUpdate
+from calligraphy.learn.capture import CapturedUpdate, cuda_graph_mode
 
 D_STATS = ("loss_discriminator", "loss_gradient_penalty", "wasserstein", "score_real", "score_fake")
 G_STATS = ("loss_generator", "score_generated")
 
 
-def unsupported(trainer) -> str | None:
-    """Why this run's GAN iteration cannot be a CUDA graph (None: it can)."""
-    return None if trainer.device.type == "cuda" else "CUDA graphs need a CUDA device"
+def unsupported(device: torch.device) -> str | None:
+    """Why a GAN iteration on ``device`` cannot be a CUDA graph (None: it can)."""
+    return None if device.type == "cuda" else "CUDA graphs need a CUDA device"
 
 
 class GANUpdate:
     """Lines 2-10 of Algorithm 1 for ``trainer``'s generator, discriminator, their losses and optimisers."""
 
-    def __init__(self, trainer, capture: bool):
+    def __init__(self, trainer, unsupported: str | None):
+        """``unsupported``: why the update runs uncaptured (None: it is a CUDA graph)."""
         t = self.t = trainer
         g = t.cfg.algorithm.gan
         self.d_steps, self.g_steps = int(g.d_steps), int(g.g_steps)
         penalty = t.losses["discriminator"].lipschitz == "gradient_penalty"
         self.d_keys = tuple(k for k in D_STATS if penalty or k != "loss_gradient_penalty")  # the losses' own outputs
         self.g_keys = G_STATS
-        self.run = CapturedUpdate(
-            self.body,
-            capture,
-            t.device,
-            t.cuda_graph_mode == "true",
-            on_refused=lambda note: setattr(t, "gan_graph_note", note),
-        )
+        self.run = CapturedUpdate(self.body, unsupported, t.device, cuda_graph_mode(t.cfg) == "true")
 
     @property
     def capture(self) -> bool:
         return self.run.capture
+
+    @property
+    def graph_note(self) -> str:
+        """ "captured", or why the update runs uncaptured."""
+        return self.run.graph_note
 
     # ---- the host's part: the random draws, in the eager order --------------------------------------
     def draws(self) -> TensorDict:

@@ -6,7 +6,8 @@ written strokes scores them; the policy follows the policy gradient with a basel
 (``losses.PolicyGradientLoss``).  There is no generator and no critic: the states are data set images,
 and the run stops at ``algorithm.actor_critic.max_iterations`` (the terminal threshold of Eq. 8-10
 watches a critic this method does not have).  Everything else (run folder, checkpoints, resume,
-evaluation, write.py) is the Trainer's, so the baseline is measured exactly as the paper's method.
+evaluation, write.py) is the paper's, so the baseline is measured exactly as the paper's method.  Its
+iteration is one update (``ChaoUpdate``), a CUDA graph where the writer allows.
 """
 
 from __future__ import annotations
@@ -16,7 +17,10 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
 from calligraphy.learn import factory
+from calligraphy.learn.capture import CapturedUpdate, cuda_graph_mode, optimizer_step, read_back
 from calligraphy.learners.paper import Trainer
+from calligraphy.learners.pathwise import record_steps
+from calligraphy.learners.progress import RunProgress
 from calligraphy.nets.build import make_chao_networks
 from calligraphy.nets.models import PolicyLogits
 from losses import PolicyGradientLoss, WGANDiscriminatorLoss
@@ -34,7 +38,8 @@ class ChaoGANTrainer(Trainer):
     uses_discriminator = True
     paired = False
 
-    def build_networks(self) -> None:
+    def make_networks(self) -> tuple[dict, dict, dict, dict]:
+        """The categorical policy and the WGAN discriminator, their losses and optimisers."""
         a, chao = self.cfg.algorithm, self.cfg.algorithm.chao
         if self.cfg.actor_init:
             raise ValueError("actor_init: the Chao baseline's categorical policy cannot start from another run's actor")
@@ -43,49 +48,93 @@ class ChaoGANTrainer(Trainer):
         nets = make_chao_networks(
             self.cfg.model, chao, self.n_classes, self.cfg.robot.n_waypoints, self.cfg.robot.resolution
         )
-        self.nets = {k: v.to(self.device) for k, v in nets.items()}
-        policy = self.nets["actor"]
-        self.modules = {
-            "discriminator": TensorDictModule(
-                self.nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]
-            ),
+        nets = {k: v.to(self.device) for k, v in nets.items()}
+        policy = nets["actor"]
+        modules = {
+            "discriminator": TensorDictModule(nets["discriminator"], in_keys=["image", "label"], out_keys=["score"]),
             "policy": TensorDictModule(
                 PolicyLogits(policy), in_keys=["observation", "label"], out_keys=["policy_logits"]
             ),
         }
-        self.losses = {
-            "discriminator": WGANDiscriminatorLoss(self.modules["discriminator"], **factory.lipschitz_settings(a)),
+        losses = {
+            "discriminator": WGANDiscriminatorLoss(modules["discriminator"], **factory.lipschitz_settings(a)),
             "actor": PolicyGradientLoss(
-                self.modules["policy"], policy.coordinate_bins, baseline=chao.baseline, entropy_coef=chao.entropy_coef
+                modules["policy"], policy.coordinate_bins, baseline=chao.baseline, entropy_coef=chao.entropy_coef
             ),
         }
-        self.opt = {
-            "discriminator": factory.make_adam(a, self.nets["discriminator"].parameters(), "discriminator"),
-            "actor": factory.make_adam(a, policy.parameters(), "actor"),
+        capturable = self.ac_unsupported is None
+        opt = {
+            "discriminator": factory.make_adam(a, nets["discriminator"].parameters(), "discriminator", capturable),
+            "actor": factory.make_adam(a, policy.parameters(), "actor", capturable),
         }
+        return nets, modules, losses, opt
 
-    def ac_iteration_step(self) -> bool:
+    def make_updates(self) -> tuple:
+        return ChaoUpdate(self, self.ac_unsupported), None
+
+    def ac_iteration_step(self, progress: RunProgress) -> bool:
         """Sample waypoints, write them, score them with D, a policy-gradient step, then D on real vs written."""
-        chao = self.cfg.algorithm.chao
-        policy = self.nets["actor"]
-        state, labels = self.sampler.sample_real(self.batch)
-        td = self.env.reset(
-            TensorDict({"observation": state, "label": labels}, batch_size=[self.batch], device=self.device)
-        )
+        s = self.update()
+        if s["unreachable"] > 0 and self.env.writer.config.on_unreachable == "error":
+            self.env.write(self.update.last_action)  # raises the checked writer's error that names the problem
+        record_steps(progress, s, {"actor": 1, "discriminator": self.update.d_steps})
+        progress.note(reward=s["reward"])
+        return False
+
+
+class ChaoUpdate:
+    """One iteration of the baseline: Gumbel-max waypoints from the policy, the robot's writing, D's score
+    as the reward, the policy-gradient step, then D's ``d_steps`` of Eq. 4 on real versus written strokes.
+    The host draws the rows and D's real strokes from the run's generator in the eager order; the Gumbel
+    noise and the gradient penalty draw from torch's generator on the device, as the eager steps did."""
+
+    def __init__(self, learner, unsupported: str | None):
+        t = self.t = learner
+        self.d_steps = int(t.cfg.algorithm.chao.d_steps)
+        self.run = CapturedUpdate(self.body, unsupported, t.device, cuda_graph_mode(t.cfg) == "true")
+        self.last_action: torch.Tensor | None = None  # the last iteration's actions, for the writer's error message
+
+    @property
+    def graph_note(self) -> str:
+        return self.run.graph_note
+
+    def __call__(self) -> dict[str, float]:
+        t, s = self.t, self.t.sampler
+        idx = s.sample_index_host(t.batch)
+        labels = s.labels_host[idx]
+        d = {"index": idx.to(t.device), **{f"real{i}": s.index_of_class(labels) for i in range(self.d_steps)}}
+        out = self.run(TensorDict(d, batch_size=[], device=t.device))
+        self.last_action = out["action"]
+        return read_back(out.exclude("action"))
+
+    def body(self, td: TensorDict) -> TensorDict:
+        t = self.t
+        for name in ("actor", "discriminator"):
+            t.opt[name].zero_grad(set_to_none=True)
+        policy, idx = t.nets["actor"], td["index"]
+        state, labels = t.sampler.images[idx], t.sampler.labels[idx]
         with torch.no_grad():
             index = gumbel_argmax(policy.logits(state, labels), policy.coordinate_bins)
-        td["action_index"], td["action"] = index, policy.to_action(index)
-        td = self.env.step(td)
-        written = td["next", "written"]
-        td["next", "reward"] = self.score(written, labels)
-        self.step("actor", self.losses["actor"](td))
-        for _ in range(chao.d_steps):
+            action = policy.to_action(index)
+            written = t.env.write(action, check=False)
+            reward = t.nets["discriminator"](written.image, labels)
+        batch = TensorDict(
+            {"observation": state, "label": labels, "action_index": index, ("next", "reward"): reward},
+            batch_size=[t.batch],
+        )
+        out = t.losses["actor"](batch)
+        finite = {"actor": torch.isfinite(optimizer_step(t.opt["actor"], out)).float()}
+        values = {"actor": out.detach()}
+        for i in range(self.d_steps):
             # the written strokes play the generator's part in Eq. 4, against real strokes of the same classes
             d_td = TensorDict(
-                {"real": self.sampler.real_of_class(labels), "generated": written, "label": labels},
-                batch_size=[self.batch],
+                {"real": t.sampler.images[td[f"real{i}"]], "generated": written.image, "label": labels},
+                batch_size=[t.batch],
             )
-            self.step("discriminator", self.losses["discriminator"](d_td))
-        self.ac_iteration += 1
-        self.metrics["train/reward"] = float(td["next", "reward"].mean())
-        return False
+            out = t.losses["discriminator"](d_td)
+            ok = torch.isfinite(optimizer_step(t.opt["discriminator"], out)).float()
+            t.losses["discriminator"].clip_weights()
+            finite["discriminator"] = finite.get("discriminator", 1.0) * ok
+            values["discriminator"] = out.detach()
+        stats = {"reward": reward.mean(), "unreachable": written.flagged.any().float()}
+        return TensorDict({**values, **stats, "finite": finite, "action": action}, batch_size=[])

@@ -17,10 +17,13 @@ reward (Eq. 5-6).  Rewards (``algorithm.pathwise.reward``):
 (``calligraphy.fit.cache.fitted_waypoints``): a reference that uses labels the paper's method never has.
 
 Everything else (the run folder, GAN pre-training where a discriminator is used, checkpoints and
-resume, evaluation, write.py) is the Trainer's, so these runs are measured exactly as the paper's.
+resume, evaluation, write.py) is the paper's, so these runs are measured exactly as the paper's.  Each
+iteration is one update (calligraphy/learners/pathwise_update.py), a CUDA graph where the writer allows.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import torch
@@ -28,11 +31,19 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 from torch import nn
 
+from calligraphy.config.values import make_writer_config, plain
+from calligraphy.fit import FitConfig
 from calligraphy.fit.cache import fitted_waypoints
 from calligraphy.fit.objective import fidelity_loss, skeleton_points
 from calligraphy.fit.skeleton import distance_to_ink, thin
-from calligraphy.learners.paper import Trainer
+from calligraphy.learn import factory
+from calligraphy.learn.gan_update import GANUpdate
+from calligraphy.learners.paper import Trainer, make_paper_networks, warm_start_actor
+from calligraphy.learners.pathwise_update import PathwiseUpdate, SupervisedUpdate
+from calligraphy.learners.progress import RunProgress
 from calligraphy.nets.models import pair
+from envs import RobotWriter
+from envs.preprocess import fit_to_square, resize_binary
 from losses import BehaviourCloningLoss, PathwiseLoss
 
 REWARDS = ("discriminator", "pair", "fidelity")
@@ -94,11 +105,6 @@ def random_strokes(n: int, n_waypoints: int, gen: torch.Generator) -> torch.Tens
 def self_written_states(writer, n: int, margin: float, gen: torch.Generator, device) -> torch.Tensor:
     """(n, 1, H, W) strokes the robot itself wrote from ``random_strokes``, cropped as the data set is
     (``crop`` normalisation): states any stroke image could be, with no data behind them."""
-    from dataclasses import replace
-
-    from envs import RobotWriter
-    from envs.preprocess import fit_to_square, resize_binary
-
     res = writer.config.resolution
     actions = random_strokes(n, writer.config.n_waypoints, gen).to(device)
     with torch.no_grad():  # written at twice the resolution, so the crop does not blow up coarse pixels
@@ -123,14 +129,20 @@ class WriterModule(nn.Module):
 
 
 class FidelityReward(nn.Module):
-    """-fidelity_loss(written ink, state): the fitter's objective as a reward (no parameters)."""
+    """-fidelity_loss(written ink, state): the fitter's objective as a reward (no parameters), its chamfer
+    terms weighted by the iteration's ``chamfer_weight`` (B,) while ``use_chamfer`` has them on."""
 
     def __init__(self):
         super().__init__()
-        self.chamfer_weight = 0.0  # set by the trainer each iteration (its schedule)
+        self.chamfer = True
 
-    def forward(self, ink, tip, target, distance, skel_pts, skel_mask):
-        return -fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, self.chamfer_weight)
+    def use_chamfer(self, on: bool) -> None:
+        """The chamfer terms on or off (the schedule ends them at ``chamfer_until``): a CUDA graph each."""
+        self.chamfer = on
+
+    def forward(self, ink, tip, target, distance, skel_pts, skel_mask, chamfer_weight):
+        weight = chamfer_weight if self.chamfer else 0.0
+        return -fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, weight)
 
 
 class FidelityAndScore(nn.Module):
@@ -141,10 +153,9 @@ class FidelityAndScore(nn.Module):
         super().__init__()
         self.fidelity, self.discriminator, self.weight = fidelity, discriminator, weight
 
-    def forward(self, ink, tip, target, distance, skel_pts, skel_mask, written, label):
-        return self.fidelity(ink, tip, target, distance, skel_pts, skel_mask) + self.weight * self.discriminator(
-            written, label
-        ).reshape(-1)
+    def forward(self, ink, tip, target, distance, skel_pts, skel_mask, chamfer_weight, written, label):
+        fidelity = self.fidelity(ink, tip, target, distance, skel_pts, skel_mask, chamfer_weight)
+        return fidelity + self.weight * self.discriminator(written, label).reshape(-1)
 
 
 class PairedScore(nn.Module):
@@ -160,8 +171,6 @@ class PairedScore(nn.Module):
 
 class PathwiseTrainer(Trainer):
     """The actor trained through the writer; a discriminator (if any) trained on the robot's writing."""
-
-    graphed_update = False
 
     @property
     def reward_kind(self) -> str:
@@ -183,114 +192,135 @@ class PathwiseTrainer(Trainer):
         """The weight of D's score beside the fidelity reward (0 for the other rewards: D is their reward)."""
         return float(self.cfg.algorithm.pathwise.discriminator_weight) if self.reward_kind == "fidelity" else 0.0
 
-    def build_networks(self) -> None:
-        super().build_networks()
-        for table in (self.nets, self.modules, self.opt):
-            table.pop("critic")  # no critic: the writer's gradient replaces it
-        self.losses = {
-            k: v for k, v in self.losses.items() if k in ("discriminator", "discriminator_mixed", "generator")
-        }
-        p = self.cfg.algorithm.pathwise
+    def make_networks(self) -> tuple[dict, dict, dict, dict]:
+        """The paper's networks but the critic (the writer's gradient replaces it), the GAN's losses and
+        the pathwise loss of the actor through the writer."""
+        a = self.cfg.algorithm
+        nets = make_paper_networks(self.cfg, self.n_classes, self.action_dim, self.paired, self.device, critic=False)
+        if self.cfg.actor_init:
+            warm_start_actor(nets["actor"], self.cfg.actor_init, self.device)
+        modules = factory.as_modules(nets, paired=self.paired)
+        opt = factory.make_optimizers(
+            a, nets, capturable=self.ac_unsupported is None, gan_capturable=self.gan_unsupported is None
+        )
+        p = a.pathwise
         writer = TensorDictModule(
             WriterModule(self.env.writer, bool(p.straight_through)),
             in_keys=["action"],
             out_keys=["written", "ink", "tip"],
         )
+        losses = factory.make_losses(a, modules)
+        losses["actor"] = PathwiseLoss(
+            modules["actor"], writer, self.make_reward(nets), logits_penalty=float(a.actor_critic.logits_penalty)
+        )
+        return nets, modules, losses, opt
+
+    def make_reward(self, nets: dict) -> TensorDictModule:
+        """The reward the actor climbs: fidelity (with D's score where weighted), D(state, written) or D(written)."""
         if self.reward_kind == "fidelity":
             self.fidelity_reward = FidelityReward()
-            fidelity_keys = ["ink", "tip", "observation", "target_distance", "skeleton_points", "skeleton_mask"]
+            self.target_parts = self.fidelity_targets()
+            keys = [
+                "ink",
+                "tip",
+                "observation",
+                "target_distance",
+                "skeleton_points",
+                "skeleton_mask",
+                "chamfer_weight",
+            ]
             if self.discriminator_weight > 0:
-                both = FidelityAndScore(self.fidelity_reward, self.nets["discriminator"], self.discriminator_weight)
-                reward = TensorDictModule(both, in_keys=[*fidelity_keys, "written", "label"], out_keys=["reward"])
-            else:
-                reward = TensorDictModule(self.fidelity_reward, in_keys=fidelity_keys, out_keys=["reward"])
-            self._targets()
-        elif self.paired:
-            reward = TensorDictModule(
-                PairedScore(self.nets["discriminator"]),
-                in_keys=["written", "observation", "label"],
-                out_keys=["reward"],
-            )
-        else:
-            reward = TensorDictModule(self.nets["discriminator"], in_keys=["written", "label"], out_keys=["reward"])
-        self.losses["actor"] = PathwiseLoss(
-            self.modules["actor"], writer, reward, logits_penalty=float(self.cfg.algorithm.actor_critic.logits_penalty)
-        )
+                both = FidelityAndScore(self.fidelity_reward, nets["discriminator"], self.discriminator_weight)
+                return TensorDictModule(both, in_keys=[*keys, "written", "label"], out_keys=["reward"])
+            return TensorDictModule(self.fidelity_reward, in_keys=keys, out_keys=["reward"])
+        if self.paired:
+            score = PairedScore(nets["discriminator"])
+            return TensorDictModule(score, in_keys=["written", "observation", "label"], out_keys=["reward"])
+        return TensorDictModule(nets["discriminator"], in_keys=["written", "label"], out_keys=["reward"])
 
-    def _targets(self) -> None:
+    def fidelity_targets(self) -> dict[str, torch.Tensor]:
         """The training strokes' distance transforms and skeletons, once (the fidelity reward's targets)."""
         if self.cfg.algorithm.actor_critic.state != "dataset":
             raise ValueError(
                 "algorithm.pathwise.reward=fidelity needs data set states (algorithm.actor_critic.state=dataset)"
             )
-        self.target_parts = stroke_targets(self.train_ds.images, self.device)
+        return stroke_targets(self.train_ds.images, self.device)
+
+    def make_updates(self) -> tuple:
+        return PathwiseUpdate(self, self.ac_unsupported), GANUpdate(self, self.gan_unsupported)
+
+    # ---- the states of an iteration ------------------------------------------------------------------
+    def state_draws(self) -> tuple[dict, torch.Tensor]:
+        """The states' random draws (rows, G's noise, or the varied strokes themselves with their
+        targets), in the eager order, and their labels on the host."""
+        s = self.sampler
+        idx = s.sample_index_host(self.batch)
+        labels, d = s.labels_host[idx], {"index": idx.to(self.device)}
+        if self.reward_kind != "fidelity":
+            if not s.from_dataset:
+                d["z"] = s.noise_batch(self.batch)
+            return d, labels
+        p = self.cfg.algorithm.pathwise
+        if not (p.augment or p.self_written_fraction > 0):
+            return d, labels
+        images = s.images[d["index"]]
+        images = augment_strokes(images, s.rng) if p.augment else images
+        k = int(round(p.self_written_fraction * self.batch))
+        if k:  # the label of a self-written stroke is that of the data stroke it replaces (a random class)
+            margin = float(self.cfg.data.margin)
+            images = torch.cat([self_written_states(self.env.writer, k, margin, s.rng, self.device), images[k:]])
+        return {**d, "observation": images, **stroke_targets(images, self.device)}, labels
+
+    def states_of(self, td: TensorDict) -> TensorDict:
+        """The batch of states (and the fidelity reward's targets) ``state_draws`` drew, on the device."""
+        s, idx = self.sampler, td["index"]
+        rows = {"label": s.labels[idx]}
+        if "observation" in td.keys():  # varied strokes, made with their targets on the host
+            rows.update({k: td[k] for k in ("observation", *TARGETS)})
+        elif "z" in td.keys():
+            with torch.no_grad():
+                rows["observation"] = s.generator(td["z"], rows["label"])
+        else:
+            rows["observation"] = s.images[idx]
+            if self.reward_kind == "fidelity":
+                rows.update({k: v[idx] for k, v in self.target_parts.items()})
+        return TensorDict(rows, batch_size=[self.batch])
 
     def sample_states(self) -> TensorDict:
+        """A batch of this learner's states, drawn as an iteration draws them."""
+        d, _ = self.state_draws()
+        return self.states_of(TensorDict(d, batch_size=[], device=self.device))
+
+    def chamfer_weight(self, t: int) -> float | None:
+        """The fidelity reward's chamfer weight at iteration ``t``, decaying to 0 by ``chamfer_until`` (None: no fidelity reward)."""
         if self.reward_kind != "fidelity":
-            state, labels = self.sampler.states(self.batch)
-            return TensorDict({"observation": state, "label": labels}, batch_size=[self.batch])
-        idx = self.sampler.sample_index(self.batch)
+            return None
         p = self.cfg.algorithm.pathwise
-        if p.augment or p.self_written_fraction > 0:
-            images = (
-                augment_strokes(self.sampler.images[idx], self.sampler.rng) if p.augment else self.sampler.images[idx]
-            )
-            k = int(round(p.self_written_fraction * self.batch))
-            if k:  # the label of a self-written stroke is that of the data stroke it replaces (a random class)
-                images = torch.cat(
-                    [
-                        self_written_states(
-                            self.env.writer, k, float(self.cfg.data.margin), self.sampler.rng, self.device
-                        ),
-                        images[k:],
-                    ]
-                )
-            return TensorDict(
-                {"observation": images, "label": self.sampler.labels[idx], **stroke_targets(images, self.device)},
-                batch_size=[self.batch],
-            )
-        td = {
-            "observation": self.sampler.images[idx],
-            "label": self.sampler.labels[idx],
-            **{k: v[idx] for k, v in self.target_parts.items()},
-        }
-        return TensorDict(td, batch_size=[self.batch])
+        frac = t / max(int(self.cfg.algorithm.actor_critic.max_iterations), 1)
+        return float(p.chamfer_weight) * max(0.0, 1.0 - frac / float(p.chamfer_until))
 
-    def train_discriminator(self, written: torch.Tensor, states: torch.Tensor, labels: torch.Tensor) -> None:
-        """Eq. 7 on the robot's latest writing: real strokes against G(z) and what the actor wrote, every
-        row of the three under the one label of its state (a real stroke of that class), as D is scored."""
-        for _ in range(int(self.cfg.algorithm.pathwise.d_steps)):
-            real = self.sampler.real_of_class(labels)
-            fake = pair(states, written) if self.paired else written
-            td = TensorDict(
-                {
-                    "real": self.sampler.real_pairs(real),
-                    "generated": self.sampler.fakes(labels),
-                    "written": fake.detach(),
-                    "label": labels,
-                },
-                batch_size=[self.batch],
-            )
-            self.step("discriminator", self.losses["discriminator_mixed"](td))
-
-    def ac_iteration_step(self) -> bool:
+    # ---- one iteration -------------------------------------------------------------------------------
+    def ac_iteration_step(self, progress: RunProgress) -> bool:
         """One actor step through the writer (and D's steps on its writing); the run stops at max_iterations."""
-        p = self.cfg.algorithm.pathwise
-        t = self.ac_iteration + 1
-        td = self.sample_states()
-        if self.reward_kind == "fidelity":
-            frac = t / max(int(self.cfg.algorithm.actor_critic.max_iterations), 1)
-            self.fidelity_reward.chamfer_weight = float(p.chamfer_weight) * max(
-                0.0, 1.0 - frac / float(p.chamfer_until)
-            )
-        out = self.losses["actor"](td)
-        written = out.pop("written")  # what the actor wrote before its step: D's fakes (Eq. 7)
-        self.step("actor", out)
-        if self.uses_discriminator:
-            self.train_discriminator(written, td["observation"], td["label"])
-        self.ac_iteration = t
-        self.metrics["train/reward"] = float(out["reward"])
+        s = self.update(self.chamfer_weight(progress.ac_iteration + 1))
+        record_steps(progress, s, {"actor": 1, "discriminator": self.update.d_steps})
+        progress.note(reward=s["actor/reward"])
         return False
+
+
+TARGETS = ("target_distance", "skeleton_points", "skeleton_mask")
+
+
+def record_steps(progress: RunProgress, s: dict[str, float], steps: dict[str, int]) -> None:
+    """The NaN guard on a read-back update's flags, then each network's steps and metrics recorded."""
+    for name, n in steps.items():
+        if n and s[f"finite/{name}"] < 1:
+            loss = sum(v for k, v in s.items() if k.startswith(f"{name}/loss_"))
+            raise progress.nonfinite(f"the {name} loss became {loss}")
+    for name, n in steps.items():
+        if n:
+            prefix = f"{name}/"
+            progress.record(name, {k[len(prefix) :]: v for k, v in s.items() if k.startswith(prefix)}, n)
 
 
 class SupervisedTrainer(PathwiseTrainer):
@@ -300,34 +330,34 @@ class SupervisedTrainer(PathwiseTrainer):
     uses_discriminator = False
     paired = False
 
-    def build_networks(self) -> None:
-        Trainer.build_networks(self)
-        for table in (self.nets, self.modules, self.opt):
-            table.pop("critic")
-        self.losses = {"actor": BehaviourCloningLoss(self.modules["actor"])}
-        if self.cfg.algorithm.actor_critic.state != "dataset":
+    def update_unsupported(self) -> str | None:
+        return None if self.device.type == "cuda" else "CUDA graphs need a CUDA device"  # no writer in it
+
+    def make_networks(self) -> tuple[dict, dict, dict, dict]:
+        """The paper's networks but the critic, and the behaviour-cloning loss of the actor."""
+        a = self.cfg.algorithm
+        if a.actor_critic.state != "dataset":
             raise ValueError(
                 "algorithm=supervised clones the fitted waypoints of data set strokes: algorithm.actor_critic.state must be 'dataset'"
             )
-        from calligraphy.config.values import make_writer_config, plain
-        from calligraphy.fit import FitConfig
-
-        fit_cfg = FitConfig(**plain(self.cfg.algorithm.fit))
-        fitted = fitted_waypoints(self.train_ds, make_writer_config(self.cfg.robot), fit_cfg, device=self.device)
-        self.fitted = fitted.reshape(len(self.train_ds), -1).to(self.device)
-
-    def ac_iteration_step(self) -> bool:
-        idx = self.sampler.sample_index(self.batch)
-        td = TensorDict(
-            {
-                "observation": self.sampler.images[idx],
-                "label": self.sampler.labels[idx],
-                "target_action": self.fitted[idx],
-            },
-            batch_size=[self.batch],
+        nets = make_paper_networks(self.cfg, self.n_classes, self.action_dim, False, self.device, critic=False)
+        if self.cfg.actor_init:
+            warm_start_actor(nets["actor"], self.cfg.actor_init, self.device)
+        modules = factory.as_modules(nets)
+        opt = factory.make_optimizers(
+            a, nets, capturable=self.ac_unsupported is None, gan_capturable=self.gan_unsupported is None
         )
-        out = self.losses["actor"](td)
-        self.step("actor", out)
-        self.ac_iteration += 1
-        self.metrics["train/reward"] = -float(out["loss_actor"].detach())
+        fitted = fitted_waypoints(
+            self.train_ds, make_writer_config(self.cfg.robot), FitConfig(**plain(a.fit)), device=self.device
+        )
+        self.fitted = fitted.reshape(len(self.train_ds), -1).to(self.device)
+        return nets, modules, {"actor": BehaviourCloningLoss(modules["actor"])}, opt
+
+    def make_updates(self) -> tuple:
+        return SupervisedUpdate(self, self.ac_unsupported), None
+
+    def ac_iteration_step(self, progress: RunProgress) -> bool:
+        s = self.update()
+        record_steps(progress, s, {"actor": 1})
+        progress.note(reward=-s["actor/loss_actor"])
         return False

@@ -9,8 +9,8 @@ from calligraphy.learners.pathwise import PathwiseTrainer, SupervisedTrainer
 TRAINERS = {"paper": Trainer, "chao_gan": ChaoGANTrainer, "pathwise": PathwiseTrainer, "supervised": SupervisedTrainer}
 
 
-def make_trainer(cfg, run_dir, logger=None) -> Trainer:
+def make_trainer(cfg) -> Trainer:
     name = cfg.algorithm.name
     if name not in TRAINERS:
         raise ValueError(f"unknown algorithm.name {name!r}; expected one of {sorted(TRAINERS)}")
-    return TRAINERS[name](cfg, run_dir, logger=logger)
+    return TRAINERS[name](cfg)

@@ -53,20 +53,20 @@ class Policy:
 
     # ---- the artefact --------------------------------------------------------------------------------
     @staticmethod
-    def state_of(trainer) -> dict:
-        """What ``policy.pt`` holds for ``trainer``'s current actor."""
+    def state_of(trainer, iterations: dict) -> dict:
+        """What ``policy.pt`` holds for ``trainer``'s current actor, trained ``iterations`` ({"gan": n, "actor_critic": m})."""
         return {
             "config": OmegaConf.to_container(trainer.cfg, resolve=True),
             "classes": list(trainer.train_ds.classes),
             "paired": bool(trainer.paired),
             "actor": {k: v.detach().cpu() for k, v in trainer.nets["actor"].state_dict().items()},
             "fingerprint": trainer.fingerprint,
-            "iterations": {"gan": trainer.gan_iteration, "actor_critic": trainer.ac_iteration},
+            "iterations": dict(iterations),
         }
 
     @classmethod
-    def save(cls, trainer, path: Path) -> Path:
-        return save_atomic(cls.state_of(trainer), Path(path))
+    def save(cls, trainer, path: Path, iterations: dict) -> Path:
+        return save_atomic(cls.state_of(trainer, iterations), Path(path))
 
     @classmethod
     def from_state(cls, state: dict, device="cpu") -> "Policy":

@@ -22,7 +22,7 @@ from calligraphy.core.run_status import FolderLock
 from calligraphy.eval.evaluate import cached_floor, evaluate_images, make_extractors
 from calligraphy.eval.fidelity import fidelity, fidelity_from_actions, oracle_fidelity
 from calligraphy.fit.cache import fitted_waypoints
-from calligraphy.run.folder import load_trainer
+from calligraphy.run.folder import load_run
 
 
 def _not_in_use(run_dir: Path) -> None:
@@ -31,14 +31,14 @@ def _not_in_use(run_dir: Path) -> None:
         raise RunFolderError(f"{run_dir} is in use: process {holder} is training in it; evaluate it when that run ends")
 
 
-def trained(trainer) -> dict:
+def trained(progress) -> dict:
     """How far the evaluated actor was trained: eval.json says it, so a half-finished run's "end" is not
     mistaken for a trained one's (phase "done": training finished)."""
     return {
-        "phase": trainer.phase,
-        "gan_iterations": trainer.gan_iteration,
-        "ac_iterations": trainer.ac_iteration,
-        "stopped_by": trainer.stopped_by,
+        "phase": progress.phase,
+        "gan_iterations": progress.gan_iteration,
+        "ac_iterations": progress.ac_iteration,
+        "stopped_by": progress.stopped_by,
     }
 
 
@@ -55,12 +55,12 @@ def written_strokes(trainer, actor, per_class: int, seed: int = 1234):
     return torch.cat(images), labels
 
 
-def _actors(trainer):
+def _actors(trainer, actor_at_start: dict | None):
     end = trainer.nets["actor"]
     actors = {"end": end}
-    if trainer.actor_at_start is not None:
+    if actor_at_start is not None:
         start = copy.deepcopy(end)  # its own copy of the shared trunk, so the run's actor is untouched
-        start.load_state_dict(trainer.actor_at_start)
+        start.load_state_dict(actor_at_start)
         actors["start"] = start
     return actors
 
@@ -126,15 +126,21 @@ def add_inception(run_dir: str | Path, device: str = "cpu", parts: tuple[str, ..
 
 
 def evaluate_run(
-    run_dir: str | Path, trainer=None, inception: bool = False, device: str = "cpu", per_class: int | None = None
+    run_dir: str | Path,
+    trained_run=None,
+    inception: bool = False,
+    device: str = "cpu",
+    per_class: int | None = None,
 ) -> dict:
+    """Evaluate ``trained_run`` (learner, progress), or the run folder's checkpoint (or its written.pt)."""
     run_dir = Path(run_dir)
-    if trainer is None:
+    if trained_run is None:
         run_dir = check_run_folder(run_dir)
         if not (run_dir / CHECKPOINT).is_file() and (run_dir / WRITTEN).is_file():
             return rescore_written(run_dir, inception, device)
         _not_in_use(run_dir)
-        trainer = load_trainer(run_dir, device)
+        trained_run = load_run(run_dir, device)
+    trainer, progress = trained_run
     per_class = per_class or int(trainer.cfg.eval.samples_per_class)
     from calligraphy.config.values import make_writer_config
     from calligraphy.data.from_config import make_dataset
@@ -147,13 +153,13 @@ def evaluate_run(
     writer_cfg = make_writer_config(trainer.cfg.robot)
     out = {
         "run_dir": str(run_dir),
-        "trained": trained(trainer),
+        "trained": trained(progress),
         "samples_per_class": per_class,
         "extractors": sorted(extractors),
     }
     out["floor"] = cached_floor(train_ds, extractors, cache_dir())
     written = {}
-    for name, actor in _actors(trainer).items():
+    for name, actor in _actors(trainer, progress.actor_at_start).items():
         actor.eval()
         images, labels = written_strokes(trainer, actor, per_class)
         written[name] = {"images": images.to(torch.uint8), "labels": labels}

@@ -90,7 +90,12 @@ def _after(line: str, step: int) -> bool:
 
 # ---- loading a run -----------------------------------------------------------------------------------
 def load_trainer(folder, device: str = "cpu", cfg=None):
-    """The Trainer of a run folder, its checkpoint loaded; a RunFolderError naming anything wrong."""
+    """The learner of a run folder, its checkpoint loaded; a RunFolderError naming anything wrong."""
+    return load_run(folder, device, cfg)[0]
+
+
+def load_run(folder, device: str = "cpu", cfg=None):
+    """(the learner, its progress) of a run folder, its checkpoint loaded; a RunFolderError naming anything wrong."""
     from calligraphy.config.structure import structure_of
     from calligraphy.config.values import make_device
     from calligraphy.core.checkpoint import fingerprint
@@ -111,7 +116,7 @@ def load_trainer(folder, device: str = "cpu", cfg=None):
     except (KeyError, TypeError) as e:
         raise RunFolderError(f"{folder / CONFIG} lacks a setting the run needs ({e})") from None
     try:
-        trainer = make_trainer(cfg, folder)
+        trainer = make_trainer(cfg)
     except (ValueError, KeyError, FileNotFoundError) as e:
         raise RunFolderError(f"cannot rebuild the run of {folder} from its {CONFIG}: {e}") from None
     stored = state.get("data_fingerprint")
@@ -121,9 +126,9 @@ def load_trainer(folder, device: str = "cpu", cfg=None):
             f"{data_fingerprint(trainer.train_ds)}, checkpoint {stored}): data.folder or the data set changed"
         )
     try:
-        restore(trainer, state)
+        progress = restore(trainer, state)
     except (KeyError, RuntimeError, ValueError, TypeError) as e:
         raise RunFolderError(
             f"checkpoint {folder / CHECKPOINT} is incomplete or from another version ({type(e).__name__}: {e})"
         ) from None
-    return trainer
+    return trainer, progress

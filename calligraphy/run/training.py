@@ -12,6 +12,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -23,8 +24,9 @@ from calligraphy.config.structure import structure_of
 from calligraphy.core.checkpoint import CHECKPOINT, CheckpointError, fingerprint, load_checkpoint, write_json_atomic
 from calligraphy.core.run_files import CONFIG, SUMMARY, RunFolderError, check_run_folder, holds_run
 from calligraphy.core.run_status import FolderLock, read_status, refuse_if_in_use, state_of, write_status
-from calligraphy.learners.paper import NonFiniteLossError
+from calligraphy.learners.progress import NonFiniteLossError, RunProgress
 from calligraphy.learners.registry import make_trainer
+from calligraphy.run.evaluation import evaluate_run
 from calligraphy.run.folder import append_log, move_aside, remove_if_empty, truncate_logs
 from calligraphy.run.loggers import make_logger
 from calligraphy.run.loop import TrainingInterrupted
@@ -188,9 +190,9 @@ def _hydra_overrides() -> list[str]:
         return []
 
 
-def _build(cfg, run_dir: Path):
+def _build(cfg):
     try:
-        return make_trainer(cfg, run_dir)
+        return make_trainer(cfg)
     except (ValueError, FileNotFoundError, NotADirectoryError) as e:
         raise RunError(f"cannot start the run: {e}") from None
 
@@ -249,36 +251,65 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
     if "resume" in cfg and cfg.resume is not None:
         cfg, run_dir, state, changes = resolve_resume(cfg, _hydra_overrides() if overrides is None else overrides)
     else:
-        try:
-            check_config(cfg)
-        except ConfigError as e:
-            raise RunError(str(e)) from None
-        try:
-            refuse_if_in_use(run_dir)
-        except RunFolderError as e:
-            raise RunError(str(e)) from None
-        if holds_run(run_dir) and not cfg.overwrite:
-            raise RunError(
-                f"{run_dir} already holds a run ({state_of(run_dir)}): continue it with resume={run_dir}, start "
-                f"afresh with overwrite=true (its files move to {run_dir}/previous/<time>/), or choose another folder"
-            )
+        _check_new_run(cfg, run_dir)
     _cap_gpu_memory(cfg)
     _flush_denormals(cfg)
-    trainer = _build(cfg, run_dir)  # in memory: data, env, networks
-    if state is not None:
-        stored = state.get("data_fingerprint")
-        if stored is not None and stored != trainer.data_fingerprint:
-            raise RunError(
-                f"resume: the training data differ from the checkpoint's (data fingerprint "
-                f"{trainer.data_fingerprint}, checkpoint {stored}): data.folder or the data set changed"
-            )
+    trainer = _build(cfg)  # in memory: data, env, networks
+    progress = RunProgress() if state is None else _restored(trainer, state, run_dir)
+    lock = _lock(run_dir)
+    logger = None
+    try:
+        resolved = OmegaConf.to_container(cfg, resolve=True)
+        if state is None:
+            resumes = _start_folder(cfg, trainer, progress, run_dir, resolved)
+        else:
+            resumes = _resume_folder(trainer, progress, run_dir, resolved, changes)
+        write_status(run_dir, "running", where=progress.where(), resumes=resumes)
         try:
-            restore(trainer, state)
-        except (KeyError, RuntimeError, ValueError, TypeError) as e:
-            raise RunError(
-                f"resume: checkpoint {run_dir / CHECKPOINT} is incomplete ({type(e).__name__}: {e})"
-            ) from None
+            logger = make_logger(cfg.logger, run_dir, resolved, name=f"{cfg.experiment}-seed{cfg.seed}")
+        except (ValueError, ImportError) as e:  # an unknown logger.mode, a logger package not installed
+            write_status(run_dir, "failed", where=progress.where(), reason=f"logger: {e}", resumes=resumes)
+            raise RunError(f"logger: {e}") from None
+        return _run(cfg, trainer, progress, Session(run_dir, logger, state is not None, resumes))
+    finally:
+        if logger is not None and hasattr(logger, "finish"):
+            logger.finish()
+        lock.release()
 
+
+def _check_new_run(cfg: DictConfig, run_dir: Path) -> None:
+    """A new run: its config is valid and its folder free (a run there continues with resume= or moves aside)."""
+    try:
+        check_config(cfg)
+    except ConfigError as e:
+        raise RunError(str(e)) from None
+    try:
+        refuse_if_in_use(run_dir)
+    except RunFolderError as e:
+        raise RunError(str(e)) from None
+    if holds_run(run_dir) and not cfg.overwrite:
+        raise RunError(
+            f"{run_dir} already holds a run ({state_of(run_dir)}): continue it with resume={run_dir}, start "
+            f"afresh with overwrite=true (its files move to {run_dir}/previous/<time>/), or choose another folder"
+        )
+
+
+def _restored(trainer, state: dict, run_dir: Path) -> RunProgress:
+    """The learner as its checkpoint left it (on the same data); the run's progress there."""
+    stored = state.get("data_fingerprint")
+    if stored is not None and stored != trainer.data_fingerprint:
+        raise RunError(
+            f"resume: the training data differ from the checkpoint's (data fingerprint "
+            f"{trainer.data_fingerprint}, checkpoint {stored}): data.folder or the data set changed"
+        )
+    try:
+        return restore(trainer, state)
+    except (KeyError, RuntimeError, ValueError, TypeError) as e:
+        raise RunError(f"resume: checkpoint {run_dir / CHECKPOINT} is incomplete ({type(e).__name__}: {e})") from None
+
+
+def _lock(run_dir: Path) -> FolderLock:
+    """The run folder, made where it is new, locked for this process (a folder made here goes if that fails)."""
     created = not run_dir.exists()
     run_dir.mkdir(parents=True, exist_ok=True)
     lock = FolderLock(run_dir)
@@ -288,95 +319,112 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
         if created:
             remove_if_empty(run_dir, stop=run_dir.parent)
         raise RunError(str(e)) from None
-    logger = None
-    try:
-        resolved = OmegaConf.to_container(cfg, resolve=True)
-        resumes = list((read_status(run_dir) or {}).get("resumes", [])) if state is not None else []
-        if state is None:
-            if holds_run(run_dir):  # overwrite=true (checked above): nothing is deleted
-                aside = move_aside(run_dir)
-                append_log(run_dir, f"overwrite=true: the earlier run's files moved to {aside}")
-            (run_dir / CONFIG).write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
-            save_state(trainer)  # iteration 0: a run killed at once resumes from here
-            append_log(run_dir, f"started {cfg.experiment} seed {cfg.seed}")
-        else:
-            step = trainer.gan_iteration + trainer.ac_iteration
-            dropped = truncate_logs(run_dir, step)
-            resumes.append({"at": trainer.where(), "changed": changes})
-            if changes:
-                save_state(trainer)  # first the checkpoint with the new config, then the folder's config
-                (run_dir / CONFIG).write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
-            shown = ", ".join(f"{k}: {old!r} -> {new!r}" for k, (old, new) in changes.items()) or "no changed keys"
-            append_log(
-                run_dir, f"resumed at {trainer.where()} ({shown}; {dropped} metric rows after step {step} dropped)"
-            )
-        write_status(run_dir, "running", where=trainer.where(), resumes=resumes)
-        try:
-            logger = make_logger(cfg.logger, run_dir, resolved, name=f"{cfg.experiment}-seed{cfg.seed}")
-        except (ValueError, ImportError) as e:  # an unknown logger.mode, a logger package not installed
-            write_status(run_dir, "failed", where=trainer.where(), reason=f"logger: {e}", resumes=resumes)
-            raise RunError(f"logger: {e}") from None
-        trainer.logger = logger
-        return _run(cfg, trainer, run_dir, state is not None, resumes)
-    finally:
-        if logger is not None and hasattr(logger, "finish"):
-            logger.finish()
-        lock.release()
+    return lock
 
 
-def _run(cfg, trainer, run_dir: Path, resumed: bool, resumes: list) -> dict:
+def _start_folder(cfg, trainer, progress: RunProgress, run_dir: Path, resolved: dict) -> list:
+    """A new run's folder: an earlier run's files moved aside (overwrite=true), the config, iteration 0's
+    checkpoint (a run killed at once resumes from it); no resumes yet."""
+    if holds_run(run_dir):  # overwrite=true (checked above): nothing is deleted
+        aside = move_aside(run_dir)
+        append_log(run_dir, f"overwrite=true: the earlier run's files moved to {aside}")
+    (run_dir / CONFIG).write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
+    save_state(trainer, progress, run_dir)
+    append_log(run_dir, f"started {cfg.experiment} seed {cfg.seed}")
+    return []
+
+
+def _resume_folder(trainer, progress: RunProgress, run_dir: Path, resolved: dict, changes: dict) -> list:
+    """A resumed run's folder: its logs cut back to the checkpoint, the changed config saved; its resumes."""
+    step = progress.step
+    dropped = truncate_logs(run_dir, step)
+    resumes = list((read_status(run_dir) or {}).get("resumes", []))
+    resumes.append({"at": progress.where(), "changed": changes})
+    if changes:
+        save_state(trainer, progress, run_dir)  # first the checkpoint with the new config, then the folder's config
+        (run_dir / CONFIG).write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
+    shown = ", ".join(f"{k}: {old!r} -> {new!r}" for k, (old, new) in changes.items()) or "no changed keys"
+    append_log(run_dir, f"resumed at {progress.where()} ({shown}; {dropped} metric rows after step {step} dropped)")
+    return resumes
+
+
+@dataclass
+class Session:
+    """Where a run trains and what it reports to: its folder, logger, whether it resumed, its resumes."""
+
+    run_dir: Path
+    logger: object
+    resumed: bool
+    resumes: list
+
+
+def _run(cfg, trainer, progress: RunProgress, s: Session) -> dict:
     start = time.perf_counter()
     with stop_on_signals() as asked:
-        trainer.stop_requested = lambda: bool(asked)
         try:
-            summary = run_loop(trainer, progress=cfg.run.progress)
-            summary.update(
-                run_dir=str(run_dir),
-                device=str(trainer.device),
-                resumed=resumed,
-                resumes=resumes,
-                data_fingerprint=trainer.data_fingerprint,
-            )
-            if asked:  # a signal during the last iteration: the run is trained, the evaluation not done
-                raise TrainingInterrupted(trainer.where())
-            if cfg.eval.at_end:
-                from calligraphy.run.evaluation import evaluate_run
-
-                write_status(run_dir, "running", where="evaluation", resumes=resumes)
-                metrics = evaluate_run(run_dir, trainer=trainer, inception=cfg.eval.inception)
-                summary["eval"] = {k: metrics[k] for k in ("fidelity_iou", "fid_stroke") if k in metrics}
-        except TrainingInterrupted as e:
-            signum = asked[0] if asked else signal.SIGINT
-            name = signal.Signals(signum).name
-            write_status(run_dir, "interrupted", where=str(e), reason=f"{name}", resumes=resumes)
-            append_log(run_dir, f"interrupted by {name} at {e}; checkpoint saved")
-            raise RunInterrupted(
-                f"{name}: the run stopped at {e} and saved its checkpoint; resume={run_dir} continues it", signum
-            ) from None
-        except KeyboardInterrupt:
-            write_status(
-                run_dir,
-                "interrupted",
-                where=trainer.where(),
-                reason="a second signal: stopped at once",
-                resumes=resumes,
-            )
-            append_log(run_dir, f"interrupted at once at {trainer.where()}; the checkpoint is {trainer.saved_at}'s")
-            raise RunInterrupted(
-                f"stopped at once at {trainer.where()}; the last checkpoint is from {trainer.saved_at}; "
-                f"resume={run_dir} continues from it",
-                signal.SIGINT,
-            ) from None
-        except NonFiniteLossError as e:
-            write_status(run_dir, "failed", where=trainer.where(), reason=str(e), resumes=resumes)
-            append_log(run_dir, f"failed: {e}")
-            raise RunError(str(e).replace("resume=RUN", f"resume={run_dir}")) from None
+            summary = _train_and_evaluate(cfg, trainer, progress, s, asked)
         except BaseException as e:
-            write_status(run_dir, "failed", where=trainer.where(), reason=f"{type(e).__name__}: {e}", resumes=resumes)
-            append_log(run_dir, f"failed: {type(e).__name__}: {e}")
-            raise
+            stopped = _stopped(e, asked, progress, s)
+            if stopped is e:
+                raise
+            raise stopped from None
     summary["total_wall_s"] = round(time.perf_counter() - start, 2)
-    write_json_atomic(run_dir / SUMMARY, summary)
-    write_status(run_dir, "finished", where=trainer.where(), resumes=resumes)
-    append_log(run_dir, f"finished at {trainer.where()}")
+    write_json_atomic(s.run_dir / SUMMARY, summary)
+    write_status(s.run_dir, "finished", where=progress.where(), resumes=s.resumes)
+    append_log(s.run_dir, f"finished at {progress.where()}")
     return summary
+
+
+def _train_and_evaluate(cfg, trainer, progress: RunProgress, s: Session, asked: list) -> dict:
+    summary = run_loop(
+        trainer,
+        progress,
+        s.run_dir,
+        logger=s.logger,
+        stop_requested=lambda: bool(asked),
+        show_progress=cfg.run.progress,
+    )
+    summary.update(
+        run_dir=str(s.run_dir),
+        device=str(trainer.device),
+        resumed=s.resumed,
+        resumes=s.resumes,
+        data_fingerprint=trainer.data_fingerprint,
+    )
+    if asked:  # a signal during the last iteration: the run is trained, the evaluation not done
+        raise TrainingInterrupted(progress.where())
+    if cfg.eval.at_end:
+        write_status(s.run_dir, "running", where="evaluation", resumes=s.resumes)
+        metrics = evaluate_run(s.run_dir, (trainer, progress), inception=cfg.eval.inception)
+        summary["eval"] = {k: metrics[k] for k in ("fidelity_iou", "fid_stroke") if k in metrics}
+    return summary
+
+
+def _stopped(e: BaseException, asked: list, progress: RunProgress, s: Session) -> BaseException:
+    """What a run that stopped on ``e`` records in its folder, and the error it ends with (``e`` itself
+    where it is none of the run's own)."""
+    run_dir, where = s.run_dir, progress.where()
+    if isinstance(e, TrainingInterrupted):
+        signum = asked[0] if asked else signal.SIGINT
+        name = signal.Signals(signum).name
+        write_status(run_dir, "interrupted", where=str(e), reason=f"{name}", resumes=s.resumes)
+        append_log(run_dir, f"interrupted by {name} at {e}; checkpoint saved")
+        return RunInterrupted(
+            f"{name}: the run stopped at {e} and saved its checkpoint; resume={run_dir} continues it", signum
+        )
+    if isinstance(e, KeyboardInterrupt):
+        reason = "a second signal: stopped at once"
+        write_status(run_dir, "interrupted", where=where, reason=reason, resumes=s.resumes)
+        append_log(run_dir, f"interrupted at once at {where}; the checkpoint is {progress.saved_at}'s")
+        return RunInterrupted(
+            f"stopped at once at {where}; the last checkpoint is from {progress.saved_at}; "
+            f"resume={run_dir} continues from it",
+            signal.SIGINT,
+        )
+    if isinstance(e, NonFiniteLossError):
+        write_status(run_dir, "failed", where=where, reason=str(e), resumes=s.resumes)
+        append_log(run_dir, f"failed: {e}")
+        return RunError(str(e).replace("resume=RUN", f"resume={run_dir}"))
+    write_status(run_dir, "failed", where=where, reason=f"{type(e).__name__}: {e}", resumes=s.resumes)
+    append_log(run_dir, f"failed: {type(e).__name__}: {e}")
+    return e

@@ -79,30 +79,30 @@ def critic_fit(samples: int, held_out: int, steps: int, batch: int, seed: int) -
     return out
 
 
-def learning_probe(overrides: list[str], iterations: int, every: int, strokes: int = 300, run_dir=None):
+def learning_probe(overrides: list[str], iterations: int, every: int, strokes: int = 300):
     """Yield one row every ``every`` actor-critic iterations (the first: the untrained actor): the
     deterministic actor's mean IoU and cosine on ``strokes`` fixed held-out test strokes, the share of
     its outputs within 0.02 of a bound (saturation), the ink it lays down, the reward and critic loss.
     GAN pre-training runs first where the method needs it; the terminal threshold is not applied."""
-    import tempfile
-    from pathlib import Path
-
     from calligraphy.config.compose import compose_config
     from calligraphy.data.from_config import make_dataset
+    from calligraphy.learners.progress import RunProgress
     from calligraphy.learners.registry import make_trainer
     from envs.env import cosine_similarity, iou
 
     cfg = compose_config(
         ["logger=none", "run.images_every=0", "run.checkpoint_every=0", "run.progress=false", *overrides]
     )
-    trainer = make_trainer(cfg, Path(run_dir or tempfile.mkdtemp(prefix="probe-")))
+    trainer = make_trainer(cfg)
+    progress = RunProgress()
     test = make_dataset(cfg.data, "test")
     pick = torch.randperm(len(test.images), generator=torch.Generator().manual_seed(0))[:strokes]
     images, labels = test.images[pick].float(), test.labels[pick]
     start = time.perf_counter()
-    while trainer.needs_gan and trainer.gan_iteration < int(cfg.algorithm.gan.pretrain_iterations):
-        trainer.gan_iteration_step()
-    trainer.phase = "actor_critic"
+    while trainer.needs_gan and progress.gan_iteration < int(cfg.algorithm.gan.pretrain_iterations):
+        trainer.gan_iteration_step(progress)
+        progress.gan_done()
+    progress.start_actor_critic(trainer.nets["actor"].state_dict())
 
     def row(it: int) -> dict:
         action = trainer.policy(images, labels).cpu()
@@ -113,14 +113,15 @@ def learning_probe(overrides: list[str], iterations: int, every: int, strokes: i
             "cosine": round(float(cosine_similarity(images, written).mean()), 4),
             "saturated": round(float(((action < 0.02) | (action > 0.98)).float().mean()), 3),
             "ink": round(float(written.mean()), 3),
-            "reward": round(trainer.metrics.get("train/reward", float("nan")), 4),
-            "critic_loss": round(trainer.last_critic_loss, 5),
+            "reward": round(progress.metrics.get("train/reward", float("nan")), 4),
+            "critic_loss": round(progress.last_critic_loss, 5),
             "seconds": round(time.perf_counter() - start, 1),
         }
 
     yield row(0)
     for t in range(1, iterations + 1):
-        trainer.ac_iteration_step()
+        trainer.ac_iteration_step(progress)
+        progress.ac_done()
         if t % every == 0:
             yield row(t)
 
@@ -134,7 +135,7 @@ def discriminator_labels(run_dir, per_class: int = 300, device: str = "cpu") -> 
     or lower that class's strokes score under this label."""
     from pathlib import Path
 
-    from calligraphy.run.evaluation import load_trainer
+    from calligraphy.run.folder import load_trainer
 
     trainer = load_trainer(Path(run_dir), device)
     if trainer.paired or not trainer.uses_discriminator:
