@@ -116,6 +116,10 @@ class DataStrokes:
         """(K, n, 3) oracle waypoints in the character box, press through this width law."""
         return self._ds(32, "char_box").oracle_waypoints(n, r_min=r_min, r_max=r_max)
 
+    def medians(self) -> list[np.ndarray]:
+        """Per stroke its median, (M, 2) float32 (u, v) in the character box [0, 1]."""
+        return self._ds(32, "char_box").medians
+
 
 def _square(gray: np.ndarray, paper: int) -> np.ndarray:
     h, w = gray.shape
