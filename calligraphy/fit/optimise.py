@@ -133,9 +133,12 @@ def fit_strokes(
     writer: WriterConfig | None = None,
     config: FitConfig | None = None,
     device: str | torch.device = "cpu",
+    starts: torch.Tensor | None = None,
 ) -> FitResult:
     """(N, 1, H, W) binary stroke images (1 = ink) -> the waypoints that write them best.
 
+    ``starts`` (N, n, 3) replaces the skeleton's starts with one start per image (a policy's
+    waypoints, to refine): the result is never worse than it, since the start's own IoU competes.
     Raises ValueError for a batch the writer cannot fit (wrong shape or resolution, an image with
     no ink or no paper)."""
     writer = writer or WriterConfig()
@@ -150,7 +153,15 @@ def fit_strokes(
         raise ValueError(f"image {i} has {'no ink' if ink_px[i] == 0 else 'no paper'}: nothing to fit")
     device = torch.device(device)
     images = (images > 0.5).float()
-    starts, skeletons = _starts(images, writer, cfg.press_scales)
+    skeleton_starts, skeletons = _starts(images, writer, cfg.press_scales)
+    if starts is None:
+        starts = skeleton_starts
+    elif starts.shape != (len(images), writer.n_waypoints, 3):
+        raise ValueError(
+            f"starts must be (N, {writer.n_waypoints}, 3) for {len(images)} images, got {tuple(starts.shape)}"
+        )
+    else:
+        starts = starts.float()[:, None]
     n, k = starts.shape[:2]
     gen = torch.Generator(device=device).manual_seed(cfg.seed)
     actions = torch.empty(n, 3 * writer.n_waypoints)

@@ -192,11 +192,67 @@ class FitMethod:
         return Plan(wps, [self.name] * len(wps), notes)
 
 
+def to_crop(waypoints: torch.Tensor, transforms: torch.Tensor, writer: WriterConfig) -> torch.Tensor:
+    """Character-box waypoints (K, N, 3) -> the crop frame of ``transforms`` (scale, du, dv), the press
+    re-solved so the width on paper stays (``resolve_press``'s inverse)."""
+    b = writer.brush
+    s, d = transforms[:, None, :1], transforms[:, None, 1:3]
+    uv = waypoints[..., :2].double() * s + d
+    radius = b.radius(waypoints[..., 2].double()) * transforms[:, None, 0]
+    z = ((radius - b.r_min) / (b.r_max - b.r_min)).clamp(0.0, 1.0)
+    return torch.cat([uv.clamp(0.0, 1.0), z[..., None]], dim=-1).float()
+
+
+class RefineMethod:
+    """A trained writer's speed with the fitter's quality: the run's actor writes each stroke (as
+    ``policy``), then a short descent through the differentiable writer refines those waypoints
+    against the stroke's image (one start, ``steps`` Adam steps; never worse than the actor's).
+    Without a run, the start is the oracle's (a character image's registered medians)."""
+
+    name = "refine"
+    needs_run = False
+    steps = 30  # Adam steps: a few tens move a trained actor's stroke onto its target
+    margin = FitMethod.margin
+    resolution = FitMethod.resolution
+
+    def __init__(self, ctx: MethodContext):
+        self.ctx = ctx
+
+    def start(self, strokes) -> tuple[Plan, str]:
+        if self.ctx.policy is not None:
+            return PolicyMethod(self.ctx).plan(strokes), "policy"
+        if not strokes.has_oracle:
+            raise CharacterError(
+                "method=refine without a run starts from the oracle, and these strokes have none: give checkpoint=<run folder>"
+            )
+        return OracleMethod(self.ctx).plan(strokes), "oracle"
+
+    def plan(self, strokes) -> Plan:
+        from calligraphy.fit import FitConfig, fit_strokes
+
+        first, origin = self.start(strokes)
+        writer = replace(self.ctx.writer, resolution=max(self.resolution, self.ctx.writer.resolution))
+        images, transforms = strokes.crop(writer.resolution, self.margin)
+        starts = to_crop(first.waypoints, transforms, writer)
+        try:
+            fitted = fit_strokes(images, writer, FitConfig(steps=self.steps), self.ctx.device, starts=starts)
+        except ValueError as e:
+            raise CharacterError(f"method=refine: {e}") from None
+        crop = fitted.actions.reshape(len(strokes.types), writer.n_waypoints, 3)
+        wps, outside = resolve_press(crop, transforms, writer)
+        notes = [
+            n + (["width outside the brush's range (press clamped)"] if bool(o.any()) else [])
+            for n, o in zip(first.notes, outside)
+        ]
+        return Plan(wps, [f"refine({by})" for by in first.by], notes)
+
+
 # The registry of stroke methods: name -> class taking a MethodContext, with needs_run and plan(strokes) -> Plan.
 STROKE_METHODS = {
     "oracle": OracleMethod,
     "policy": PolicyMethod,
     "fit": FitMethod,
+    "refine": RefineMethod,
 }
 
 

@@ -1,0 +1,160 @@
+"""``python -m calligraphy.eval images FOLDER --method oracle|fit|policy --json``: whole-character images written.
+
+Each image of FOLDER is one character, named by it (``永.png``; the test sets of
+``tests/data/font_characters/`` are made so).  The data's decomposition of that character is registered to
+the image and the image's ink cut into its strokes (``calligraphy.writing.character_image``); the method
+writes each stroke; the robot writes them all.  Per character, in the image's own character box at
+``--resolution`` px:
+
+* ``iou``: the written ink (every stroke, in union) against the image's ink;
+* ``chamfer``: the mean distance of each ink's pixels to the other's nearest, averaged both ways, as a
+  share of the box's side (CalliRewrite's measure of a written character against its image);
+* ``stroke_iou``: each written stroke against the image's ink cut for it, in order, averaged;
+* ``seconds``: the whole of it, reading the image to the written strokes.
+
+The ``oracle`` method writes the data's medians as registered, with no learning: the floor of the
+known-character path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from calligraphy.core.image_file import IMAGE_SUFFIXES
+from calligraphy.nets.policy import load_policy
+from calligraphy.report.stats import mean_ci
+from calligraphy.writing.character import FolderStrokes
+from calligraphy.writing.character_image import image_strokes
+from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
+from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
+from envs import RobotWriter, WriterConfig
+
+RESOLUTION = 128  # px of the character box the scores are taken in: the test sets' glyph size
+
+
+def chamfer(a: np.ndarray, b: np.ndarray) -> float:
+    """Symmetric mean nearest-pixel distance between two {0, 1} masks, as a share of the side."""
+    if not a.any() or not b.any():
+        return 1.0
+    to_a = cv2.distanceTransform((a == 0).astype(np.uint8), cv2.DIST_L2, 3)
+    to_b = cv2.distanceTransform((b == 0).astype(np.uint8), cv2.DIST_L2, 3)
+    return float((to_b[a > 0].mean() + to_a[b > 0].mean()) / 2 / a.shape[0])
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    a, b = a > 0.5, b > 0.5
+    union = (a | b).sum()
+    return float((a & b).sum() / union) if union else 1.0
+
+
+def cut_image(path: Path):
+    """One character image cut into its strokes, and the seconds it took."""
+    start = time.perf_counter()
+    gray = read_stroke_image(path)
+    strokes = image_strokes(gray, path.stem, detect_ink_is_dark(gray), source=path)
+    return strokes, time.perf_counter() - start
+
+
+def plan_together(cuts: list, method):
+    """Every character's strokes planned in one batch (the fitter and the actor take a batch), split back."""
+    together = FolderStrokes(
+        Path("images"),
+        [f for c in cuts for f in c.files],
+        [t for c in cuts for t in c.types],
+        np.concatenate([c.ink for c in cuts]),
+    )
+    if all(c.has_oracle for c in cuts):  # the oracle reads each character's own registered medians
+        return [method.plan(c).waypoints for c in cuts]
+    waypoints = method.plan(together).waypoints
+    return list(waypoints.split([len(c.types) for c in cuts]))
+
+
+def score(strokes, waypoints: torch.Tensor, writer: WriterConfig) -> dict:
+    """One character's written strokes against its image's ink, in the image's character box."""
+    k, n = waypoints.shape[:2]
+    written = RobotWriter(writer, seed=0).write(waypoints.reshape(k, 3 * n), check=False).image[:, 0]
+    written = (written.cpu().numpy() >= 0.5).astype(np.uint8)
+    target = (strokes.reference(writer.resolution).numpy() >= 0.5).astype(np.uint8)
+    return {
+        "character": strokes.char,
+        "strokes": k,
+        "iou": round(iou(written.max(0), target.max(0)), 4),
+        "chamfer": round(chamfer(written.max(0), target.max(0)), 5),
+        "stroke_iou": round(float(np.mean([iou(w, t) for w, t in zip(written, target)])), 4),
+        "registration_iou": round(strokes.registration.iou, 4),
+    }
+
+
+def evaluate_images(folder, method: str, run_dir=None, resolution: int = RESOLUTION, limit=None, device="cpu") -> dict:
+    """Every character image of ``folder`` written by ``method``: per image its scores, and their means."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ValueError(f"{folder} is not a folder of character images")
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and len(p.stem) == 1)
+    if not files:
+        raise ValueError(f"{folder} holds no character image named by its character (e.g. 永.png)")
+    policy = load_policy(run_dir, device) if run_dir is not None else None
+    writer = policy_writer(policy) if policy is not None else WriterConfig()
+    writer = replace(writer, resolution=int(resolution), on_unreachable="clamp")
+    ctx = MethodContext(writer, policy, "oracle", device=str(device))
+    planner = make_stroke_method(method, ctx)
+    cuts, cut_seconds = zip(*(cut_image(p) for p in files[:limit]))
+    start = time.perf_counter()
+    plans = plan_together(list(cuts), planner)
+    plan_seconds = (time.perf_counter() - start) / len(cuts)  # the batch's time, shared
+    rows = []
+    for strokes, waypoints, cut_s in zip(cuts, plans, cut_seconds):
+        start = time.perf_counter()
+        row = score(strokes, waypoints, writer)
+        rows.append({**row, "seconds": round(cut_s + plan_seconds + time.perf_counter() - start, 3)})
+    summary = {key: mean_ci([r[key] for r in rows]) for key in ("iou", "chamfer", "stroke_iou", "seconds")}
+    return {
+        "folder": str(folder),
+        "method": method,
+        "n": len(rows),
+        "resolution": resolution,
+        **summary,
+        "images": rows,
+    }
+
+
+def policy_writer(policy) -> WriterConfig:
+    from calligraphy.config.values import make_writer_config
+
+    return make_writer_config(policy.cfg.robot)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m calligraphy.eval images", description=__doc__)
+    p.add_argument("folder", help="a folder of character images, each named by its character (永.png)")
+    p.add_argument("--method", default="oracle", help=f"one of {', '.join(STROKE_METHODS)}")
+    p.add_argument("--run", default=None, help="a run folder (method=policy)")
+    p.add_argument("--resolution", type=int, default=RESOLUTION)
+    p.add_argument("--limit", type=int, default=None, help="the first N images only")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--json", action="store_true")
+    a = p.parse_args(argv)
+    try:
+        out = evaluate_images(a.folder, a.method, a.run, a.resolution, a.limit, a.device)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    if a.json:
+        print(json.dumps(out, indent=1, ensure_ascii=False))
+    else:
+        for key in ("iou", "chamfer", "stroke_iou", "seconds"):
+            print(f"{key}: {out[key]}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
