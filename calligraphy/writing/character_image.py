@@ -39,6 +39,7 @@ MIN_SPECK_FRACTION = 2e-4  # ink components smaller than this share of the image
 # ECC's coarse-to-fine schedule: Gaussian blur (px at WORK) of both masks at each pass
 BLURS = (16.0, 8.0, 4.0, 2.0)
 STROKE_BLURS = (6.0, 3.0)
+STROKE_SCALE = 0.5  # a stroke's own affine is found at half the resolution: 4 times fewer pixels
 # how far a stroke's own affine may move its points from the global one (share of the box) before it
 # is taken for a jump onto a neighbour and the global affine kept
 MAX_STROKE_SHIFT = 0.08
@@ -148,20 +149,36 @@ def warp(mask: np.ndarray, a: np.ndarray, size: int = WORK) -> np.ndarray:
     return cv2.warpAffine(mask.astype(np.float32), a.astype(np.float64), (size, size), flags=cv2.INTER_LINEAR)
 
 
+def scaled(a: np.ndarray, f: float) -> np.ndarray:
+    """The affine ``a`` between images resized by ``f`` (both of them)."""
+    return np.concatenate([a[:, :2], a[:, 2:] * f], axis=1)
+
+
 def ecc(
-    fixed: np.ndarray, moving: np.ndarray, a: np.ndarray, blurs: tuple[float, ...], window: np.ndarray | None = None
+    fixed: np.ndarray,
+    moving: np.ndarray,
+    a: np.ndarray,
+    blurs: tuple[float, ...],
+    window: np.ndarray | None = None,
+    f: float = 1.0,
 ) -> np.ndarray:
-    """Refine ``a`` (moving -> fixed) by ECC on blurred masks, coarse to fine; ``window`` (fixed's
-    frame) limits the pixels it compares.  A pass that does not converge keeps the last estimate."""
+    """Refine ``a`` (moving -> fixed) by ECC on blurred masks, coarse to fine, on both images resized
+    by ``f`` (ECC's cost is in pixels; a coarse pass needs few); ``window`` (fixed's frame) limits the
+    pixels it compares.  A pass that does not converge keeps the last estimate."""
+    if f != 1.0:
+        size = (int(round(fixed.shape[1] * f)), int(round(fixed.shape[0] * f)))
+        fixed, moving = (cv2.resize(m.astype(np.float32), size, interpolation=cv2.INTER_AREA) for m in (fixed, moving))
+        window = None if window is None else cv2.resize(window.astype(np.float32), size, interpolation=cv2.INTER_AREA)
+        return scaled(ecc(fixed, moving, scaled(a, f), tuple(b * f for b in blurs), window), 1 / f)
     # ECC's warp maps the template's (fixed's) pixels to the input's (moving's): the inverse of ``a``
     w = invert(a).astype(np.float32)
     mask = None if window is None else (window > 0).astype(np.uint8)
     for sigma in blurs:
         k = int(2 * round(3 * sigma) + 1)
-        f = cv2.GaussianBlur(fixed.astype(np.float32), (k, k), sigma)
+        f_ = cv2.GaussianBlur(fixed.astype(np.float32), (k, k), sigma)
         m = cv2.GaussianBlur(moving.astype(np.float32), (k, k), sigma)
         try:
-            _, w = cv2.findTransformECC(f, m, w, cv2.MOTION_AFFINE, ECC_CRITERIA, mask, 1)
+            _, w = cv2.findTransformECC(f_, m, w, cv2.MOTION_AFFINE, ECC_CRITERIA, mask, 1)
         except cv2.error:  # no convergence at this blur (a flat window, a degenerate step)
             continue
     return invert(w)
@@ -192,7 +209,7 @@ def register_stroke(
     window = cv2.dilate(placed.astype(np.uint8), np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)) & ~theirs
     if window.sum() < 16:
         return a, False
-    own = ecc(fixed * window, stroke, a, STROKE_BLURS, window)
+    own = ecc(fixed * window, stroke, a, STROKE_BLURS, window, f=STROKE_SCALE)
     if points_moved(own, a, median_px) > MAX_STROKE_SHIFT * WORK:
         return a, False
     before = iou(np.maximum(others, placed), fixed)
@@ -225,7 +242,8 @@ def register_glyph(ink: np.ndarray, strokes: DataStrokes) -> tuple[Registration,
     fixed = (resample_box(ink, box) >= 0.5).astype(np.float32)
     if not fixed.any():
         raise CharacterError("the image's ink vanished in its character box (a single dot?)")
-    a = ecc(fixed, glyph, bbox_affine(glyph, fixed), BLURS)
+    a = ecc(fixed, glyph, bbox_affine(glyph, fixed), BLURS[:2], f=0.25)  # the coarse passes on few pixels
+    a = ecc(fixed, glyph, a, BLURS[2:])
     at_global = [warp(m, a) for m in masks]
     own = [
         register_stroke(fixed, m, med, a, np.maximum.reduce([p for j, p in enumerate(at_global) if j != k] or [0 * m]))
