@@ -74,7 +74,11 @@ def test_culling_tiles_change_no_pixel_and_no_gradient(device, resolution):
             assert torch.equal(grad, full_grad), launch
         else:
             torch.testing.assert_close(
-                grad, full_grad, rtol=1e-5, atol=1e-5 * float(full_grad.abs().max()), msg=lambda m, launch=launch: f"{launch}: {m}"
+                grad,
+                full_grad,
+                rtol=1e-5,
+                atol=1e-5 * float(full_grad.abs().max()),
+                msg=lambda m, launch=launch: f"{launch}: {m}",
             )
     assert full.image.sum() > 0.05 * full.image.numel()  # strokes that ink the page, not empty images
 

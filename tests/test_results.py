@@ -12,12 +12,12 @@ import torch
 import yaml
 from test_report import report_main, tiny_run  # the same tiny smoke run, trained once here
 
+from calligraphy.core.stats import mean_ci
 from calligraphy.report import ReportError
 from calligraphy.report.notes import read_notes
 from calligraphy.report.orderings import compare, verdict
 from calligraphy.report.paper_tables import STROKE_CLASSES, TABLE2, TABLE3
 from calligraphy.report.results import rebuild_results, render_results
-from calligraphy.report.stats import mean_ci
 from calligraphy.report.tables import format_cell
 
 ROOT = Path(__file__).resolve().parents[1]

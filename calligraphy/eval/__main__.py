@@ -1,5 +1,6 @@
 """``python -m calligraphy.eval <run folder> [--inception] --json``: per-class metrics of a trained run;
-``python -m calligraphy.eval characters [RUN] [--method oracle] --json``: whole characters (eval/characters.py)."""
+``python -m calligraphy.eval characters [RUN] [--method oracle] --json``: whole characters (eval/characters.py);
+``python -m calligraphy.eval images FOLDER [--method refine] [--run RUN] --json``: character images (eval/images.py)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from calligraphy.core.run_files import RunFolderError, check_run_folder
 from calligraphy.core.run_status import status_note
 from calligraphy.data import load_image_folder
 from calligraphy.eval.characters import main as characters
+from calligraphy.eval.images import main as images
 from calligraphy.eval.fidelity import folder_fidelity
 from calligraphy.run.evaluation import add_inception, evaluate_run
 from calligraphy.run.folder import load_trainer
@@ -57,6 +59,8 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["characters"]:
         return characters(argv[1:])
+    if argv[:1] == ["images"]:
+        return images(argv[1:])
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval", description=__doc__)
     p.add_argument("run_dir")
     p.add_argument("--inception", action="store_true", help="add the TF-FID Inception-v3 FID (slow on a CPU)")

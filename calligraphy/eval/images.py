@@ -1,4 +1,4 @@
-"""``python -m calligraphy.eval images FOLDER --method oracle|fit|policy --json``: whole-character images written.
+"""``python -m calligraphy.eval images FOLDER --method oracle|fit|policy|refine [--run RUN] --json``: whole-character images written.
 
 Each image of FOLDER is one character, named by it (``永.png``; the test sets of
 ``tests/data/font_characters/`` are made so).  The data's decomposition of that character is registered to
@@ -29,9 +29,10 @@ import cv2
 import numpy as np
 import torch
 
+from calligraphy.config.values import make_writer_config
 from calligraphy.core.image_file import IMAGE_SUFFIXES
+from calligraphy.core.stats import mean_ci
 from calligraphy.nets.policy import load_policy
-from calligraphy.report.stats import mean_ci
 from calligraphy.writing.character import FolderStrokes
 from calligraphy.writing.character_image import image_strokes
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
@@ -103,7 +104,7 @@ def evaluate_images(folder, method: str, run_dir=None, resolution: int = RESOLUT
     if not files:
         raise ValueError(f"{folder} holds no character image named by its character (e.g. 永.png)")
     policy = load_policy(run_dir, device) if run_dir is not None else None
-    writer = policy_writer(policy) if policy is not None else WriterConfig()
+    writer = make_writer_config(policy.cfg.robot) if policy is not None else WriterConfig()
     writer = replace(writer, resolution=int(resolution), on_unreachable="clamp")
     ctx = MethodContext(writer, policy, "oracle", device=str(device))
     planner = make_stroke_method(method, ctx)
@@ -127,12 +128,6 @@ def evaluate_images(folder, method: str, run_dir=None, resolution: int = RESOLUT
     }
 
 
-def policy_writer(policy) -> WriterConfig:
-    from calligraphy.config.values import make_writer_config
-
-    return make_writer_config(policy.cfg.robot)
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval images", description=__doc__)
     p.add_argument("folder", help="a folder of character images, each named by its character (永.png)")
@@ -152,9 +147,6 @@ def main(argv=None) -> int:
         print(json.dumps(out, indent=1, ensure_ascii=False))
     else:
         for key in ("iou", "chamfer", "stroke_iou", "seconds"):
-            print(f"{key}: {out[key]}")
+            s = out[key]
+            print(f"{key}: {s['mean']:.4g} ± {s['half_width']:.2g} (95% interval, {s['n']} characters)")
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

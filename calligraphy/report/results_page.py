@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from calligraphy.core.stats import mean_ci
 from calligraphy.report.document import Bullets, Cell, Heading, Para, Table
 from calligraphy.report.orderings import order_line, verdict
 from calligraphy.report.paper_tables import METHOD_LABELS, STROKE_CLASSES, TABLES
-from calligraphy.report.stats import mean_ci
 from calligraphy.report.tables import Metric, fmt, format_cell
 
 __all__ = ["WAYPOINT", "Page", "fidelity_blocks", "header_blocks", "label", "paper_table_blocks", "start_end_blocks"]

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from calligraphy.core.stats import mean_ci
 from calligraphy.data import STROKE_TYPES
 from calligraphy.report.document import Cell, Heading, Para, Table
-from calligraphy.report.stats import mean_ci
 
 __all__ = [
     "METRICS",

@@ -212,25 +212,23 @@ class RefineMethod:
     name = "refine"
     needs_run = False
     steps = 30  # Adam steps: a few tens move a trained actor's stroke onto its target
-    margin = FitMethod.margin
+    margin = CROP_MARGIN
     resolution = FitMethod.resolution
 
     def __init__(self, ctx: MethodContext):
         self.ctx = ctx
 
-    def start(self, strokes) -> tuple[Plan, str]:
+    def start(self, strokes) -> Plan:
         if self.ctx.policy is not None:
-            return PolicyMethod(self.ctx).plan(strokes), "policy"
+            return PolicyMethod(self.ctx).plan(strokes)
         if not strokes.has_oracle:
             raise CharacterError(
                 "method=refine without a run starts from the oracle, and these strokes have none: give checkpoint=<run folder>"
             )
-        return OracleMethod(self.ctx).plan(strokes), "oracle"
+        return OracleMethod(self.ctx).plan(strokes)
 
     def plan(self, strokes) -> Plan:
-        from calligraphy.fit import FitConfig, fit_strokes
-
-        first, origin = self.start(strokes)
+        first = self.start(strokes)
         writer = replace(self.ctx.writer, resolution=max(self.resolution, self.ctx.writer.resolution))
         images, transforms = strokes.crop(writer.resolution, self.margin)
         starts = to_crop(first.waypoints, transforms, writer)

@@ -61,7 +61,9 @@ def main() -> None:
             "size_px": GLYPH_SIZE,
         }
     listing["characters"] = "".join(chars)
-    listing["drawn_from"] = "the data's test split (test_fraction 0.2, seed 0), in code-point order, present in every font"
+    listing["drawn_from"] = (
+        "the data's test split (test_fraction 0.2, seed 0), in code-point order, present in every font"
+    )
     (OUT / "fonts.json").write_text(json.dumps(listing, indent=1, ensure_ascii=False) + "\n")
     print(f"{len(chars)} characters x {len(FONTS)} fonts -> {OUT}")
 
