@@ -4,6 +4,8 @@
     python write.py method=fit image=<png>                            # ... fitted to the image itself, no run
     python write.py character=永 checkpoint=<run folder>              # a character of the built-in data
     python write.py character=永 method=oracle                        # ... by its oracle waypoints, no run
+    python write.py image=yong.jpg character=永 method=refine          # a photo, scan or glyph of 永, as it shows it
+    python write.py text=永字八法 font=/path/Font.ttf method=fit          # each character as the font draws it
     python write.py text=永字八法 method=oracle                         # one out folder per character
     python write.py strokes=<folder> checkpoint=<run folder>          # a character the data lacks: 01_k.png, 02_j.png, ...
     python write.py strokes=<file>.svg method=fit                     # ... as one SVG file, one <path> per stroke
@@ -50,7 +52,9 @@ def refusal(cfg: DictConfig) -> str | None:
     if len(modes) > 1:
         return f"give one of {', '.join(f'{k}=...' for k in CHARACTER_MODE)}, not {' and '.join(modes)}"
     if modes:
-        return None
+        return character_refusal(cfg, modes[0])
+    if cfg.font is not None:
+        return "font= draws the characters of text= (or character=): give text=<characters> with it"
     needs = ("checkpoint", "image") if cfg.method == "policy" else ("image",)
     missing = [k for k in needs if OmegaConf.is_missing(cfg, k)]
     if missing:
@@ -62,6 +66,23 @@ def refusal(cfg: DictConfig) -> str | None:
         check_image_file(cfg.image)
     except ImageFileError as e:
         return str(e)
+    return None
+
+
+def character_refusal(cfg: DictConfig, mode: str) -> str | None:
+    """What a character's arguments ask that no character path reads (an input dropped without a word)."""
+    if cfg.stroke is not None:
+        return f"stroke= has no effect with {mode}=: the data's decomposition gives each stroke's type"
+    image = None if OmegaConf.is_missing(cfg, "image") else cfg.image
+    if image is not None and mode != "character":
+        return f"image= shows one character: give it with character=<that character>, not {mode}="
+    if cfg.font is not None and mode == "strokes":
+        return "font= draws the characters of text= or character=; strokes= gives its own"
+    if image is not None:
+        try:
+            check_image_file(image)
+        except ImageFileError as e:
+            return str(e)
     return None
 
 

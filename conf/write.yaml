@@ -9,15 +9,21 @@ stroke: null             # the class, letter (j) or Chinese name (横); needed w
 out: null                # the out folder; null: <image folder>/<image stem>_write/ for a stroke, ./<character>_write/
                          # for a character, ./<text>_write/<nn>_<character>/ for a text (earlier files there are replaced)
 control_rate_hz: 100     # joints.csv: one row every 1 / rate seconds
-# -- whole characters (give one of character, text, strokes; then image is not used) --
-character: null          # one character of the built-in data, e.g. 永
+# -- whole characters (give one of character, text, strokes; image= only with character=) --
+character: null          # one character of the built-in data, e.g. 永; with image=: that image shows it (a scan, a
+                         # photo, a font glyph: the data's strokes of it are registered to the image and its ink cut
+                         # into them; outputs add written.png, the written ink in the image's frame)
 text: null               # several characters, one out folder each, e.g. 永字八法
+font: null               # with text= or character=: each character drawn in this font (.ttf .otf .ttc .otc) and
+                         # written as it draws it
+font_index: 0            # the face of a font collection (.ttc): e.g. 2 for the SC face of Noto Sans CJK
 strokes: null            # a folder of one character's stroke images the data lacks: 01_k.png, 02_j.png, ...; or an .svg file, one <path> per stroke
                          # (order number, underscore, cnchar type letter; every image the same character box)
 method: policy           # the stroke method: policy (the run's actor, needs checkpoint) | fit (waypoints fitted to
                          # each stroke's image by gradient descent through the differentiable writer, calligraphy.fit;
-                         # no run) | oracle (the data's medians and widths, no run; characters only);
-                         # calligraphy/writing/stroke_methods.py registers them
+                         # no run) | oracle (the data's medians and widths, no run; characters only) | refine
+                         # (the run's actor, or without a run the registered medians of an image, then 30 steps
+                         # of that descent); calligraphy/writing/stroke_methods.py registers them
 fallback: oracle         # method=policy, a stroke type the run was not trained on: oracle writes it (and says so
                          # in waypoints.json), error stops
 resolution: 128          # the character box in pixels for the written image, its IoU and preview.png

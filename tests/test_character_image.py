@@ -1,12 +1,18 @@
 """A whole character's image cut into the data's strokes (calligraphy/writing/character_image.py)."""
 
+import json
+import runpy
+import sys
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
 
 from calligraphy.eval.characters import split_characters
 from calligraphy.writing.character import CharacterError, character_strokes
-from calligraphy.writing.character_image import WORK, character_box, image_strokes, iou
+from calligraphy.writing.character_image import WORK, box_point, character_box, image_strokes, iou, resample_box
+from calligraphy.writing.character_writer import write_text
 
 # a similarity of a data glyph into a photo-sized frame: 4 degrees, 1.1 x, shifted
 ANGLE, SCALE, SHIFT, FRAME = np.deg2rad(4.0), 1.1, (40.0, 70.0), (400, 400)
@@ -29,21 +35,17 @@ def photographed(char: str, a: np.ndarray = SIMILARITY):
 
 def in_box(image_px: np.ndarray, box) -> np.ndarray:
     """An image-frame mask resampled into the registration's character box."""
-    x0, y0, side = box
-    s = WORK / side
-    return cv2.warpAffine(image_px, np.array([[s, 0, -x0 * s], [0, s, -y0 * s]]), (WORK, WORK)) > 0.5
+    return resample_box(image_px, box) > 0.5
 
 
 def test_registration_recovers_a_known_similarity_to_within_a_pixel():
     gray, _ = photographed("永")
     reg = image_strokes(gray, "永", ink_is_dark=True).registration
-    x0, y0, side = reg.box
     for median, own in zip(character_strokes("永").medians(), reg.strokes):
-        px = median * WORK
-        truth = px @ SIMILARITY[:, :2].T + SIMILARITY[:, 2]
+        # the photo's pixel centres of the data glyph's median, through the known similarity
+        truth = (median * WORK - 0.5) @ SIMILARITY[:, :2].T + SIMILARITY[:, 2] + 0.5
         for a in (reg.glyph_to_box, own):  # the global affine, and each stroke's own
-            ours = (px @ a[:, :2].T + a[:, 2]) / WORK * side + (x0, y0)
-            assert np.abs(ours - truth).max() < 1.0
+            assert np.abs(reg.to_image(box_point(median, a)) - truth).max() < 1.0
 
 
 def test_segmentation_gives_back_the_data_strokes():
@@ -90,3 +92,72 @@ def test_registered_medians_write_the_oracle_in_the_image_box():
 def test_an_image_without_a_character_is_refused(gray, message):
     with pytest.raises(CharacterError, match=message):
         image_strokes(gray, "永", ink_is_dark=True)
+
+
+# ---- written by write.py ---------------------------------------------------------------------------------
+ROOT = Path(__file__).resolve().parents[1]
+FONTS = ROOT / "tests" / "data" / "font_characters"
+NOTO_SANS = Path("/usr/share/fonts/opentype/noto/NotoSansCJK-Regular.ttc")
+
+
+def write_py(monkeypatch, capsys, *args):
+    """``python write.py ARGS`` as typed (its quoting, Hydra's parser), in this process: (exit code, out, err)."""
+    monkeypatch.setattr(sys, "argv", [str(ROOT / "write.py"), *args])
+    try:
+        runpy.run_path(str(ROOT / "write.py"), run_name="__main__")
+        code = 0
+    except SystemExit as e:
+        code = e.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_a_font_glyph_of_a_known_character_is_written_as_it_shows_it(tmp_path, monkeypatch, capsys):
+    image = FONTS / "noto_sans_sc" / "丁.png"
+    code, out, _ = write_py(
+        monkeypatch, capsys, f"image={image}", "character=丁", "method=oracle", f"out={tmp_path / 'o'}"
+    )
+    summary = json.loads(out)
+    assert code == 0 and summary["strokes"] == 2 and summary["written_by"] == {"oracle": 2}
+    record = json.loads((tmp_path / "o" / "waypoints.json").read_text())
+    assert record["source"]["image"].endswith("丁.png") and record["source"]["registration_iou"] > 0.6
+    written = cv2.imread(str(tmp_path / "o" / "written.png"), cv2.IMREAD_GRAYSCALE)
+    given = cv2.imread(str(image), cv2.IMREAD_GRAYSCALE)
+    assert written.shape == given.shape  # the input's own frame and pixel size
+    assert iou(written < 128, given < 128) > 0.5  # the registered medians alone: the floor
+    refined = write_text("丁", image=image, method="refine", out_dir=tmp_path / "r", resolution=64)[0]
+    assert refined["iou"] > summary["iou"]  # the descent moves the medians onto the image's ink
+
+
+@pytest.mark.skipif(not NOTO_SANS.exists(), reason="Debian's fonts-noto-cjk is not installed")
+def test_text_in_a_font_is_one_out_folder_per_character(tmp_path):
+    results = write_text("八丁", font=NOTO_SANS, font_index=2, method="oracle", out_dir=tmp_path, resolution=64)
+    assert [r["character"] for r in results] == ["八", "丁"] and all(Path(r["out_dir"]).is_dir() for r in results)
+    assert all((Path(r["out_dir"]) / "written.png").is_file() for r in results)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["image={blank}", "character=丁"], "no ink"),
+        (["image={notimage}", "character=丁"], "not an image"),
+        (["image={glyph}", "text=丁八"], "image= shows one character"),
+        (["character=丁", "stroke=j"], "stroke= has no effect with character="),
+        (["font={font}"], "font= draws the characters of text="),
+        (["text=丁𠀀", "font={font}"], "has no glyph for 𠀀"),
+        (["font={notimage}", "text=丁"], "not a font file"),
+        (["image={glyph}", "character=𠀀"], "not in the built-in data"),
+    ],
+)
+def test_bad_character_inputs_are_one_error_line_and_write_nothing(tmp_path, monkeypatch, capsys, args, message):
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), np.full((64, 64), 240, np.uint8))
+    notimage = tmp_path / "notes.txt"
+    notimage.write_text("not an image")
+    fill = {"blank": blank, "notimage": notimage, "glyph": FONTS / "noto_sans_sc" / "丁.png", "font": NOTO_SANS}
+    if "{font}" in "".join(args) and not NOTO_SANS.exists():
+        pytest.skip("Debian's fonts-noto-cjk is not installed")
+    out = tmp_path / "out"
+    code, _, err = write_py(monkeypatch, capsys, *(a.format(**fill) for a in args), "method=oracle", f"out={out}")
+    assert code == 1 and message in err and err.count("\n") == 1 and err.startswith("error: "), err
+    assert not out.exists()

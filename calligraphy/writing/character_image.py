@@ -73,6 +73,7 @@ class ImageStrokes(FolderStrokes):
     medians: list[np.ndarray] = None
     registration: Registration = None
     char: str = ""
+    image_shape: tuple[int, int] = (0, 0)  # the input image's (height, width), px
     has_oracle = True
 
     @property
@@ -126,7 +127,8 @@ def resample_box(ink: np.ndarray, box: tuple[float, float, float], size: int = W
     """The image's ink inside ``box`` as a size x size float mask (area-averaged, paper outside)."""
     x0, y0, side = box
     scale = size / side
-    m = np.array([[scale, 0.0, -x0 * scale], [0.0, scale, -y0 * scale]])
+    # pixel centres: image pixel j (centre j + 0.5) is box coordinate (j + 0.5 - x0) * scale, box pixel index that - 0.5
+    m = np.array([[scale, 0.0, (0.5 - x0) * scale - 0.5], [0.0, scale, (0.5 - y0) * scale - 0.5]])
     interpolation = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
     return cv2.warpAffine(ink.astype(np.float32), m, (size, size), flags=interpolation, borderValue=0.0)
 
@@ -254,6 +256,13 @@ def register_glyph(ink: np.ndarray, strokes: DataStrokes) -> tuple[Registration,
     return reg, placed, fixed
 
 
+def box_point(uv: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Points (N, 2) of the data's character box in [0, 1] through ``a`` (pixel indices at WORK, centres
+    at i + 0.5) into the image's character box in [0, 1]."""
+    px = uv * WORK - 0.5
+    return (px @ a[:, :2].T + a[:, 2] + 0.5) / WORK
+
+
 def image_strokes(gray: np.ndarray, char: str, ink_is_dark: bool, source: Path | None = None) -> ImageStrokes:
     """A character image (uint8 gray) cut into the built-in data's strokes of ``char``."""
     strokes = character_strokes(char)
@@ -264,7 +273,7 @@ def image_strokes(gray: np.ndarray, char: str, ink_is_dark: bool, source: Path |
         raise CharacterError(f"{source or 'the image'} is mostly ink after binarisation (no paper: wrong invert?)")
     reg, placed, fixed = register_glyph(ink, strokes)
     cut = segment(fixed, placed)
-    medians = [(med * WORK @ w[:, :2].T + w[:, 2]) / WORK for med, w in zip(strokes.medians(), reg.strokes)]
+    medians = [box_point(med, w) for med, w in zip(strokes.medians(), reg.strokes)]
     where = Path(source) if source is not None else Path(char)
     return ImageStrokes(
         folder=where,
@@ -274,4 +283,17 @@ def image_strokes(gray: np.ndarray, char: str, ink_is_dark: bool, source: Path |
         medians=[m.astype(np.float32) for m in medians],
         registration=reg,
         char=char,
+        image_shape=tuple(gray.shape[:2]),
     )
+
+
+def in_image_frame(written: np.ndarray, strokes: ImageStrokes) -> np.ndarray:
+    """(R, R) {0, 1} ink written in the image's character box -> uint8 dark on white, in the input
+    image's own frame and pixel size (to score against the input with any measure)."""
+    x0, y0, side = strokes.registration.box
+    s = side / written.shape[0]
+    h, w = strokes.image_shape
+    # pixel centres, as resample_box: box pixel i (centre i + 0.5) is image coordinate x0 + (i + 0.5) * s
+    m = np.array([[s, 0.0, x0 + 0.5 * s - 0.5], [0.0, s, y0 + 0.5 * s - 0.5]])
+    ink = cv2.warpAffine(written.astype(np.float32), m, (w, h), flags=cv2.INTER_LINEAR)
+    return np.where(ink >= 0.5, 0, 255).astype(np.uint8)

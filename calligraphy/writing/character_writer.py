@@ -31,6 +31,9 @@ from calligraphy.config.values import make_device, make_writer_config
 from calligraphy.data import STROKE_TYPES
 from calligraphy.writing.animation import writing_gif
 from calligraphy.writing.character import CharacterError, character_strokes, user_strokes
+from calligraphy.writing.character_image import ImageStrokes, image_strokes, in_image_frame
+from calligraphy.writing.font_glyph import FontError, render_glyph
+from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
 from calligraphy.writing.errors import WriteError, as_write_error, check_number, check_settings
 from calligraphy.writing.outputs import (
     FRAMES,
@@ -50,6 +53,7 @@ from envs.trajectory import TimeLaw, Travel, character_trajectory
 __all__ = ["ANIMATION", "CHARACTER_OUTPUTS", "write_character", "write_text"]
 
 ANIMATION = "writing.gif"
+WRITTEN_IMAGE = "written.png"  # a character image's: what the robot wrote, in that image's frame
 CHARACTER_OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW, ANIMATION)
 PANEL = 384  # preview panel side in pixels
 PALETTE = [
@@ -138,7 +142,7 @@ def compose_character(
     stroke_ious = [iou(strokes[i], reference[i]) for i in range(len(strokes))]
     record = {
         "character": name,
-        "source": "built-in data" if source.has_oracle else str(Path(source.folder).resolve()),
+        "source": source_record(source),
         "method": method,
         "strokes": stroke_records(source.types, plan, stroke_ious, stroke_spans(traj), waypoints, paper),
         "frames": {**FRAMES, "normalized": FRAMES["normalized"] + "; the writing area is the character's box"},
@@ -161,7 +165,31 @@ def compose_character(
         PREVIEW: preview_png(reference, strokes, waypoints[:, 0, :2]),
         ANIMATION: writing_gif(traj, paper, fps=gif_fps),
     }
+    if isinstance(source, ImageStrokes):  # the written ink in the input image's own frame, to score as one likes
+        files[WRITTEN_IMAGE] = png_bytes(in_image_frame((strokes.amax(0) >= 0.5).numpy(), source))
     return files, character_summary(record, plan)
+
+
+def source_record(source):
+    """waypoints.json's ``source``: the built-in data, the user's strokes, or a character image and how
+    the data's strokes sit on it (the character box in the image's pixels: the writing area)."""
+    if isinstance(source, ImageStrokes):
+        reg = source.registration
+        return {
+            "image": str(Path(source.folder).resolve()) if Path(source.folder).exists() else str(source.folder),
+            "strokes": "the built-in data's decomposition, registered to the image",
+            "box_px": {"x0": round(reg.box[0], 2), "y0": round(reg.box[1], 2), "side": round(reg.box[2], 2)},
+            "registration_iou": round(reg.iou, 4),
+            "written_image": f"{WRITTEN_IMAGE}: the written ink, dark on white, in the image's frame and size",
+        }
+    return "built-in data" if source.has_oracle else str(Path(source.folder).resolve())
+
+
+def png_bytes(gray: np.ndarray) -> bytes:
+    ok, png = cv2.imencode(".png", gray)
+    if not ok:
+        raise WriteError("could not encode a PNG")
+    return png.tobytes()
 
 
 def robot_writes(waypoints: torch.Tensor, paper: WriterConfig, seed: int, name: str):
@@ -272,6 +300,9 @@ def write_text(
     text: str | None = None,
     *,
     strokes: str | Path | None = None,
+    image: str | Path | None = None,
+    font: str | Path | None = None,
+    font_index: int = 0,
     method: str = "oracle",
     checkpoint=None,
     out_dir: str | Path | None = None,
@@ -289,7 +320,8 @@ def write_text(
     invert="auto",
     seed: int = 0,
 ) -> list[dict]:
-    """Write each character of ``text`` (or the folder or SVG file ``strokes``) into its own out folder.
+    """Write each character of ``text`` (or the folder or SVG file ``strokes``; or the one character of
+    ``text`` as ``image`` shows it; or each of ``text`` as ``font`` draws it) into its own out folder.
 
     One character: ``out_dir`` (default ``./<character>_write/``); several: ``out_dir/<nn>_<character>/``
     (default ``./<text>_write/``).  Every character is composed before any is written, so an error
@@ -307,7 +339,8 @@ def write_text(
         gif_fps,
         invert,
     )
-    sources = character_sources(text, strokes, invert)  # every character checked before the run loads
+    # every character checked before the run loads
+    sources = character_sources(text, strokes, invert, image, font, font_index)
     ctx, run_info = _context(method, checkpoint, device, fallback)
     paper = replace(ctx.writer, resolution=int(resolution))
     composed = [
@@ -317,22 +350,54 @@ def write_text(
     results = []
     for target, (files, summary) in zip(targets, composed):
         publish(target, files)
-        results.append({"out_dir": str(target), "files": [str(target / n) for n in CHARACTER_OUTPUTS], **summary})
+        results.append({"out_dir": str(target), "files": [str(target / n) for n in files], **summary})
     return results
 
 
-def character_sources(text: str | None, strokes, invert) -> list[tuple[object, str]]:
-    """(strokes, name) of each character to write: the user's ``strokes``, or each of ``text``'s characters."""
+def character_sources(
+    text: str | None, strokes, invert, image=None, font=None, font_index: int = 0
+) -> list[tuple[object, str]]:
+    """(strokes, name) of each character to write: the user's ``strokes``; a character's ``image`` cut
+    into the data's strokes of it; each of ``text``'s characters drawn in ``font`` and cut so; or each
+    of ``text``'s characters as the data has it."""
     if strokes is not None:
-        if text is not None:
-            raise WriteError("give one of character=/text= or strokes=<folder>, not both")
+        if text is not None or image is not None or font is not None:
+            raise WriteError(
+                "strokes= gives the character's strokes itself: give no character=, text=, image= or font= with it"
+            )
         source = _source(None, strokes, invert)
         return [(source, source.name)]
     if not isinstance(text, str) or not text.strip():
         raise WriteError(
             "give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>"
         )
-    return [(_source(c, None, invert), c) for c in text if not c.isspace()]
+    chars = [c for c in text if not c.isspace()]
+    if image is not None:
+        if font is not None or len(chars) != 1:
+            raise WriteError("image= shows one character: give it with character=<that character> (and no font=)")
+        return [(image_source(image, chars[0], invert), chars[0])]
+    if font is not None:
+        return [(font_source(font, font_index, c), c) for c in chars]
+    return [(_source(c, None, invert), c) for c in chars]
+
+
+def image_source(image, char: str, invert) -> ImageStrokes:
+    """A character's image, cut into the data's strokes of ``char``."""
+    gray = read_stroke_image(image)
+    dark = detect_ink_is_dark(gray) if invert == "auto" else not invert
+    try:
+        return image_strokes(gray, char, dark, source=Path(image))
+    except CharacterError as e:
+        raise WriteError(f"image {image}: {e}") from None
+
+
+def font_source(font, index: int, char: str) -> ImageStrokes:
+    """``char`` drawn in the user's font, cut into the data's strokes of it."""
+    try:
+        glyph = render_glyph(char, font, index)
+        return image_strokes(glyph, char, True, source=Path(f"{font}#{char}"))
+    except (FontError, CharacterError) as e:
+        raise WriteError(str(e)) from None
 
 
 def out_folders(names: list[str], out_dir: str | Path | None) -> list[Path]:

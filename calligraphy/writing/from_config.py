@@ -17,7 +17,8 @@ def given(cfg: DictConfig, key: str):
 
 
 def write_characters(cfg: DictConfig) -> list[dict] | dict:
-    """``character=``, ``text=`` or ``strokes=``: a text's summaries, or the one character's."""
+    """``character=`` (with ``image=``: as that image shows it), ``text=`` (with ``font=``: as that font
+    draws it) or ``strokes=``: a text's summaries, or the one character's."""
     method = STROKE_METHODS.get(cfg.method)
     if method is not None and method.needs_run and given(cfg, "checkpoint") is None:
         raise WriteError(
@@ -29,6 +30,9 @@ def write_characters(cfg: DictConfig) -> list[dict] | dict:
     results = write_text(
         None if text is None else str(text),
         strokes=cfg.strokes,
+        image=given(cfg, "image"),
+        font=cfg.font,
+        font_index=cfg.font_index,
         checkpoint=given(cfg, "checkpoint"),
         lift_m=cfg.travel.lift_m,
         travel_speed_m_s=cfg.travel.speed_m_s,
