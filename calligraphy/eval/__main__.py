@@ -13,8 +13,8 @@ from calligraphy.core.run_files import RunFolderError, check_run_folder
 from calligraphy.core.run_status import status_note
 from calligraphy.data import load_image_folder
 from calligraphy.eval.characters import main as characters
-from calligraphy.eval.images import main as images
 from calligraphy.eval.fidelity import folder_fidelity
+from calligraphy.eval.images import main as images
 from calligraphy.run.evaluation import add_inception, evaluate_run
 from calligraphy.run.folder import load_trainer
 

@@ -32,9 +32,9 @@ from calligraphy.data import STROKE_TYPES
 from calligraphy.writing.animation import writing_gif
 from calligraphy.writing.character import CharacterError, character_strokes, user_strokes
 from calligraphy.writing.character_image import ImageStrokes, image_strokes, in_image_frame
+from calligraphy.writing.errors import WriteError, as_write_error, check_number, check_settings
 from calligraphy.writing.font_glyph import FontError, render_glyph
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
-from calligraphy.writing.errors import WriteError, as_write_error, check_number, check_settings
 from calligraphy.writing.outputs import (
     FRAMES,
     JOINTS,
