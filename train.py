@@ -18,9 +18,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from calligraphy.config.check import ConfigError, check_config
-from calligraphy.core.run_files import RunFolderError
+from calligraphy.core.run_files import RunFolderError, remove_if_empty
 from calligraphy.core.run_status import refuse_if_in_use
-from calligraphy.run.folder import remove_if_empty
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
@@ -33,7 +32,8 @@ def main(cfg: DictConfig) -> dict:
         refuse_if_in_use(Path(str(cfg.resume)) if cfg.resume else run_dir)
         if cfg.resume is None:
             check_config(cfg)
-        from calligraphy.run.training import RunError, RunInterrupted, train
+        # torch, TorchRL, Warp: 5.8 s; the checks above answer in 0.5 s
+        from calligraphy.run.training import RunError, RunInterrupted, train  # noqa: PLC0415
 
         try:
             summary = train(cfg, run_dir, overrides=list(hydra_cfg.overrides.task))

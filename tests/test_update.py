@@ -91,12 +91,16 @@ def assert_same_parameters(a: Trainer, b: Trainer, exact: bool) -> None:
         theirs = dict(b.nets[name].named_parameters())
         for k, p in net.named_parameters():
             if exact:  # the same kernels in the same order: the same numbers
-                torch.testing.assert_close(theirs[k], p, rtol=0, atol=1e-6, msg=lambda m: f"{name}.{k}: {m}")
+                torch.testing.assert_close(
+                    theirs[k], p, rtol=0, atol=1e-6, msg=lambda m, at=f"{name}.{k}": f"{at}: {m}"
+                )
             else:
                 # CUDA picks other kernels inside a graph, so values differ by rounding, and a written pixel
                 # at the binarisation threshold can flip; the discriminator, refreshed on written images,
                 # then moves a few weights by ~1e-3 (measured on an H100: 13 of 33,280, at most 1.2e-3)
-                torch.testing.assert_close(theirs[k], p, rtol=1e-3, atol=5e-3, msg=lambda m: f"{name}.{k}: {m}")
+                torch.testing.assert_close(
+                    theirs[k], p, rtol=1e-3, atol=5e-3, msg=lambda m, at=f"{name}.{k}": f"{at}: {m}"
+                )
                 assert ((theirs[k] - p).abs() > 1e-4).float().mean() < 1e-2, f"{name}.{k}: many weights differ"
 
 

@@ -43,3 +43,17 @@ def check_run_folder(folder, need=(CONFIG,), what: str = "run folder") -> Path:
         if not (folder / name).is_file():
             raise RunFolderError(f"{folder} holds no {name}: is it a {what} of train.py?")
     return folder
+
+
+def remove_if_empty(folder, stop=None) -> None:
+    """Remove ``folder`` and its parents below ``stop`` (default: the working directory) while they are
+    empty: Hydra makes a run folder before train.py's main() runs, and a refused start leaves none."""
+    folder, stop = Path(folder).resolve(), Path(stop or Path.cwd()).resolve()
+    while folder != stop:
+        try:
+            folder.rmdir()  # only an empty folder goes
+        except OSError:
+            return
+        if stop not in folder.parents:
+            return
+        folder = folder.parent

@@ -59,7 +59,7 @@ class CapturedUpdate:
         except RuntimeError as e:  # a capture the driver refuses: the same function still trains uncaptured
             if not capturing or self.strict:
                 raise
-            warnings.warn(f"CUDA-graph capture failed, the update runs uncaptured: {e}")
+            warnings.warn(f"CUDA-graph capture failed, the update runs uncaptured: {e}", stacklevel=2)
             self.capture = False
             self.graph_note = f"capture failed: {str(e)[:200]}"
             return self.body(draws, **schedule)  # a failed capture ran nothing: the same draws

@@ -10,6 +10,7 @@ import torch
 from tensordict.nn import TensorDictModule
 
 from calligraphy.config.values import make_device, make_writer_config, plain  # noqa: F401 (the factories' names)
+from calligraphy.learn.replay import ReplayRing
 from calligraphy.nets.models import ActorWithLogits, PairedGenerator
 from envs import CalligraphyEnv, RobotWriter
 from envs.env import StrokeSource
@@ -115,7 +116,6 @@ def make_replay_buffer(algo_cfg, device: torch.device):
     rb = plain(algo_cfg)["replay_buffer"]
     if not rb["enabled"]:
         return None
-    from calligraphy.learn.replay import ReplayRing
 
     keys = ["observation", "label", "action", ("next", "reward")] + ([("next", "written")] if rb["rescore"] else [])
     return ReplayRing(int(rb["size"]), keys, device)

@@ -15,12 +15,15 @@ from pathlib import Path
 import torch
 
 from calligraphy.config.run_config import load_config
+from calligraphy.config.values import make_writer_config
 from calligraphy.core.cache import cache_dir
 from calligraphy.core.checkpoint import CHECKPOINT, save_atomic, write_json_atomic
 from calligraphy.core.run_files import EVAL, WRITTEN, RunFolderError, check_run_folder
 from calligraphy.core.run_status import FolderLock
+from calligraphy.data.from_config import make_dataset
 from calligraphy.eval.evaluate import cached_floor, evaluate_images, make_extractors
 from calligraphy.eval.fidelity import fidelity, fidelity_from_actions, oracle_fidelity
+from calligraphy.eval.inception import InceptionFeatures
 from calligraphy.fit.cache import fitted_waypoints
 from calligraphy.run.folder import load_run
 
@@ -67,7 +70,6 @@ def _actors(trainer, actor_at_start: dict | None):
 
 def _evaluated_run(run_dir: Path):
     """(eval.json, written.pt, the training set) of an evaluated run folder; no checkpoint needed."""
-    from calligraphy.data.from_config import make_dataset
 
     run_dir = check_run_folder(run_dir)
     for need in (EVAL, WRITTEN):
@@ -103,7 +105,6 @@ def add_inception(run_dir: str | Path, device: str = "cpu", parts: tuple[str, ..
     as it was: a run evaluated on a CPU (where Inception is slow) gets its Inception column on a GPU,
     or the reverse, without its stroke-feature numbers moving by a float's rounding.  ``parts``: only
     these of written.pt's actors (e.g. ``("end",)``, the trained one: half the Inception passes)."""
-    from calligraphy.eval.inception import InceptionFeatures
 
     run_dir = Path(run_dir)
     out, written, train_ds = _evaluated_run(run_dir)
@@ -142,8 +143,6 @@ def evaluate_run(
         trained_run = load_run(run_dir, device)
     trainer, progress = trained_run
     per_class = per_class or int(trainer.cfg.eval.samples_per_class)
-    from calligraphy.config.values import make_writer_config
-    from calligraphy.data.from_config import make_dataset
 
     train_ds, test_ds = trainer.train_ds, make_dataset(trainer.cfg.data, "test")
     # the feature nets run where the run does (Inception over ~10k images is minutes on a CPU)

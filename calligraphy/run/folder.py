@@ -15,7 +15,9 @@ from datetime import datetime
 from pathlib import Path
 
 from calligraphy.config.run_config import load_config
-from calligraphy.core.checkpoint import CHECKPOINT, CheckpointError, load_checkpoint, write_atomic
+from calligraphy.config.structure import structure_of
+from calligraphy.config.values import make_device
+from calligraphy.core.checkpoint import CHECKPOINT, CheckpointError, fingerprint, load_checkpoint, write_atomic
 from calligraphy.core.run_files import (
     ASIDE,
     CONFIG,
@@ -25,6 +27,8 @@ from calligraphy.core.run_files import (
     RunFolderError,
     check_run_folder,
 )
+from calligraphy.learners.paper import data_fingerprint
+from calligraphy.learners.registry import make_trainer
 from calligraphy.run.state import restore
 
 
@@ -51,20 +55,6 @@ def move_aside(folder) -> Path:
     return dest
 
 
-def remove_if_empty(folder, stop=None) -> None:
-    """Remove ``folder`` and its parents below ``stop`` (default: the working directory) while they are
-    empty: Hydra makes a run folder before train.py's main() runs, and a refused start leaves none."""
-    folder, stop = Path(folder).resolve(), Path(stop or Path.cwd()).resolve()
-    while folder != stop:
-        try:
-            folder.rmdir()  # only an empty folder goes
-        except OSError:
-            return
-        if stop not in folder.parents:
-            return
-        folder = folder.parent
-
-
 # ---- metric logs -------------------------------------------------------------------------------------
 def truncate_logs(folder, step: int) -> int:
     """Drop the CSV metric rows logged after ``step`` (a checkpoint's), so a resumed run logs no step
@@ -77,7 +67,8 @@ def truncate_logs(folder, step: int) -> int:
         keep = [line for line in lines if not _after(line, step)]
         if len(keep) != len(lines):
             dropped += len(lines) - len(keep)
-            write_atomic(csv, lambda f, text="".join(keep).encode(): f.write(text))
+            text = "".join(keep).encode()
+            write_atomic(csv, lambda f, text=text: f.write(text))
     return dropped
 
 
@@ -96,11 +87,6 @@ def load_trainer(folder, device: str = "cpu", cfg=None):
 
 def load_run(folder, device: str = "cpu", cfg=None):
     """(the learner, its progress) of a run folder, its checkpoint loaded; a RunFolderError naming anything wrong."""
-    from calligraphy.config.structure import structure_of
-    from calligraphy.config.values import make_device
-    from calligraphy.core.checkpoint import fingerprint
-    from calligraphy.learners.paper import data_fingerprint
-    from calligraphy.learners.registry import make_trainer
 
     folder = check_run_folder(folder, need=(CONFIG, CHECKPOINT))
     cfg = cfg if cfg is not None else load_config(folder)

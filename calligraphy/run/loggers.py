@@ -9,6 +9,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from torchrl.record.loggers import CSVLogger, TensorboardLogger, WandbLogger
+
 
 def _wandb_logged_in() -> bool:
     if os.environ.get("WANDB_API_KEY"):
@@ -27,22 +29,19 @@ def make_logger(logger_cfg, run_dir: Path, config: dict, name: str):
     if backend == "none":
         return None
     if backend == "csv":
-        from torchrl.record.loggers import CSVLogger
 
         class Logger(_ImageMixin, CSVLogger):
             pass
 
         return Logger(exp_name="logs", log_dir=str(run_dir))
     if backend == "tensorboard":
-        from torchrl.record.loggers import TensorboardLogger
 
         class Logger(_ImageMixin, TensorboardLogger):
             pass
 
         return Logger(exp_name="logs", log_dir=str(run_dir))
     if backend == "wandb":
-        import wandb
-        from torchrl.record.loggers import WandbLogger
+        import wandb  # noqa: PLC0415 (0.5 s on top of TorchRL; only the wandb logger needs it)
 
         mode = logger_cfg.mode
         if mode == "auto":

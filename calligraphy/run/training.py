@@ -15,19 +15,24 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 
 from calligraphy.config.check import ConfigError, check_config
 from calligraphy.config.paths import CONF
 from calligraphy.config.run_config import load_config, upgraded
 from calligraphy.config.structure import structure_of
+from calligraphy.config.values import make_device
 from calligraphy.core.checkpoint import CHECKPOINT, CheckpointError, fingerprint, load_checkpoint, write_json_atomic
-from calligraphy.core.run_files import CONFIG, SUMMARY, RunFolderError, check_run_folder, holds_run
+from calligraphy.core.run_files import CONFIG, SUMMARY, RunFolderError, check_run_folder, holds_run, remove_if_empty
 from calligraphy.core.run_status import FolderLock, read_status, refuse_if_in_use, state_of, write_status
 from calligraphy.learners.progress import NonFiniteLossError, RunProgress
 from calligraphy.learners.registry import make_trainer
 from calligraphy.run.evaluation import evaluate_run
-from calligraphy.run.folder import append_log, move_aside, remove_if_empty, truncate_logs
+from calligraphy.run.folder import append_log, move_aside, truncate_logs
 from calligraphy.run.loggers import make_logger
 from calligraphy.run.loop import TrainingInterrupted
 from calligraphy.run.loop import run as run_loop
@@ -59,8 +64,6 @@ def _conf_groups() -> set[str]:
 def apply_overrides(saved: DictConfig, overrides: list[str]) -> dict:
     """Apply the ``key=value`` overrides given with ``resume=`` to the run's config; {key: [old, new]}
     for each key whose value changes.  A config group cannot change: that would be another run."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
 
     try:
         parsed = OverridesParser.create().parse_overrides([o for o in overrides if not o.startswith("hydra.")])
@@ -182,7 +185,6 @@ def stop_on_signals():
 
 # ---- the run -----------------------------------------------------------------------------------------
 def _hydra_overrides() -> list[str]:
-    from hydra.core.hydra_config import HydraConfig
 
     try:
         return list(HydraConfig.get().overrides.task)
@@ -210,13 +212,11 @@ def gpu_share(fraction, launcher) -> float | None:
 def _cap_gpu_memory(cfg: DictConfig) -> None:
     """``run.gpu_memory_fraction``: the share of the GPU's memory this run may take, so that the runs of a
     sweep that share one GPU (``hydra/launcher=one_gpu``) cannot starve each other."""
-    from hydra.core.hydra_config import HydraConfig
 
     launcher = HydraConfig.get().launcher if HydraConfig.initialized() else None
     fraction = gpu_share(cfg.run.gpu_memory_fraction, launcher)
     if fraction is None:
         return
-    from calligraphy.config.values import make_device
 
     cap_gpu_memory(float(fraction), make_device(str(cfg.device)))
 
@@ -225,7 +225,6 @@ def cap_gpu_memory(fraction: float, device) -> None:
     """Cap this process's CUDA allocator at ``fraction`` of ``device``'s memory (nothing on the CPU).
     torch wants the card's index: ``device=cuda`` and ``device=auto`` name no index, so the current card's
     is used, the one the run's tensors go to."""
-    import torch
 
     if device.type != "cuda":
         return
@@ -236,8 +235,6 @@ def cap_gpu_memory(fraction: float, device) -> None:
 def _flush_denormals(cfg: DictConfig) -> None:
     """``run.flush_denormal``: denormal floats compute as zero on the CPU (x86 FTZ/DAZ, ARM FZ)."""
     if cfg.run.flush_denormal:
-        import torch
-
         if not torch.set_flush_denormal(True):
             raise RunError(
                 "run.flush_denormal=true: this CPU cannot flush denormal floats (torch.set_flush_denormal refused)"
