@@ -20,10 +20,6 @@ from envs.config import ArmGeometry, BoardFrame, ServoModel, limits_tensor  # no
 from envs.kernels.arm_path import arm_path_kernel
 from envs.kernels.fk import fk_kernel
 
-# the ideal arm's path as one Warp kernel on a GPU (Arm.fused); False: the op-by-op path everywhere
-# (python -m calligraphy.bench brush times both)
-FUSED_ON_GPU = True
-
 
 class UnreachableWaypointError(ValueError):
     """A brush target outside the arm's reach or joint limits (``on_unreachable='error'``)."""
@@ -191,6 +187,9 @@ class Arm:
     board: BoardFrame = field(default_factory=BoardFrame)
     servo: ServoModel = field(default_factory=ServoModel)
     on_unreachable: str = "error"  # or "clamp": clamp to the limits and flag the stroke
+    # on a GPU, the ideal arm's path as one Warp kernel; False: the op-by-op path everywhere
+    # (python -m calligraphy.bench brush times both)
+    fuse_on_gpu: bool = True
 
     def __post_init__(self):
         if self.on_unreachable not in ("error", "clamp"):
@@ -224,7 +223,7 @@ class Arm:
     def fused(self, uvz: torch.Tensor) -> bool:
         """Does ``tip_path`` take the one-kernel path (``arm_path_warp``)?  On a GPU, for an ideal arm: there
         it replaces some forty small kernels.  The CPU keeps the op-by-op path (and its numbers)."""
-        return FUSED_ON_GPU and uvz.is_cuda and self.servo.noise_deg == 0 and self.servo.backlash_deg == 0
+        return self.fuse_on_gpu and uvz.is_cuda and self.servo.noise_deg == 0 and self.servo.backlash_deg == 0
 
     def tip_path(
         self,

@@ -82,6 +82,12 @@ BLOCK_GROUP = {"cpu": 4, "cuda": 2}
 BLOCK_THREADS = 64
 
 
+def block_sizes(brush: BrushConfig, device) -> tuple[int, int]:
+    """(pixels a thread, threads a block) of ``brush_ink_blocks`` on ``device``: the brush's, else the device's."""
+    dev = torch.device(device).type
+    return brush.block_group or BLOCK_GROUP[dev], brush.block_threads or BLOCK_THREADS
+
+
 def ink_launch(
     brush: BrushConfig, device: torch.device, samples: int | None = None, size: int | None = None, dtype=torch.float32
 ) -> str:
@@ -91,7 +97,7 @@ def ink_launch(
     dev = torch.device(device).type
     launch = AUTO_LAUNCH[dev] if brush.ink_launch == "auto" else brush.ink_launch
     if launch == "blocks" and samples is not None and size is not None:
-        need = block_shared_bytes(torch.finfo(dtype).bits // 8, BLOCK_GROUP[dev], 2 * samples - 1, size)
+        need = block_shared_bytes(torch.finfo(dtype).bits // 8, block_sizes(brush, dev)[0], 2 * samples - 1, size)
         if need > BLOCK_SHARED_BYTES:
             if brush.ink_launch == "auto":
                 return "tiles"
@@ -102,10 +108,10 @@ def ink_launch(
     return launch
 
 
-def block_kernel(dtype: torch.dtype, device: torch.device, n_capsules: int, size: int):
-    """``brush_ink_blocks`` for ``n_capsules`` capsules a stroke and ``size`` x ``size`` images (shared memory
-    is sized when compiled)."""
-    return brush_block_kernel(warp_bridge.scalar_type(dtype), BLOCK_GROUP[torch.device(device).type], n_capsules, size)
+def block_kernel(dtype: torch.dtype, group: int, n_capsules: int, size: int):
+    """``brush_ink_blocks`` for ``group`` pixels a thread, ``n_capsules`` capsules a stroke and ``size`` x
+    ``size`` images (shared memory is sized when compiled)."""
+    return brush_block_kernel(warp_bridge.scalar_type(dtype), group, n_capsules, size)
 
 
 def ink_blocks(path: torch.Tensor, bbox: torch.Tensor, brush: BrushConfig, edge: float, ink, image, arg, caps) -> None:
@@ -113,7 +119,8 @@ def ink_blocks(path: torch.Tensor, bbox: torch.Tensor, brush: BrushConfig, edge:
     ``image`` and ``arg`` of shape (0, 0, 0) and ``caps`` of shape (0, 0, CAPSULE_FIELDS) are not written."""
     dev = path.device
     k = ink_kernels(path.dtype, dev)
-    kernel = block_kernel(path.dtype, dev, 2 * path.shape[1] - 1, ink.shape[-1])
+    group, threads = block_sizes(brush, dev)
+    kernel = block_kernel(path.dtype, group, 2 * path.shape[1] - 1, ink.shape[-1])
     wrap = warp_bridge.as_warp
     inputs = [
         wrap(path, k.vec3),
@@ -126,7 +133,7 @@ def ink_blocks(path: torch.Tensor, bbox: torch.Tensor, brush: BrushConfig, edge:
         wrap(arg),
         wrap(caps, k.capsule),
     ]
-    warp_bridge.launch(kernel, dim=(path.shape[0],), inputs=inputs, device=dev, block_dim=BLOCK_THREADS)
+    warp_bridge.launch(kernel, dim=(path.shape[0],), inputs=inputs, device=dev, block_dim=threads)
 
 
 class Tiles(NamedTuple):

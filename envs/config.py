@@ -123,6 +123,10 @@ class BrushConfig:
     # for ink_launch=tiles: culling tiles, (width, height) in pixels; (0, 0): every pixel tests every
     # capsule (the full loop).  The ink is the same either way (BENCHMARKS.md, "The brush kernel").
     tile_px: tuple = (4, 4)
+    # for ink_launch=blocks: pixels a thread and threads a stroke's block (a GPU's; a CPU runs one lane a
+    # block); 0: the device's default (envs.brush.BLOCK_GROUP, BLOCK_THREADS)
+    block_group: int = 0
+    block_threads: int = 0
 
     def __post_init__(self):
         if self.shape not in SHAPES:
@@ -135,6 +139,11 @@ class BrushConfig:
                 f"brush tile_px must be (width, height) in pixels, both > 0, or (0, 0) for no tiles; got {self.tile_px!r}"
             )
         self.tile_px = tile
+        if int(self.block_group) != self.block_group or self.block_group < 0 or self.block_threads < 0:
+            raise ValueError(
+                f"brush block_group and block_threads must be integers >= 0 (0: the device's), "
+                f"got {self.block_group!r}, {self.block_threads!r}"
+            )
         if not 0 <= self.r_min < self.r_max:
             raise ValueError(f"brush needs 0 <= r_min < r_max, got r_min={self.r_min}, r_max={self.r_max}")
 

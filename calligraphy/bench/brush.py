@@ -7,13 +7,13 @@ from dataclasses import replace
 
 import torch
 
-import envs.arm as arm
 import envs.brush as brush_module
 from calligraphy.bench.timing import check_device, emit, median_ms, random_actions, time_writes
 from calligraphy.core.machine import describe
 from envs import RobotWriter, WriterConfig, warp_bridge
 from envs.brush import (
     _culling,
+    block_sizes,
     capsule_inputs,
     ink_blocks,
     ink_inputs,
@@ -23,6 +23,7 @@ from envs.brush import (
     stroke_inputs,
 )
 from envs.kernels.brush import CAPSULE_FIELDS
+from envs.path import dense_path
 
 __all__ = ["bench_brush", "parse_tiles", "stage_times"]
 
@@ -72,13 +73,11 @@ def _brush_calls(writer: RobotWriter, actions: torch.Tensor) -> dict:
     }
 
 
-def _ops_tip_path(writer: RobotWriter, actions: torch.Tensor) -> None:
-    """The op-by-op arm path, which the fused kernel replaces on a GPU."""
-    arm.FUSED_ON_GPU = False
-    try:
-        writer.tip_path(actions, None, False)
-    finally:
-        arm.FUSED_ON_GPU = True
+def _ops_tip_path(writer: RobotWriter, ops_arm, actions: torch.Tensor) -> None:
+    """The op-by-op arm path (``ops_arm``: the writer's arm, unfused), which the fused kernel replaces on a GPU."""
+    c = writer.config
+    dense = dense_path(actions.reshape(actions.shape[0], c.n_waypoints, 3), c.samples_per_segment, c.interpolation)
+    ops_arm.tip_path(dense, None, samples_per_waypoint=c.samples_per_segment, check=False)
 
 
 def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -> dict:
@@ -88,9 +87,10 @@ def stage_times(writer: RobotWriter, actions: torch.Tensor, repeats: int = 10) -
     has neither ``brush_capsules`` nor ``brush_tiles``: its kernel computes the capsules)."""
     device = actions.device
     calls = _brush_calls(writer, actions)
+    ops_arm = replace(writer.arm, fuse_on_gpu=False)
     return {
         "tip_path": median_ms(lambda: writer.tip_path(actions, None, False), device, repeats),
-        "tip_path_ops": median_ms(lambda: _ops_tip_path(writer, actions), device, repeats),
+        "tip_path_ops": median_ms(lambda: _ops_tip_path(writer, ops_arm, actions), device, repeats),
         **{name: 0.0 if fn is None else median_ms(fn, device, repeats) for name, fn in calls.items()},
         "write": median_ms(lambda: writer.write(actions, check=False), device, repeats),
     }
@@ -121,42 +121,35 @@ def _launches(text: str, groups: str, threads: str) -> list[dict]:
     return out
 
 
-def _launch_row(launch: dict, settings: dict, device: torch.device, defaults) -> dict:
-    """The launch's own columns; a launch in blocks sets the brush module's block size for its run."""
+def _launch_settings(launch: dict, base) -> dict:
+    """The brush settings of one launch: tiles of a size, or blocks of a pixel group and threads (0: the device's)."""
     if launch["ink_launch"] != "blocks":
-        return {
-            "ink_launch": "tiles",
-            "tile_px": list(settings["tile_px"]),
-            "group": brush_module.PIXEL_GROUP[device.type],
-        }
-    brush_module.BLOCK_GROUP[device.type] = launch["group"] or defaults[0][device.type]
-    brush_module.BLOCK_THREADS = launch["threads"] or defaults[1]
-    return {
-        "ink_launch": "blocks",
-        "group": brush_module.BLOCK_GROUP[device.type],
-        "block_threads": brush_module.BLOCK_THREADS,
-    }
+        return {"ink_launch": "tiles", "tile_px": launch.get("tile_px", base.brush.tile_px)}
+    return {"ink_launch": "blocks", "block_group": launch["group"], "block_threads": launch["threads"]}
+
+
+def _launch_row(brush, device: torch.device) -> dict:
+    """The launch's own columns."""
+    if brush.ink_launch != "blocks":
+        return {"ink_launch": "tiles", "tile_px": list(brush.tile_px), "group": brush_module.PIXEL_GROUP[device.type]}
+    group, threads = block_sizes(brush, device)
+    return {"ink_launch": "blocks", "group": group, "block_threads": threads}
 
 
 def bench_brush(args) -> None:
     device = check_device(args.device)
     machine = describe(device)
-    defaults = dict(brush_module.BLOCK_GROUP), brush_module.BLOCK_THREADS
     for batch in [int(b) for b in args.batch.split(",")]:
         base = WriterConfig()
         actions = random_actions(batch, base.n_waypoints, device)
         for launch in _launches(args.tiles, args.block_group, args.block_threads):
-            settings = {"ink_launch": launch["ink_launch"], "tile_px": launch.get("tile_px", base.brush.tile_px)}
-            writer = RobotWriter(replace(base, brush=replace(base.brush, **settings)))
+            brush = replace(base.brush, **_launch_settings(launch, base))
+            writer = RobotWriter(replace(base, brush=brush))
             row = {"bench": "brush", "device": str(device), "machine": machine, "batch": batch}
             row["resolution"] = base.resolution
-            try:
-                row.update(_launch_row(launch, settings, device, defaults))
-                row.update(
-                    strokes_per_s=round(time_writes(writer, actions, args.min_seconds), 1),
-                    stages_ms=stage_times(writer, actions),
-                )
-            finally:
-                brush_module.BLOCK_GROUP.update(defaults[0])
-                brush_module.BLOCK_THREADS = defaults[1]
+            row.update(_launch_row(brush, device))
+            row.update(
+                strokes_per_s=round(time_writes(writer, actions, args.min_seconds), 1),
+                stages_ms=stage_times(writer, actions),
+            )
             emit(row, args.json)

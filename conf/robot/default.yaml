@@ -47,6 +47,8 @@ brush:
   ink_launch: auto        # blocks (a thread block per stroke, capsules in shared memory) or tiles; same ink
   tile_px: [4, 4]         # for ink_launch=tiles: culling tiles, width x height in pixels ([0, 0]: the full loop); same ink;
                           # 4 x 4 is the tiled launch's fastest on the 2-core CPU (BENCHMARKS.md, "The brush kernel")
+  block_group: 0          # ink_launch=blocks: pixels a thread; 0: the device's (4 on a CPU, 2 on a GPU: envs/brush.py)
+  block_threads: 0        # ink_launch=blocks: threads a stroke's block on a GPU; 0: the device's (64)
 camera:
   board_resolution: 256
   board_margin: 0.125
