@@ -253,6 +253,4 @@ def load_or_train_stroke_features(
     state = {k: v.detach().cpu() for k, v in net.state_dict().items()}
     # atomic: a crash (or a second process) never leaves a half-written extractor under the final name
     save_atomic({"config": cfg, "state_dict": state, "meta": meta}, path)
-    extractor.meta = dict(meta, path=str(path), loaded=False)
-    extractor.cache_key = f"stroke-features/{key}"
-    return extractor
+    return StrokeFeatures(net, meta=dict(meta, path=str(path), loaded=False))

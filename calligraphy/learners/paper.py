@@ -12,7 +12,6 @@ Another learner (calligraphy/learners/pathwise.py, chao.py) is a subclass that b
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import math
 from pathlib import Path
@@ -86,7 +85,7 @@ def warm_start_actor(actor: torch.nn.Module, run_dir, device) -> None:
         raise ValueError(
             f"actor_init: the actor of {path} has another architecture than this run's (model settings, classes or action size differ)"
         )
-    actor.trunk = copy.deepcopy(actor.trunk)  # no longer the discriminator's: D's training cannot move it
+    actor.own_trunk()  # no longer the discriminator's: D's training cannot move it
     actor.load_state_dict({k: v.to(device) for k, v in theirs.items()})
 
 

@@ -9,6 +9,8 @@ Conditioning (a label embedding) lets one model write all six strokes; ``n_class
 
 from __future__ import annotations
 
+import copy
+
 import torch
 from torch import nn
 
@@ -98,6 +100,11 @@ class Actor(nn.Module):
         self.fc1 = nn.Linear(in_dim, hidden)
         self.fc2 = nn.Linear(hidden, action_dim)
         self.act = nn.LeakyReLU(slope)
+
+    def own_trunk(self) -> None:
+        """From now on a copy of the convolutions of its own: the discriminator's training no longer moves them
+        (``actor_init``: a trained actor keeps the trunk it was trained with)."""
+        self.trunk = copy.deepcopy(self.trunk)
 
     def logits(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
         if self.trunk.in_channels == 2:  # a paired discriminator's trunk: show it the state as the pair (s, s)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+from dataclasses import replace
 from pathlib import Path
 
 from calligraphy.report.document import Cell, Para, Table
@@ -84,9 +85,10 @@ def _metric_table(args: str, base: Path) -> Table:
     if extra:  # "+ CSV": its columns beside the metric's, row by row on the class code
         header, *rows = _read_csv(base / extra[1])
         by_class = {row[0]: row[1:] for row in rows}
-        table.header += header[1:]
-        for c, row in zip(classes, table.rows):
-            row += [_cell(v) for v in by_class.get(c, ["–"] * (len(header) - 1))]
+        rows = [
+            row + [_cell(v) for v in by_class.get(c, ["–"] * (len(header) - 1))] for c, row in zip(classes, table.rows)
+        ]
+        table = replace(table, header=table.header + header[1:], rows=rows)
     return table
 
 

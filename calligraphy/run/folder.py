@@ -14,6 +14,8 @@ import shutil
 from datetime import datetime
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
 from calligraphy.config.run_config import load_config
 from calligraphy.config.structure import structure_of
 from calligraphy.config.values import make_device
@@ -89,8 +91,7 @@ def load_run(folder, device: str = "cpu", cfg=None):
     """(the learner, its progress) of a run folder, its checkpoint loaded; a RunFolderError naming anything wrong."""
 
     folder = check_run_folder(folder, need=(CONFIG, CHECKPOINT))
-    cfg = cfg if cfg is not None else load_config(folder)
-    cfg.device = device
+    cfg = OmegaConf.merge(cfg if cfg is not None else load_config(folder), {"device": device})
     try:
         make_device(device)
     except (ValueError, RuntimeError) as e:
