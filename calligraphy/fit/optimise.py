@@ -128,6 +128,18 @@ def _cem(writer: WriterConfig, targets: torch.Tensor, mean: torch.Tensor, best_i
     return best, best_iou
 
 
+def _given_or_skeleton_starts(images, writer: WriterConfig, cfg: FitConfig, given: torch.Tensor | None):
+    """(N, K, n, 3) starts: the skeleton's (K of them), or the ``given`` (N, n, 3) as one; and the skeletons."""
+    starts, skeletons = _starts(images, writer, cfg.press_scales)
+    if given is None:
+        return starts, skeletons
+    if given.shape != (len(images), writer.n_waypoints, 3):
+        raise ValueError(
+            f"starts must be (N, {writer.n_waypoints}, 3) for {len(images)} images, got {tuple(given.shape)}"
+        )
+    return given.float()[:, None], skeletons
+
+
 def fit_strokes(
     images: torch.Tensor,
     writer: WriterConfig | None = None,

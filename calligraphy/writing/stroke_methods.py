@@ -82,6 +82,18 @@ def resolve_press(
     return wps.float(), outside
 
 
+def clamp_notes(outside: torch.Tensor) -> list[list[str]]:
+    """Per stroke the note that its press was clamped at some waypoints (``resolve_press``'s flags), or none."""
+    return [
+        [
+            f"width outside the brush's range at waypoints {', '.join(str(i) for i in o.nonzero()[:, 0].tolist())} (press clamped)"
+        ]
+        if bool(o.any())
+        else []
+        for o in outside
+    ]
+
+
 class PolicyMethod:
     """The run's actor: shown each stroke in the frame it was trained on (the crop frame by default),
     its waypoints mapped back to the character box and its press re-solved so the width on paper is
@@ -135,16 +147,7 @@ class PolicyMethod:
         actions = policy(images, lab).float().cpu()
         crop = actions.reshape(len(types), writer.n_waypoints, 3)
         wps, outside = resolve_press(crop, transforms, writer)
-        notes = [
-            [
-                "width outside the brush's range at waypoints "
-                + ", ".join(str(i) for i in o.nonzero()[:, 0].tolist())
-                + " (press clamped)"
-            ]
-            if bool(o.any())
-            else []
-            for o in outside
-        ]
+        notes = clamp_notes(outside)
         by = [self.name] * len(types)
         if missing:
             oracle = OracleMethod(self.ctx).plan(strokes).waypoints
@@ -179,16 +182,7 @@ class FitMethod:
             raise CharacterError(f"method=fit: {e}") from None
         crop = fitted.actions.reshape(len(strokes.types), writer.n_waypoints, 3)
         wps, outside = resolve_press(crop, transforms, writer)
-        notes = [
-            [
-                "width outside the brush's range at waypoints "
-                + ", ".join(str(i) for i in o.nonzero()[:, 0].tolist())
-                + " (press clamped)"
-            ]
-            if bool(o.any())
-            else []
-            for o in outside
-        ]
+        notes = clamp_notes(outside)
         return Plan(wps, [self.name] * len(wps), notes)
 
 
