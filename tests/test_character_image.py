@@ -9,7 +9,9 @@ import cv2
 import numpy as np
 import pytest
 
+from calligraphy.eval.__main__ import main as eval_main
 from calligraphy.eval.characters import split_characters
+from calligraphy.eval.images import chamfer, evaluate_images
 from calligraphy.writing.character import CharacterError, character_strokes
 from calligraphy.writing.character_image import WORK, box_point, character_box, image_strokes, iou, resample_box
 from calligraphy.writing.character_writer import write_text
@@ -161,3 +163,22 @@ def test_bad_character_inputs_are_one_error_line_and_write_nothing(tmp_path, mon
     code, _, err = write_py(monkeypatch, capsys, *(a.format(**fill) for a in args), "method=oracle", f"out={out}")
     assert code == 1 and message in err and err.count("\n") == 1 and err.startswith("error: "), err
     assert not out.exists()
+
+
+def test_the_image_evaluation_scores_each_method_on_the_same_cuts(capsys):
+    out = evaluate_images(FONTS / "noto_serif_sc", methods=("oracle", "refine"), limit=3, resolution=64)
+    assert out["n"] == 3 and set(out["methods"]) == {"oracle", "refine"}
+    oracle, refine = out["methods"]["oracle"]["images"], out["methods"]["refine"]["images"]
+    assert [r["character"] for r in oracle] == [p.stem for p in sorted((FONTS / "noto_serif_sc").glob("*.png"))[:3]]
+    assert all(b["iou"] >= a["iou"] - 1e-3 for a, b in zip(oracle, refine))  # refine never ends below its start
+    assert all(0 <= r["chamfer"] < 0.05 for r in oracle + refine)
+    assert eval_main(["images", str(FONTS / "noto_serif_sc"), "--method", "nope", "--limit", "1"]) == 1
+    assert "error: " in capsys.readouterr().err
+
+
+def test_chamfer_is_zero_for_the_same_ink_and_grows_with_a_shift():
+    a = np.zeros((64, 64), np.uint8)
+    a[20:40, 30:34] = 1
+    assert chamfer(a, a) == 0.0
+    # a 4 px bar moved by its width: its pixels lie 4, 3, 2 and 1 px from the other's, both ways
+    assert chamfer(a, np.roll(a, 4, axis=1)) == pytest.approx(2.5 / 64, rel=0.02)

@@ -31,9 +31,10 @@ import torch
 
 from calligraphy.config.values import make_writer_config
 from calligraphy.core.image_file import IMAGE_SUFFIXES
+from calligraphy.core.run_files import RunFolderError
 from calligraphy.core.stats import mean_ci
 from calligraphy.nets.policy import load_policy
-from calligraphy.writing.character import FolderStrokes
+from calligraphy.writing.character import CharacterError, FolderStrokes
 from calligraphy.writing.character_image import image_strokes
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
 from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
@@ -95,20 +96,20 @@ def score(strokes, waypoints: torch.Tensor, writer: WriterConfig) -> dict:
     }
 
 
-def evaluate_images(folder, method: str, run_dir=None, resolution: int = RESOLUTION, limit=None, device="cpu") -> dict:
-    """Every character image of ``folder`` written by ``method``: per image its scores, and their means."""
+def character_images(folder) -> list[Path]:
+    """The images of ``folder`` named by their character (``永.png``), in code-point order."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ValueError(f"{folder} is not a folder of character images")
     files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and len(p.stem) == 1)
     if not files:
         raise ValueError(f"{folder} holds no character image named by its character (e.g. 永.png)")
-    policy = load_policy(run_dir, device) if run_dir is not None else None
-    writer = make_writer_config(policy.cfg.robot) if policy is not None else WriterConfig()
-    writer = replace(writer, resolution=int(resolution), on_unreachable="clamp")
-    ctx = MethodContext(writer, policy, "oracle", device=str(device))
-    planner = make_stroke_method(method, ctx)
-    cuts, cut_seconds = zip(*(cut_image(p) for p in files[:limit]))
+    return files
+
+
+def method_scores(cuts, cut_seconds, planner, writer: WriterConfig) -> dict:
+    """One method on every cut image: per image its scores (seconds: the cut, its share of the batch's
+    plan, and its write), and their means with 95% intervals."""
     start = time.perf_counter()
     plans = plan_together(list(cuts), planner)
     plan_seconds = (time.perf_counter() - start) / len(cuts)  # the batch's time, shared
@@ -117,21 +118,36 @@ def evaluate_images(folder, method: str, run_dir=None, resolution: int = RESOLUT
         start = time.perf_counter()
         row = score(strokes, waypoints, writer)
         rows.append({**row, "seconds": round(cut_s + plan_seconds + time.perf_counter() - start, 3)})
-    summary = {key: mean_ci([r[key] for r in rows]) for key in ("iou", "chamfer", "stroke_iou", "seconds")}
+    return {**{key: mean_ci([r[key] for r in rows]) for key in SCORES}, "images": rows}
+
+
+SCORES = ("iou", "chamfer", "stroke_iou", "seconds")
+
+
+def evaluate_images(
+    folder, methods=("oracle",), run_dir=None, resolution: int = RESOLUTION, limit=None, device="cpu"
+) -> dict:
+    """Every character image of ``folder`` cut once and written by each of ``methods``."""
+    files = character_images(folder)[:limit]
+    policy = load_policy(run_dir, device) if run_dir is not None else None
+    writer = make_writer_config(policy.cfg.robot) if policy is not None else WriterConfig()
+    writer = replace(writer, resolution=int(resolution), on_unreachable="clamp")
+    ctx = MethodContext(writer, policy, "oracle", device=str(device))
+    planners = {m: make_stroke_method(m, ctx) for m in methods}  # every method checked before any work
+    cuts, cut_seconds = zip(*(cut_image(p) for p in files))
     return {
         "folder": str(folder),
-        "method": method,
-        "n": len(rows),
+        "run": None if run_dir is None else str(run_dir),
+        "n": len(cuts),
         "resolution": resolution,
-        **summary,
-        "images": rows,
+        "methods": {m: method_scores(cuts, cut_seconds, planner, writer) for m, planner in planners.items()},
     }
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval images", description=__doc__)
     p.add_argument("folder", help="a folder of character images, each named by its character (永.png)")
-    p.add_argument("--method", default="oracle", help=f"one of {', '.join(STROKE_METHODS)}")
+    p.add_argument("--method", default="oracle", help=f"one or several (a comma list) of {', '.join(STROKE_METHODS)}")
     p.add_argument("--run", default=None, help="a run folder (method=policy)")
     p.add_argument("--resolution", type=int, default=RESOLUTION)
     p.add_argument("--limit", type=int, default=None, help="the first N images only")
@@ -139,14 +155,14 @@ def main(argv=None) -> int:
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     try:
-        out = evaluate_images(a.folder, a.method, a.run, a.resolution, a.limit, a.device)
-    except ValueError as e:
+        out = evaluate_images(a.folder, a.method.split(","), a.run, a.resolution, a.limit, a.device)
+    except (ValueError, CharacterError, RunFolderError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     if a.json:
         print(json.dumps(out, indent=1, ensure_ascii=False))
     else:
-        for key in ("iou", "chamfer", "stroke_iou", "seconds"):
-            s = out[key]
-            print(f"{key}: {s['mean']:.4g} ± {s['half_width']:.2g} (95% interval, {s['n']} characters)")
+        for method, scores in out["methods"].items():
+            cells = [f"{k} {scores[k]['mean']:.4g} ± {scores[k]['half_width']:.2g}" for k in SCORES]
+            print(f"{method}: " + ", ".join(cells) + f" (95% intervals, {out['n']} characters)")
     return 0
