@@ -47,8 +47,8 @@ def chamfer(a: np.ndarray, b: np.ndarray) -> float:
     """Symmetric mean nearest-pixel distance between two {0, 1} masks, as a share of the side."""
     if not a.any() or not b.any():
         return 1.0
-    to_a = cv2.distanceTransform((a == 0).astype(np.uint8), cv2.DIST_L2, 3)
-    to_b = cv2.distanceTransform((b == 0).astype(np.uint8), cv2.DIST_L2, 3)
+    to_a = cv2.distanceTransform((a == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    to_b = cv2.distanceTransform((b == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     return float((to_b[a > 0].mean() + to_a[b > 0].mean()) / 2 / a.shape[0])
 
 
