@@ -6,8 +6,10 @@ import json
 import math
 import os
 import shutil
+import struct
 import subprocess
 import sys
+import zlib
 from pathlib import Path
 
 import cv2
@@ -269,3 +271,34 @@ def test_cli_writes_the_outputs_and_reports_errors(run, stroke_png, tmp_path):
     assert nothing_written(tmp_path / "bad")
     res = run_write(f"image={stroke_png}", cwd=cwd)
     assert res.returncode == 1 and "error: give checkpoint=..." in res.stderr
+
+
+def png_header_only(width: int, height: int) -> bytes:
+    """A PNG whose header promises width x height grey pixels, with a body of a few hundred bytes: a
+    decompression bomb's shape (a real one decodes to width * height bytes)."""
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 4096)) + chunk(b"IEND", b"")
+    )
+
+
+@pytest.mark.parametrize("width, height", [(30_000, 30_000), (20_000, 16), (8_000, 7_000)])
+def test_an_image_too_large_is_refused_from_its_header(tmp_path, width, height):
+    """Refused before decoding: the time and the memory of the whole process stay those of a refusal."""
+    bomb = tmp_path / "bomb.png"
+    bomb.write_bytes(png_header_only(width, height))
+    script = (
+        "import resource, sys, time; t = time.perf_counter(); sys.argv = ['write.py', f'image={sys.argv[1]}', 'method=fit']\n"
+        "import runpy\n"
+        "try:\n    runpy.run_path('write.py', run_name='__main__')\nexcept SystemExit as e:\n    code = e.code\n"
+        "print(code, time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    )
+    out = subprocess.run([sys.executable, "-c", script, str(bomb)], capture_output=True, text=True, cwd=ROOT)
+    code, seconds, max_rss_kb = out.stdout.split()
+    assert code == "1" and "an image may have at most 16,384 px a side and 50,000,000 pixels" in out.stderr, out.stderr
+    assert out.stderr.count("\n") == 1
+    assert float(seconds) < 2.0 and int(max_rss_kb) < 300 * 1024

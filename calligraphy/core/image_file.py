@@ -1,10 +1,19 @@
-"""The checks of an image path that need no image library: light enough for an entry point to run
+"""The checks of an image path before anything decodes it: light enough for an entry point to run
 before torch loads, so a mistyped path is one error line at once (write.py), and the same checks
-and words wherever an image file is read."""
+and words wherever an image file is read.  The image's size is read from its header (Pillow opens a
+file lazily, decoding nothing), so a small file that would decode to gigabytes is refused at once."""
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
+
+from PIL import Image, UnidentifiedImageError
+
+# what an image may be: a 48-megapixel phone photo (8,000 x 6,000) passes; a decompression bomb does not
+MAX_FILE_BYTES = 64 * 2**20
+MAX_SIDE_PX = 16_384
+MAX_PIXELS = 50_000_000
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".pbm", ".ppm")
 
@@ -22,4 +31,27 @@ def check_image_file(path: str | Path) -> Path:
         raise ImageFileError(f"image {path} is not a file")
     if path.suffix.lower() not in IMAGE_SUFFIXES:
         raise ImageFileError(f"image {path} is not an image file (expected one of {', '.join(IMAGE_SUFFIXES)})")
+    check_image_size(path)
     return path
+
+
+def check_image_size(path: Path) -> None:
+    """The file's bytes and, from its header, its pixels within the limits above, else ImageFileError.
+    A header Pillow cannot read is left to the decoder, which names the problem."""
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ImageFileError(
+            f"image {path} is {size / 2**20:.1f} MiB, more than the {MAX_FILE_BYTES // 2**20} MiB an image may be"
+        )
+    limits = f"an image may have at most {MAX_SIDE_PX:,} px a side and {MAX_PIXELS:,} pixels"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # our limits are lower and said below
+            with Image.open(path) as im:
+                width, height = im.size
+    except Image.DecompressionBombError as e:  # Pillow's own limit, far above ours: its words give the size
+        raise ImageFileError(f"image {path} is too large ({e}): {limits}") from None
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError):
+        return
+    if max(width, height) > MAX_SIDE_PX or width * height > MAX_PIXELS:
+        raise ImageFileError(f"image {path} is {width} x {height} px: {limits}")
