@@ -108,3 +108,13 @@ def optimizer_step(opt: torch.optim.Optimizer, out: TensorDict) -> torch.Tensor:
     opt.step()
     opt.zero_grad(set_to_none=True)
     return loss.detach()
+
+
+def discriminator_step(loss, opt: torch.optim.Optimizer, td: TensorDict, finite: dict, values: dict, clip=None) -> None:
+    """One WGAN discriminator step of ``loss`` (Eq. 4 or 7) on ``td``, then ``clip``'s (default: the same
+    loss's) Lipschitz clip; its finite flag multiplied into ``finite["discriminator"]``, its outputs in ``values``."""
+    out = loss(td)
+    ok = torch.isfinite(optimizer_step(opt, out)).float()
+    (clip or loss).clip_weights()
+    finite["discriminator"] = finite.get("discriminator", 1.0) * ok
+    values["discriminator"] = out.detach()

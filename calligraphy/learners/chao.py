@@ -17,7 +17,7 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
 from calligraphy.learn import factory
-from calligraphy.learn.capture import CapturedUpdate, cuda_graph_mode, optimizer_step, read_back
+from calligraphy.learn.capture import CapturedUpdate, cuda_graph_mode, discriminator_step, optimizer_step, read_back
 from calligraphy.learners.paper import Trainer
 from calligraphy.learners.pathwise import record_steps
 from calligraphy.learners.progress import RunProgress
@@ -131,10 +131,6 @@ class ChaoUpdate:
                 {"real": t.sampler.images[td[f"real{i}"]], "generated": written.image, "label": labels},
                 batch_size=[t.batch],
             )
-            out = t.losses["discriminator"](d_td)
-            ok = torch.isfinite(optimizer_step(t.opt["discriminator"], out)).float()
-            t.losses["discriminator"].clip_weights()
-            finite["discriminator"] = finite.get("discriminator", 1.0) * ok
-            values["discriminator"] = out.detach()
+            discriminator_step(t.losses["discriminator"], t.opt["discriminator"], d_td, finite, values)
         stats = {"reward": reward.mean(), "unreachable": written.flagged.any().float()}
         return TensorDict({**values, **stats, "finite": finite, "action": action}, batch_size=[])

@@ -15,7 +15,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-from calligraphy.learn.capture import CapturedUpdate, cuda_graph_mode, optimizer_step, read_back
+from calligraphy.learn.capture import CapturedUpdate, cuda_graph_mode, discriminator_step, optimizer_step, read_back
 from calligraphy.nets.models import pair
 
 
@@ -77,11 +77,8 @@ class PathwiseUpdate:
                 },
                 batch_size=[t.batch],
             )
-            out = t.losses["discriminator_mixed"](d_td)
-            ok = torch.isfinite(optimizer_step(t.opt["discriminator"], out)).float()
-            t.losses["discriminator"].clip_weights()
-            finite["discriminator"] = finite.get("discriminator", 1.0) * ok
-            values["discriminator"] = out.detach()
+            mixed, plain_loss = t.losses["discriminator_mixed"], t.losses["discriminator"]
+            discriminator_step(mixed, t.opt["discriminator"], d_td, finite, values, clip=plain_loss)
         return TensorDict({**values, "finite": finite}, batch_size=[])
 
 

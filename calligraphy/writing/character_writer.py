@@ -275,25 +275,23 @@ def _context(method, checkpoint, device, fallback):
     return MethodContext(make_writer_config(cfg.robot), policy, fallback, device=str(policy.device)), run_info
 
 
-def _settings(
-    control_rate_hz,
-    speed_m_s,
-    duration_s,
-    profile,
-    lift_m,
-    travel_speed_m_s,
-    travel_profile,
-    resolution,
-    gif_fps,
-    invert,
-):
-    rate, speed, duration = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
-    if travel_profile not in ("minimum_jerk", "constant"):
-        raise WriteError(f"unknown travel_profile {travel_profile!r}; expected minimum_jerk or constant")
-    travel = Travel(check_number("lift_m", lift_m), check_number("travel_speed_m_s", travel_speed_m_s), travel_profile)
+def time_law(control_rate_hz, speed_m_s, duration_s, profile, invert) -> TimeLaw:
+    """The time law of each stroke, its settings checked (``invert`` too: the last setting of a write)."""
+    return TimeLaw(*check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert), profile)
+
+
+def travel_between(lift_m, speed_m_s, profile) -> Travel:
+    """The moves in the air between strokes, their settings checked."""
+    if profile not in ("minimum_jerk", "constant"):
+        raise WriteError(f"unknown travel_profile {profile!r}; expected minimum_jerk or constant")
+    return Travel(check_number("lift_m", lift_m), check_number("travel_speed_m_s", speed_m_s), profile)
+
+
+def check_outputs(resolution, gif_fps) -> float:
+    """The character box's pixels and the animation's frame rate, checked; the frame rate."""
     if int(check_number("resolution", resolution)) != resolution or resolution < 16:
         raise WriteError(f"resolution must be an integer >= 16, got {resolution!r}")
-    return TimeLaw(rate, speed, duration, profile), travel, check_number("gif_fps", gif_fps)
+    return check_number("gif_fps", gif_fps)
 
 
 def write_text(
@@ -327,18 +325,9 @@ def write_text(
     (default ``./<text>_write/``).  Every character is composed before any is written, so an error
     in any of them writes nothing.  Returns one summary per character.
     """
-    law, travel, gif_fps = _settings(
-        control_rate_hz,
-        speed_m_s,
-        duration_s,
-        profile,
-        lift_m,
-        travel_speed_m_s,
-        travel_profile,
-        resolution,
-        gif_fps,
-        invert,
-    )
+    law = time_law(control_rate_hz, speed_m_s, duration_s, profile, invert)
+    travel = travel_between(lift_m, travel_speed_m_s, travel_profile)
+    gif_fps = check_outputs(resolution, gif_fps)
     # every character checked before the run loads
     sources = character_sources(text, strokes, invert, image, font, font_index)
     ctx, run_info = _context(method, checkpoint, device, fallback)
