@@ -21,6 +21,7 @@ actor_init: null         # not in the paper: a run folder whose trained actor th
 
 run:
   log_every: 10          # iterations between metric rows (train/, time/)
+  status_every_s: 5      # status.json rewritten at a log point at most this often: where, elapsed, time left, metrics
   images_every: 500      # iterations between PNG grids of states and written strokes (0: off)
   checkpoint_every: 500  # iterations between checkpoints (also at the phase change and the end)
   progress: true         # a progress bar with phase, iteration and the main metrics

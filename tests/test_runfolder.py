@@ -427,7 +427,7 @@ def test_chaos_sigkill_and_resume_ends_as_an_uninterrupted_run(tmp_path, monkeyp
         p.start()
         p.join(120)
         assert p.exitcode == -signal.SIGKILL, (phase, at, p.exitcode)
-        assert state_of(run) == "killed"
+        assert state_of(run) == "died"
     # the children trained on one thread; so must the rest here, or CPU reductions (convolutions) split
     # across threads round differently and the parameters differ in their last bits
     threads = torch.get_num_threads()

@@ -70,6 +70,9 @@ def check_config(cfg, schema: bool = True) -> None:
     for net in ("actor", "critic", "generator", "discriminator"):
         _positive(cfg, f"algorithm.{net}_lr", allow_none=True)
     _int(cfg, "run.log_every", 1)
+    every = cfg.run.status_every_s
+    if isinstance(every, bool) or not isinstance(every, (int, float)) or not every >= 0:
+        raise ConfigError(f"run.status_every_s must be a number of seconds >= 0, got {every!r}")
     _int(cfg, "run.checkpoint_every", 0)
     _int(cfg, "run.images_every", 0)
     _int(cfg, "eval.samples_per_class", 1, MAX_SAMPLES_PER_CLASS)

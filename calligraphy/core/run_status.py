@@ -113,15 +113,15 @@ def write_status(folder, state: str, **info) -> None:
 
 
 def state_of(folder) -> str:
-    """finished, failed, interrupted, running, killed (running, but no process holds its lock) or
-    unknown; a folder from before status.json existed is finished when it has its summary.json."""
+    """finished, failed, interrupted, running, died (running, but no process holds its lock: killed,
+    power loss) or unknown; a folder from before status.json existed is finished when it has its summary.json."""
     folder = Path(folder)
     status = read_status(folder)
     if status is None:
         return "finished" if (folder / SUMMARY).is_file() else "unknown"
     state = status.get("state", "unknown")
     if state == "running" and FolderLock.held(folder) is None:
-        return "killed"
+        return "died"
     return state
 
 
@@ -135,8 +135,8 @@ def status_note(folder) -> str | None:
     where = status.get("where")
     at = f" at {where}" if where else ""
     why = f": {status['reason']}" if status.get("reason") else ""
-    if state == "killed":
-        return f"run {folder} is not finished: it was killed while running{at} (resume={folder} continues it)"
+    if state == "died":
+        return f"run {folder} is not finished: its process died while running{at} (resume={folder} continues it)"
     if state == "running":
         return f"run {folder} is still training (process {status.get('pid')}){at}"
     if state == "unknown":

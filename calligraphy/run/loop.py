@@ -39,6 +39,7 @@ class Run:
     run_dir: Path
     logger: object = None
     stop_requested: Callable[[], bool] = field(default=lambda: False)
+    on_log: Callable[[RunProgress, dict], None] | None = None  # at every log point (status.json's heartbeat)
 
     def save(self) -> Path:
         return save(self.learner, self.progress, self.run_dir)
@@ -52,10 +53,11 @@ def run(
     logger=None,
     stop_requested: Callable[[], bool] | None = None,
     show_progress: bool = True,
+    on_log: Callable[[RunProgress, dict], None] | None = None,
 ) -> dict:
     """Train ``learner`` from ``progress`` to the end; the run's summary.  ``stop_requested`` (SIGINT/SIGTERM)
     is asked at every iteration boundary; a non-finite loss raises NonFiniteLossError naming the checkpoint."""
-    r = Run(learner, progress, Path(run_dir), logger, stop_requested or (lambda: False))
+    r = Run(learner, progress, Path(run_dir), logger, stop_requested or (lambda: False), on_log)
     a = learner.cfg.algorithm
     p, cap = int(a.gan.pretrain_iterations) if learner.needs_gan else 0, int(a.actor_critic.max_iterations)
     bar = tqdm(total=p + cap, initial=progress.step, disable=not show_progress, dynamic_ncols=True)
@@ -128,6 +130,8 @@ def after_iteration(r: Run, it: int, bar, last: float) -> float:
         if r.logger is not None:
             for k, v in metrics.items():
                 r.logger.log_scalar(k, v, step=progress.step)
+        if r.on_log is not None:
+            r.on_log(progress, metrics)
         shown = {k.split("/")[-1]: f"{v:.3g}" for k, v in metrics.items() if k in SHOWN}
         bar.set_description(progress.phase.replace("actor_critic", "actor-critic"))
         bar.set_postfix(shown, refresh=False)

@@ -33,6 +33,7 @@ from calligraphy.learners.progress import NonFiniteLossError, RunProgress
 from calligraphy.learners.registry import make_trainer
 from calligraphy.run.evaluation import evaluate_run
 from calligraphy.run.folder import append_log, move_aside, truncate_logs
+from calligraphy.run.heartbeat import Heartbeat
 from calligraphy.run.loggers import make_logger
 from calligraphy.run.loop import TrainingInterrupted
 from calligraphy.run.loop import run as run_loop
@@ -373,6 +374,8 @@ def _run(cfg, trainer, progress: RunProgress, s: Session) -> dict:
 
 
 def _train_and_evaluate(cfg, trainer, progress: RunProgress, s: Session, asked: list) -> dict:
+    a = cfg.algorithm
+    planned = (int(a.gan.pretrain_iterations) if trainer.needs_gan else 0) + int(a.actor_critic.max_iterations)
     summary = run_loop(
         trainer,
         progress,
@@ -380,6 +383,7 @@ def _train_and_evaluate(cfg, trainer, progress: RunProgress, s: Session, asked: 
         logger=s.logger,
         stop_requested=lambda: bool(asked),
         show_progress=cfg.run.progress,
+        on_log=Heartbeat(s.run_dir, s.resumes, planned, float(cfg.run.status_every_s)),
     )
     summary.update(
         run_dir=str(s.run_dir),

@@ -1,0 +1,96 @@
+"""status.json while a run trains (calligraphy/run/heartbeat.py) and the runs listing (python -m calligraphy.runs)."""
+
+import json
+from datetime import datetime, timedelta
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+import calligraphy.run.heartbeat as heartbeat
+from calligraphy.core.run_status import FolderLock, read_status, write_status
+from calligraphy.learners.progress import RunProgress
+from calligraphy.run.heartbeat import Heartbeat
+from calligraphy.run.training import train
+from calligraphy.runs import describe_run, list_runs
+from calligraphy.runs.__main__ import main as runs_main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class Clock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_the_heartbeat_rewrites_status_when_due_with_where_progress_and_time_left(tmp_path):
+    clock, progress = Clock(), RunProgress()
+    beat = Heartbeat(tmp_path, [], planned_steps=100, every_s=5.0, clock=clock)
+    beat(progress, {"train/loss_generator": 1.5})  # the first log point: written at once
+    first = read_status(tmp_path)
+    assert first["state"] == "running" and first["step"] == 0 and first["left_s_at_most"] is None
+    for _ in range(4):
+        progress.gan_done()
+        clock.t += 1.0
+        beat(progress, {"train/loss_generator": 1.5})
+        assert read_status(tmp_path)["step"] == 0  # not due: at most every 5 s
+    progress.gan_done()
+    clock.t += 1.0
+    beat(progress, {"train/loss_generator": 0.25, "time/iteration_ms": 3.0})
+    now = read_status(tmp_path)
+    assert now["step"] == 5 and now["where"] == "gan iteration 5" and now["planned_steps"] == 100
+    assert now["elapsed_s"] == 5.0 and now["left_s_at_most"] == 95.0  # 95 steps at 1 s a step
+    assert now["metrics"] == {"loss_generator": 0.25}
+
+
+def test_the_listing_tells_a_running_run_from_one_that_died(tmp_path, capsys):
+    running, died, finished = tmp_path / "a", tmp_path / "b", tmp_path / "c" / "d"
+    for folder, state in ((running, "running"), (died, "running"), (finished, "finished")):
+        folder.mkdir(parents=True)
+        (folder / "config.yaml").write_text("seed: 0\n")
+        write_status(folder, state, where="actor-critic iteration 30", step=40, planned_steps=80)
+    lock = FolderLock(running).acquire()  # a process trains in it (this one); nobody holds died's lock
+    try:
+        rows = {Path(r["folder"]).name: r for r in list_runs([tmp_path])}
+        assert {k: r["state"] for k, r in rows.items()} == {"a": "running", "b": "died", "d": "finished"}
+        assert rows["a"]["progress"] == 0.5 and rows["a"]["age_s"] < 60
+        later = describe_run(finished, now=datetime.now() + timedelta(hours=2))
+        assert 7100 < later["age_s"] < 7300
+        assert runs_main([str(tmp_path)]) == 0
+        out = capsys.readouterr().out.splitlines()
+        assert len(out) == 3 and out[1].startswith("died") and "50%" in out[1]
+        assert runs_main([str(tmp_path), "--json"]) == 0
+        assert len(json.loads(capsys.readouterr().out)) == 3
+    finally:
+        lock.release()
+    assert runs_main([str(tmp_path / "nowhere")]) == 1
+    assert capsys.readouterr().err.startswith("error: ")
+
+
+def test_a_training_run_beats_at_its_log_points(tmp_path, monkeypatch):
+    """train() writes status.json at the run's log points while it trains, each beat further on."""
+    beats = []
+    real = heartbeat.write_status
+
+    def record(folder, state, **info):
+        beats.append((state, info["step"], info["where"]))
+        real(folder, state, **info)
+
+    monkeypatch.setattr(heartbeat, "write_status", record)
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose(
+            "config",
+            overrides=["+experiment=smoke", "device=cpu", "run.progress=false", "eval.at_end=false", "logger=none"]
+            + [
+                "run.status_every_s=0",
+                "algorithm.gan.pretrain_iterations=10",
+                "algorithm.actor_critic.max_iterations=10",
+            ],
+        )
+    train(cfg, tmp_path / "run")
+    steps = [s for _, s, _ in beats]
+    assert len(beats) >= 4 and steps == sorted(steps) and len(set(steps)) == len(steps)
+    assert {state for state, _, _ in beats} == {"running"} and beats[-1][2].startswith("actor-critic")
+    assert read_status(tmp_path / "run")["state"] == "finished"
