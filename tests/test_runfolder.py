@@ -362,12 +362,17 @@ def test_two_train_py_into_one_folder_sigterm_and_a_refused_start(tmp_path):
             )
             time.sleep(0.2)
         before = snapshot(run)
+        before.pop("status.json")  # the first run's heartbeat rewrites it while it trains
         second = train_py(*long)
         out, err = second.communicate(timeout=120)
         assert second.returncode == 1 and f"process {first.pid} is training in it" in err and "Traceback" not in err, (
             err
         )
-        assert snapshot(run) == before and first.poll() is None  # nothing of the first changed; it trains on
+        after = snapshot(run)
+        after.pop("status.json")
+        assert after == before and first.poll() is None  # nothing of the first changed; it trains on
+        status = read_status(run)
+        assert status["state"] == "running" and status["pid"] == first.pid  # the second wrote no status of its own
         first.send_signal(signal.SIGTERM)
         out, err = first.communicate(timeout=120)
         assert first.returncode == 128 + signal.SIGTERM and "Traceback" not in err, err

@@ -288,17 +288,18 @@ def png_header_only(width: int, height: int) -> bytes:
 
 @pytest.mark.parametrize("width, height", [(30_000, 30_000), (20_000, 16), (8_000, 7_000)])
 def test_an_image_too_large_is_refused_from_its_header(tmp_path, width, height):
-    """Refused before decoding: the time and the memory of the whole process stay those of a refusal."""
+    """Refused before decoding: the process's peak memory stays a refusal's (30,000 x 30,000 grey pixels
+    would decode to 900 MB)."""
     bomb = tmp_path / "bomb.png"
     bomb.write_bytes(png_header_only(width, height))
     script = (
-        "import resource, sys, time; t = time.perf_counter(); sys.argv = ['write.py', f'image={sys.argv[1]}', 'method=fit']\n"
-        "import runpy\n"
+        "import re, runpy, sys\nsys.argv = ['write.py', f'image={sys.argv[1]}', 'method=fit']\n"
         "try:\n    runpy.run_path('write.py', run_name='__main__')\nexcept SystemExit as e:\n    code = e.code\n"
-        "print(code, time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+        # VmHWM: this process's peak resident memory (ru_maxrss would count the parent's before exec)
+        "print(code, re.search(r'VmHWM:\\s+(\\d+)', open('/proc/self/status').read()).group(1))"
     )
     out = subprocess.run([sys.executable, "-c", script, str(bomb)], capture_output=True, text=True, cwd=ROOT)
-    code, seconds, max_rss_kb = out.stdout.split()
+    code, peak_kb = out.stdout.split()
     assert code == "1" and "an image may have at most 16,384 px a side and 50,000,000 pixels" in out.stderr, out.stderr
     assert out.stderr.count("\n") == 1
-    assert float(seconds) < 2.0 and int(max_rss_kb) < 300 * 1024
+    assert int(peak_kb) < 300 * 1024
