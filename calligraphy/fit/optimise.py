@@ -128,6 +128,15 @@ def _cem(writer: WriterConfig, targets: torch.Tensor, mean: torch.Tensor, best_i
     return best, best_iou
 
 
+def _check_images(images: torch.Tensor, res: int) -> None:
+    """A ValueError for a batch the writer cannot fit: not (N, 1, res, res), or an image all paper or all ink."""
+    if images.dim() != 4 or images.shape[1] != 1 or images.shape[2:] != (res, res):
+        raise ValueError(f"images must be (N, 1, {res}, {res}) for this writer, got {tuple(images.shape)}")
+    ink_px = (images > 0.5).flatten(1).sum(1)
+    for i in torch.nonzero((ink_px == 0) | (ink_px == res * res)).flatten().tolist()[:1]:
+        raise ValueError(f"image {i} has {'no ink' if ink_px[i] == 0 else 'no paper'}: nothing to fit")
+
+
 def _given_or_skeleton_starts(images, writer: WriterConfig, cfg: FitConfig, given: torch.Tensor | None):
     """(N, K, n, 3) starts: the skeleton's (K of them), or the ``given`` (N, n, 3) as one; and the skeletons."""
     starts, skeletons = _starts(images, writer, cfg.press_scales)
@@ -157,23 +166,11 @@ def fit_strokes(
     cfg = config or FitConfig()
     if writer.path != "fast":
         raise ValueError("fit needs the writer's fast path (robot.path=fast): the camera path has no gradient")
+    _check_images(images, writer.resolution)
     res = writer.resolution
-    if images.dim() != 4 or images.shape[1] != 1 or images.shape[2:] != (res, res):
-        raise ValueError(f"images must be (N, 1, {res}, {res}) for this writer, got {tuple(images.shape)}")
-    ink_px = (images > 0.5).flatten(1).sum(1)
-    for i in torch.nonzero((ink_px == 0) | (ink_px == res * res)).flatten().tolist()[:1]:
-        raise ValueError(f"image {i} has {'no ink' if ink_px[i] == 0 else 'no paper'}: nothing to fit")
     device = torch.device(device)
     images = (images > 0.5).float()
-    skeleton_starts, skeletons = _starts(images, writer, cfg.press_scales)
-    if starts is None:
-        starts = skeleton_starts
-    elif starts.shape != (len(images), writer.n_waypoints, 3):
-        raise ValueError(
-            f"starts must be (N, {writer.n_waypoints}, 3) for {len(images)} images, got {tuple(starts.shape)}"
-        )
-    else:
-        starts = starts.float()[:, None]
+    starts, skeletons = _given_or_skeleton_starts(images, writer, cfg, starts)
     n, k = starts.shape[:2]
     gen = torch.Generator(device=device).manual_seed(cfg.seed)
     actions = torch.empty(n, 3 * writer.n_waypoints)
