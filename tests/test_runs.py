@@ -1,14 +1,23 @@
-"""status.json while a run trains (calligraphy/run/heartbeat.py) and the runs listing (python -m calligraphy.runs)."""
+"""status.json while a run trains (calligraphy/run/heartbeat.py), the runs listing (python -m calligraphy.runs), and
+run folders from others opened without running their code."""
 
 import json
+import os
+import shutil
 from datetime import datetime, timedelta
 from pathlib import Path
 
+import pytest
+import torch
 from hydra import compose, initialize_config_dir
 
 import calligraphy.run.heartbeat as heartbeat
+from calligraphy.core.checkpoint import CHECKPOINT, CheckpointError, load_checkpoint
+from calligraphy.core.run_files import POLICY, RunFolderError
 from calligraphy.core.run_status import FolderLock, read_status, write_status
+from calligraphy.eval.__main__ import main as eval_main
 from calligraphy.learners.progress import RunProgress
+from calligraphy.nets.policy import load_policy
 from calligraphy.run.heartbeat import Heartbeat
 from calligraphy.run.training import train
 from calligraphy.runs import describe_run, list_runs
@@ -94,3 +103,30 @@ def test_a_training_run_beats_at_its_log_points(tmp_path, monkeypatch):
     assert len(beats) >= 4 and steps == sorted(steps) and len(set(steps)) == len(steps)
     assert {state for state, _, _ in beats} == {"running"} and beats[-1][2].startswith("actor-critic")
     assert read_status(tmp_path / "run")["state"] == "finished"
+
+
+class RunsCode:
+    """A pickle that would run ``touch`` when unpickled: what a run folder from a stranger may hold."""
+
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+def test_a_checkpoint_that_would_run_code_is_refused_unread(tiny_run, tmp_path, capsys):
+    shared = tmp_path / "shared_run"
+    shutil.copytree(tiny_run, shared, ignore=shutil.ignore_patterns(".lock"))
+    marker = tmp_path / "PWNED"
+    state = torch.load(shared / CHECKPOINT, weights_only=True)
+    torch.save({**state, "models": {**state["models"], "extra": RunsCode(marker)}}, shared / CHECKPOINT)
+    (shared / POLICY).unlink()  # the policy is read through the checkpoint
+    with pytest.raises(CheckpointError, match="holds more than tensors and plain values, refused unread"):
+        load_checkpoint(shared / CHECKPOINT)
+    assert eval_main([str(shared), "--json"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "refused unread" in err and "posix.system" in err
+    with pytest.raises(RunFolderError, match="refused unread"):
+        load_policy(shared)
+    assert not marker.exists()

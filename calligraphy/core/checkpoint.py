@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import pickle
 import tempfile
 from pathlib import Path
 
@@ -71,8 +72,14 @@ def load_checkpoint(path: str | Path, expect_fingerprint: str | None = None, map
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at {path}")
     try:
-        state = torch.load(path, map_location=map_location, weights_only=False)
-    except Exception as e:  # pickle, zip and torch errors all mean the same thing here
+        # weights_only: tensors, numbers, strings and containers only, so a checkpoint from anyone runs no code
+        state = torch.load(path, map_location=map_location, weights_only=True)
+    except pickle.UnpicklingError as e:  # what weights_only refuses: an object that would run code to be made
+        what = next((line.strip() for line in str(e).splitlines() if "GLOBAL" in line), "an object")
+        raise CheckpointError(
+            f"checkpoint {path} holds more than tensors and plain values, refused unread ({what.rstrip('.')[:160]})"
+        ) from None
+    except Exception as e:  # zip and torch errors all mean the same thing here
         raise CheckpointError(f"checkpoint {path} is corrupt or unreadable ({type(e).__name__}: {e})") from None
     if not isinstance(state, dict) or "fingerprint" not in state or "models" not in state:
         raise CheckpointError(f"{path} is not a calligraphy-robot checkpoint")
