@@ -74,10 +74,13 @@ def load_checkpoint(path: str | Path, expect_fingerprint: str | None = None, map
     try:
         # weights_only: tensors, numbers, strings and containers only, so a checkpoint from anyone runs no code
         state = torch.load(path, map_location=map_location, weights_only=True)
-    except pickle.UnpicklingError as e:  # what weights_only refuses: an object that would run code to be made
-        what = next((line.strip() for line in str(e).splitlines() if "GLOBAL" in line), "an object")
+    except pickle.UnpicklingError as e:  # what weights_only refuses (an object that would run code), or garbage
+        what = next((line.strip().rstrip(".") for line in str(e).splitlines() if "GLOBAL" in line), None)
+        if what is None:  # torch's message is a paragraph: its one line that says what it found
+            found = next((line.strip() for line in str(e).splitlines() if "Unsupported" in line), "not a pickle")
+            raise CheckpointError(f"checkpoint {path} is corrupt or unreadable (UnpicklingError: {found})") from None
         raise CheckpointError(
-            f"checkpoint {path} holds more than tensors and plain values, refused unread ({what.rstrip('.')[:160]})"
+            f"checkpoint {path} holds more than tensors and plain values, refused unread ({what[:160]})"
         ) from None
     except Exception as e:  # zip and torch errors all mean the same thing here
         raise CheckpointError(f"checkpoint {path} is corrupt or unreadable ({type(e).__name__}: {e})") from None
