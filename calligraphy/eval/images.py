@@ -34,8 +34,8 @@ from calligraphy.core.image_file import IMAGE_SUFFIXES
 from calligraphy.core.run_files import RunFolderError
 from calligraphy.core.stats import mean_ci
 from calligraphy.nets.policy import load_policy
-from calligraphy.writing.character import CharacterError, FolderStrokes
-from calligraphy.writing.character_image import image_strokes
+from calligraphy.writing.character import CharacterError
+from calligraphy.writing.character_image import ImageStrokes, image_strokes, iou
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
 from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
 from envs import RobotWriter, WriterConfig
@@ -52,12 +52,6 @@ def chamfer(a: np.ndarray, b: np.ndarray) -> float:
     return float((to_b[a > 0].mean() + to_a[b > 0].mean()) / 2 / a.shape[0])
 
 
-def iou(a: np.ndarray, b: np.ndarray) -> float:
-    a, b = a > 0.5, b > 0.5
-    union = (a | b).sum()
-    return float((a & b).sum() / union) if union else 1.0
-
-
 def cut_image(path: Path):
     """One character image cut into its strokes, and the seconds it took."""
     start = time.perf_counter()
@@ -67,15 +61,15 @@ def cut_image(path: Path):
 
 
 def plan_together(cuts: list, method):
-    """Every character's strokes planned in one batch (the fitter and the actor take a batch), split back."""
-    together = FolderStrokes(
+    """Every character's strokes planned in one batch (the fitter and the actor take a batch; the oracle
+    reads each stroke's own registered median), split back into characters."""
+    together = ImageStrokes(
         Path("images"),
         [f for c in cuts for f in c.files],
         [t for c in cuts for t in c.types],
         np.concatenate([c.ink for c in cuts]),
+        medians=[m for c in cuts for m in c.medians],
     )
-    if all(c.has_oracle for c in cuts):  # the oracle reads each character's own registered medians
-        return [method.plan(c).waypoints for c in cuts]
     waypoints = method.plan(together).waypoints
     return list(waypoints.split([len(c.types) for c in cuts]))
 
