@@ -1,8 +1,9 @@
 """Write with the simulated robot: a given stroke, or whole characters stroke by stroke.
 
-    python write.py checkpoint=<run folder> image=<png> [stroke=j]     # one stroke, by the run's actor
+    python write.py image=<png> [stroke=j]                            # one stroke, by the shipped writer
+    python write.py checkpoint=<run folder> image=<png> [stroke=j]     # ... by a run's actor
     python write.py method=fit image=<png>                            # ... fitted to the image itself, no run
-    python write.py character=永 checkpoint=<run folder>              # a character of the built-in data
+    python write.py character=永                                      # a character of the built-in data
     python write.py character=永 method=oracle                        # ... by its oracle waypoints, no run
     python write.py image=yong.jpg character=永 method=refine          # a photo, scan or glyph of 永, as it shows it
     python write.py text=永字八法 font=/path/Font.ttf method=fit          # each character as the font draws it
@@ -55,12 +56,10 @@ def refusal(cfg: DictConfig) -> str | None:
         return character_refusal(cfg, modes[0])
     if cfg.font is not None:
         return "font= draws the characters of text= (or character=): give text=<characters> with it"
-    needs = ("checkpoint", "image") if cfg.method == "policy" else ("image",)
-    missing = [k for k in needs if OmegaConf.is_missing(cfg, k)]
-    if missing:
+    if OmegaConf.is_missing(cfg, "image"):
         return (
-            f"give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
-            "or method=fit image=<png>), or character=<character> (see conf/write.yaml)"
+            "give image=<png> (python write.py image=<png> stroke=j, written by the shipped writer; "
+            "checkpoint=<run folder> for your own), or character=<character> (see conf/write.yaml)"
         )
     try:
         check_image_file(cfg.image)

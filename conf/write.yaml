@@ -1,9 +1,13 @@
-# python write.py checkpoint=<run folder> image=<png> [stroke=j] : write one given stroke with a trained run.
+# python write.py image=<png> [stroke=j] : write one given stroke with the shipped writer (checkpoint=: another).
 # python write.py method=fit image=<png> : the same, with waypoints fitted to the image itself (no run).
-# python write.py character=永 [checkpoint=<run folder>] [method=oracle|fit] : a whole character (text=... several).
+# python write.py character=永 [checkpoint=<writer>] [method=oracle|fit] : a whole character (text=... several).
 # Outputs: waypoints.json, joints.csv, preview.png in one out folder (calligraphy/writing/stroke.py); a
 # character adds writing.gif (calligraphy/writing/character_writer.py).
-checkpoint: ???          # a run folder of train.py (config.yaml + checkpoint.pt), or its checkpoint.pt (method=policy)
+checkpoint: null         # the writer of method=policy (and refine's start): a shipped writer's name (best,
+                         # calligraphy/pretrained/), a folder with model.safetensors + config.json, or a run
+                         # folder of train.py (config.yaml + checkpoint.pt) or its checkpoint.pt; null: method=policy
+                         # writes with the shipped DEFAULT_WRITER (calligraphy/nets/writers.py), refine starts from
+                         # the registered medians
 image: ???               # the stroke image (png, jpg, ...): preprocessed as a user data folder's images are
 stroke: null             # the class, letter (j) or Chinese name (横); needed when the model writes several classes
 out: null                # the out folder; null: <image folder>/<image stem>_write/ for a stroke, ./<character>_write/

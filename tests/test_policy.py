@@ -8,7 +8,7 @@ import torch
 import calligraphy.data.from_config as from_config
 import calligraphy.learn.factory as factory
 from calligraphy.core.run_files import RunFolderError
-from calligraphy.nets.policy import POLICY, load_policy
+from calligraphy.nets.policy import POLICY, load_run_policy
 from calligraphy.run.folder import load_run
 
 
@@ -27,7 +27,7 @@ def test_policy_acts_as_the_trained_actor_without_building_training(tiny_run, mo
         (factory, "make_replay_buffer"),
     ):
         monkeypatch.setattr(module, name, refuse)
-    policy = load_policy(tiny_run)
+    policy = load_run_policy(tiny_run)
     assert policy.classes == tuple(trainer.train_ds.classes) and policy.fingerprint == trainer.fingerprint
     assert (policy.gan_iteration, policy.ac_iteration) == (progress.gan_iteration, progress.ac_iteration)
     torch.testing.assert_close(policy(images, labels), expected, rtol=0, atol=0)
@@ -39,8 +39,8 @@ def test_run_folder_without_policy_file_reads_the_checkpoint(tiny_run, tmp_path)
     (old / POLICY).unlink()  # a run folder written before policy.pt existed
     images = torch.zeros(2, 1, 32, 32)
     torch.testing.assert_close(
-        load_policy(old)(images, torch.zeros(2, dtype=torch.long)),
-        load_policy(tiny_run)(images, torch.zeros(2, dtype=torch.long)),
+        load_run_policy(old)(images, torch.zeros(2, dtype=torch.long)),
+        load_run_policy(tiny_run)(images, torch.zeros(2, dtype=torch.long)),
     )
 
 
@@ -49,4 +49,4 @@ def test_unreadable_policy_file_is_named(tiny_run, tmp_path):
     shutil.copytree(tiny_run, bad, ignore=shutil.ignore_patterns(".lock"))
     (bad / POLICY).write_bytes(b"not a policy")
     with pytest.raises(RunFolderError, match="policy.pt is corrupt or unreadable"):
-        load_policy(bad)
+        load_run_policy(bad)

@@ -17,7 +17,7 @@ from calligraphy.core.run_files import POLICY, RunFolderError
 from calligraphy.core.run_status import FolderLock, read_status, write_status
 from calligraphy.eval.__main__ import main as eval_main
 from calligraphy.learners.progress import RunProgress
-from calligraphy.nets.policy import load_policy
+from calligraphy.nets.policy import load_run_policy
 from calligraphy.run.heartbeat import Heartbeat
 from calligraphy.run.training import train
 from calligraphy.runs import describe_run, list_runs
@@ -128,5 +128,5 @@ def test_a_checkpoint_that_would_run_code_is_refused_unread(tiny_run, tmp_path, 
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "refused unread" in err and "posix.system" in err
     with pytest.raises(RunFolderError, match="refused unread"):
-        load_policy(shared)
+        load_run_policy(shared)
     assert not marker.exists()

@@ -19,6 +19,7 @@ import torch
 
 from calligraphy.config.schema import CROP_MARGIN
 from calligraphy.core.checkpoint import CHECKPOINT
+from calligraphy.nets.writers import DEFAULT_WRITER
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.image_input import preprocess_stroke, read_stroke_image
 from calligraphy.writing.outputs import (
@@ -269,8 +270,12 @@ def test_cli_writes_the_outputs_and_reports_errors(run, stroke_png, tmp_path):
     res = run_write(f"checkpoint={run}", f"image={tmp_path / 'nope.png'}", f"out={tmp_path / 'bad'}", cwd=cwd)
     assert res.returncode == 1 and "error: image not found" in res.stderr
     assert nothing_written(tmp_path / "bad")
-    res = run_write(f"image={stroke_png}", cwd=cwd)
-    assert res.returncode == 1 and "error: give checkpoint=..." in res.stderr
+    res = run_write("stroke=j", cwd=cwd)
+    assert res.returncode == 1 and "error: give image=<png>" in res.stderr
+    res = run_write(f"image={stroke_png}", "stroke=j", "device=cpu", f"out={tmp_path / 'shipped'}", cwd=cwd)
+    assert res.returncode == 0, res.stderr[-2000:]  # no checkpoint=: the shipped writer
+    source = json.loads((tmp_path / "shipped" / "waypoints.json").read_text())["run"]
+    assert source["writer"] == DEFAULT_WRITER and source["card"]["commit"]
 
 
 def png_header_only(width: int, height: int) -> bytes:

@@ -73,6 +73,16 @@ def _iteration_parser(sub) -> None:
     it.add_argument("--device", default="cpu")
     it.add_argument("--iterations", type=int, default=200)
     it.add_argument("--warmup", type=int, default=20)
+    it.add_argument(
+        "--experiments",
+        default="",
+        help="comma list of +experiment= names, each benched in turn (empty: the paper's protocol)",
+    )
+    it.add_argument(
+        "--graphs",
+        default="auto",
+        help="comma list of algorithm.cuda_graph settings, e.g. auto,false: captured and uncaptured side by side",
+    )
     it.add_argument("--json", action="store_true")
     it.add_argument("overrides", nargs="*", help="Hydra overrides, as for train.py")
 

@@ -1,5 +1,6 @@
 """``iteration``: the median wall time of one training iteration of each phase (synchronised), at
-the config's batch."""
+the config's batch: for several experiments and both ways of running an update (captured as a CUDA
+graph, and uncaptured) in one process, so that the two times stand side by side."""
 
 from __future__ import annotations
 
@@ -15,14 +16,12 @@ from calligraphy.learners.registry import make_trainer
 
 __all__ = ["bench_iterations"]
 
+# the discriminator's refresh every N actor-critic iterations is left out: the per-iteration work alone
+SETTINGS = ["logger=none", "run.progress=false", "algorithm.actor_critic.discriminator_every=0"]
 
-def bench_iterations(args) -> None:
-    device = torch.device(args.device)
-    # the discriminator's refresh every N actor-critic iterations is left out: the per-iteration work alone
-    settings = ["logger=none", "run.progress=false", "algorithm.actor_critic.discriminator_every=0"]
-    cfg = compose_config([f"device={args.device}", *settings, *args.overrides])
-    trainer = make_trainer(cfg)
-    progress = RunProgress()
+
+def _phases(trainer, progress: RunProgress) -> dict:
+    """The phases this learner has: a GAN pre-training iteration only where it pre-trains a GAN."""
 
     def gan_iteration():
         trainer.gan_iteration_step(progress)
@@ -32,14 +31,33 @@ def bench_iterations(args) -> None:
         trainer.ac_iteration_step(progress)
         progress.ac_done()
 
-    phases = {"gan": gan_iteration, "actor_critic": ac_iteration}
-    for phase, fn in phases.items():
+    notes = trainer.graph_notes()
+    phases = {"actor_critic": (ac_iteration, notes["cuda_graph"])}
+    if notes.get("gan_cuda_graph") is not None:
+        phases = {"gan": (gan_iteration, notes["gan_cuda_graph"]), **phases}
+    return phases
+
+
+def _bench_one(args, experiment: str | None, graphs: str) -> None:
+    device = torch.device(args.device)
+    chosen = [f"+experiment={experiment}"] if experiment else []
+    cfg = compose_config(
+        [f"device={args.device}", *SETTINGS, f"algorithm.cuda_graph={graphs}", *chosen, *args.overrides]
+    )
+    trainer = make_trainer(cfg)
+    progress = RunProgress()
+    for phase, (fn, _) in _phases(trainer, progress).items():
         if phase == "actor_critic":
             progress.start_actor_critic(trainer.nets["actor"].state_dict())
         times = times_ms(fn, device, args.iterations, warmup=args.warmup)
+        note = _phases(trainer, progress)[phase][1]  # after the run: a refused capture says so here
         row = {
             "bench": "iteration",
+            "experiment": experiment or "paper",
+            "learner": str(cfg.algorithm.name),
             "phase": phase,
+            "cuda_graph_setting": graphs,
+            "cuda_graph": note,  # "captured", or why the update ran uncaptured
             "device": str(device),
             "machine": describe(device),
             "batch": int(cfg.algorithm.batch_size),
@@ -48,7 +66,12 @@ def bench_iterations(args) -> None:
             "p10_ms": round(times[len(times) // 10], 3),
             "p90_ms": round(times[(9 * len(times)) // 10], 3),
             "iterations": args.iterations,
-            # "captured" or why not
-            "cuda_graph": trainer.graph_notes()["cuda_graph" if phase == "actor_critic" else "gan_cuda_graph"],
         }
         emit(row, args.json)
+
+
+def bench_iterations(args) -> None:
+    experiments = [e or None for e in args.experiments.split(",")]
+    for experiment in experiments:
+        for graphs in args.graphs.split(","):
+            _bench_one(args, experiment, graphs)

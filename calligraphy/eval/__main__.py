@@ -1,6 +1,7 @@
 """``python -m calligraphy.eval <run folder> [--inception] --json``: per-class metrics of a trained run;
 ``python -m calligraphy.eval characters [RUN] [--method oracle] --json``: whole characters (eval/characters.py);
-``python -m calligraphy.eval images FOLDER [--method refine] [--run RUN] --json``: character images (eval/images.py)."""
+``python -m calligraphy.eval images FOLDER [--method refine] [--run RUN] --json``: character images (eval/images.py);
+``python -m calligraphy.eval writer NAME [--per-class 30] --json``: a writer's fidelity on its test strokes (eval/writer.py)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from calligraphy.data import load_image_folder
 from calligraphy.eval.characters import main as characters
 from calligraphy.eval.fidelity import folder_fidelity
 from calligraphy.eval.images import main as images
+from calligraphy.eval.writer import main as writer
 from calligraphy.run.evaluation import add_inception, evaluate_run
 from calligraphy.run.folder import load_trainer
 
@@ -61,6 +63,12 @@ def main(argv=None) -> int:
         return characters(argv[1:])
     if argv[:1] == ["images"]:
         return images(argv[1:])
+    if argv[:1] == ["writer"]:
+        try:
+            return writer(argv[1:])
+        except RunFolderError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval", description=__doc__)
     p.add_argument("run_dir")
     p.add_argument("--inception", action="store_true", help="add the TF-FID Inception-v3 FID (slow on a CPU)")

@@ -110,8 +110,7 @@ def _run_setup(method: str, run_dir, device: str):
         if STROKE_METHODS[method].needs_run:
             raise ValueError(f"method={method} needs a run folder")
         return 0.2, 0, None, None, WriterConfig()
-    policy, run_path = load_run(run_dir, device)
-    run_info = {"run_dir": str(run_path.resolve()), "fingerprint": policy.fingerprint, "classes": list(policy.classes)}
+    policy, run_info = load_run(run_dir, device)
     test_fraction, seed = float(policy.cfg.data.test_fraction), int(policy.cfg.data.seed)
     return test_fraction, seed, run_info, policy, make_writer_config(policy.cfg.robot)
 

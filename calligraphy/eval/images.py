@@ -33,7 +33,7 @@ from calligraphy.config.values import make_writer_config
 from calligraphy.core.image_file import IMAGE_SUFFIXES
 from calligraphy.core.run_files import RunFolderError
 from calligraphy.core.stats import mean_ci
-from calligraphy.nets.policy import load_policy
+from calligraphy.nets.policy import load_run_policy
 from calligraphy.writing.character import CharacterError
 from calligraphy.writing.character_image import ImageStrokes, image_strokes, iou
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
@@ -123,7 +123,7 @@ def evaluate_images(
 ) -> dict:
     """Every character image of ``folder`` cut once and written by each of ``methods``."""
     files = character_images(folder)[:limit]
-    policy = load_policy(run_dir, device) if run_dir is not None else None
+    policy = load_run_policy(run_dir, device) if run_dir is not None else None
     writer = make_writer_config(policy.cfg.robot) if policy is not None else WriterConfig()
     writer = replace(writer, resolution=int(resolution), on_unreachable="clamp")
     ctx = MethodContext(writer, policy, "oracle", device=str(device))

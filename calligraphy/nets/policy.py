@@ -2,7 +2,7 @@
 
 Every checkpoint of a run writes ``policy.pt`` beside ``checkpoint.pt``: the actor's weights, the
 run's resolved config (robot, data preprocessing, model), its stroke classes, the checkpoint's
-fingerprint and iteration counts.  ``load_policy(run)`` rebuilds the actor alone from it (no data set,
+fingerprint and iteration counts.  ``load_run_policy(run)`` rebuilds the actor alone from it (no data set,
 no generator, discriminator, critic, optimisers, replay buffer or env), so ``write.py``, the character
 writer, the evaluation of characters and a real arm's controller start in well under a second.  A
 run folder from before ``policy.pt`` existed is read through its checkpoint instead (slower, same result).
@@ -76,7 +76,7 @@ class Policy:
         return cls(actor, cfg, state["classes"], state["fingerprint"], state["iterations"], device)
 
 
-def load_policy(folder, device: str = "cpu") -> Policy:
+def load_run_policy(folder, device: str = "cpu") -> Policy:
     """The policy of a run folder (or its checkpoint.pt); a RunFolderError naming anything wrong."""
     folder = check_run_folder(folder, need=(CONFIG, CHECKPOINT))
     try:

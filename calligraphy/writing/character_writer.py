@@ -262,16 +262,8 @@ def _context(method, checkpoint, device, fallback):
             raise WriteError(f"device: {e}") from None
         return MethodContext(WriterConfig(), None, fallback, device=dev), None
 
-    policy, run_dir = load_run(checkpoint, device)
+    policy, run_info = load_run(checkpoint, device)
     cfg = policy.cfg
-    run_info = {
-        "run_dir": str(run_dir.resolve()),
-        "fingerprint": policy.fingerprint,
-        "experiment": cfg.experiment,
-        "classes": list(policy.classes),
-        "normalisation": cfg.data.normalisation,
-        "seed": cfg.seed,
-    }
     return MethodContext(make_writer_config(cfg.robot), policy, fallback, device=str(policy.device)), run_info
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
+from calligraphy.nets.writers import DEFAULT_WRITER
 from calligraphy.writing.character_writer import write_text
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.stroke import write_stroke
@@ -16,14 +17,19 @@ def given(cfg: DictConfig, key: str):
     return None if OmegaConf.is_missing(cfg, key) else cfg[key]
 
 
+def writer_of(cfg: DictConfig):
+    """The writer ``checkpoint=`` names; where it names none and the method writes with a trained
+    writer (policy), the shipped default (``DEFAULT_WRITER``)."""
+    checkpoint = given(cfg, "checkpoint")
+    method = STROKE_METHODS.get(cfg.method)
+    if checkpoint is None and method is not None and method.needs_run:
+        return DEFAULT_WRITER
+    return checkpoint
+
+
 def write_characters(cfg: DictConfig) -> list[dict] | dict:
     """``character=`` (with ``image=``: as that image shows it), ``text=`` (with ``font=``: as that font
     draws it) or ``strokes=``: a text's summaries, or the one character's."""
-    method = STROKE_METHODS.get(cfg.method)
-    if method is not None and method.needs_run and given(cfg, "checkpoint") is None:
-        raise WriteError(
-            f"method={cfg.method} writes with a trained run: give checkpoint=<run folder> (or method=oracle, which needs none)"
-        )
     text = cfg.character if cfg.character is not None else cfg.text
     if cfg.character is not None and len(str(cfg.character)) != 1:
         raise WriteError(f"character must be one character, got {cfg.character!r} (several: text=...)")
@@ -33,7 +39,7 @@ def write_characters(cfg: DictConfig) -> list[dict] | dict:
         image=given(cfg, "image"),
         font=cfg.font,
         font_index=cfg.font_index,
-        checkpoint=given(cfg, "checkpoint"),
+        checkpoint=writer_of(cfg),
         lift_m=cfg.travel.lift_m,
         travel_speed_m_s=cfg.travel.speed_m_s,
         travel_profile=cfg.travel.profile,
@@ -47,7 +53,7 @@ def write_characters(cfg: DictConfig) -> list[dict] | dict:
 
 def write_image(cfg: DictConfig) -> dict:
     """``image=``: the one stroke it shows, by the run's policy or fitted to it."""
-    return write_stroke(given(cfg, "checkpoint"), cfg.image, stroke=cfg.stroke, **shared_settings(cfg))
+    return write_stroke(writer_of(cfg), cfg.image, stroke=cfg.stroke, **shared_settings(cfg))
 
 
 def shared_settings(cfg: DictConfig) -> dict:

@@ -17,21 +17,55 @@ from calligraphy.core.run_files import CONFIG, RunFolderError, check_run_folder
 from calligraphy.core.run_status import state_of, status_note
 from calligraphy.data import STROKE_TYPES, resolve_classes
 from calligraphy.fit import FitConfig, fit_strokes
-from calligraphy.nets.policy import load_policy
+from calligraphy.nets.policy import load_run_policy
+from calligraphy.nets.pretrained import load_pretrained, read_card
+from calligraphy.nets.writers import writer_folder
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.image_input import preprocess_stroke
 from envs import WriterConfig
 from envs.writer import check_action
 
 
-def load_run(run_dir: str | Path, device: str = "cpu"):
-    """A run folder (or its checkpoint.pt) -> its Policy (calligraphy/nets/policy.py), every failure as a WriteError naming it."""
+def load_run(writer: str | Path, device: str = "cpu"):
+    """A writer (a shipped writer's name, a save_pretrained folder, a run folder or its checkpoint.pt)
+    -> (its Policy, the record of where it came from), every failure as a WriteError naming it."""
     try:
-        run_dir = check_run_folder(run_dir, need=(CONFIG, CHECKPOINT))
-        policy = load_policy(run_dir, device)
+        folder, pretrained = writer_folder(writer)
+        if pretrained:
+            return _pretrained(writer, folder, device)
+        folder = check_run_folder(folder, need=(CONFIG, CHECKPOINT))
+        policy = load_run_policy(folder, device)
     except RunFolderError as e:
         raise WriteError(f"checkpoint: {e}") from None
-    return policy, run_dir
+    record = {
+        "run_dir": str(folder.resolve()),
+        **_trained(policy),
+        "state": state_of(folder),  # finished, or how far from it (calligraphy/run/folder.py)
+        "warning": status_note(folder),  # None for a finished run
+    }
+    return policy, record
+
+
+def _pretrained(writer, folder: Path, device: str):
+    policy = load_pretrained(folder, device)
+    card = read_card(folder)
+    record = {"writer": str(writer), "writer_dir": str(folder.resolve()), **_trained(policy)}
+    record["card"] = {k: card.get(k) for k in ("commit", "command", "fidelity_iou")}
+    return policy, record
+
+
+def _trained(policy) -> dict:
+    cfg = policy.cfg
+    return {
+        "fingerprint": policy.fingerprint,
+        "experiment": cfg.experiment,
+        "method": cfg.algorithm.name,
+        "seed": cfg.seed,
+        "classes": list(policy.classes),
+        "normalisation": cfg.data.normalisation,
+        "gan_iterations": policy.gan_iteration,
+        "ac_iterations": policy.ac_iteration,
+    }
 
 
 def class_label(policy, stroke) -> tuple[int, str | None]:
@@ -60,7 +94,7 @@ def class_label(policy, stroke) -> tuple[int, str | None]:
 
 def policy_source(run_dir, gray, image_path, stroke, invert, device):
     """The run's trained actor: its robot, its data preprocessing, its class label."""
-    policy, run_dir = load_run(run_dir, device)
+    policy, record = load_run(run_dir, device)
     cfg = policy.cfg
     writer_cfg = make_writer_config(cfg.robot)
     target, ink_dark = preprocess_stroke(
@@ -74,17 +108,6 @@ def policy_source(run_dir, gray, image_path, stroke, invert, device):
         raise WriteError(
             f"checkpoint: the policy of {run_dir} does not give {writer_cfg.n_waypoints} waypoints in [0, 1]: {e}"
         ) from None
-    record = {
-        "run_dir": str(run_dir.resolve()),
-        "fingerprint": policy.fingerprint,
-        "experiment": cfg.experiment,
-        "method": cfg.algorithm.name,
-        "seed": cfg.seed,
-        "gan_iterations": policy.gan_iteration,
-        "ac_iterations": policy.ac_iteration,
-        "state": state_of(run_dir),  # finished, or how far from it (calligraphy/run/folder.py)
-        "warning": status_note(run_dir),  # None for a finished run
-    }
     return actions, writer_cfg, target, ink_dark, label, letter, record, cfg.data.normalisation
 
 

@@ -37,7 +37,7 @@ FALLBACKS = ("oracle", "error")
 @dataclass
 class MethodContext:
     writer: WriterConfig  # the robot that writes the character (its brush, its number of waypoints)
-    policy: object = None  # a run's Policy (calligraphy.nets.policy.load_policy), for methods that need one
+    policy: object = None  # a run's Policy (calligraphy.nets.policy.load_run_policy), for methods that need one
     fallback: str = "oracle"  # a stroke type the run was not trained on: written by the oracle, or an error
     device: str = "cpu"  # where a method that computes (fit) runs
 

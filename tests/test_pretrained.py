@@ -1,0 +1,85 @@
+"""The shipped writers (calligraphy/pretrained/): safetensors + JSON, loaded by name, writing at the
+fidelity their cards state, and refusing a damaged or foreign file in one line."""
+
+import json
+import shutil
+
+import pytest
+import torch
+from omegaconf import OmegaConf
+
+from calligraphy import load_policy
+from calligraphy.core.run_files import RunFolderError
+from calligraphy.eval.writer import main as eval_writer
+from calligraphy.eval.writer import writer_fidelity
+from calligraphy.nets.policy import load_run_policy
+from calligraphy.nets.pretrained import (
+    CONFIG_JSON,
+    WEIGHTS,
+    load_pretrained,
+    read_card,
+    save_pretrained,
+    shipped_writers,
+)
+from calligraphy.nets.writers import DEFAULT_WRITER
+from calligraphy.writing.from_config import writer_of
+
+SHIPPED = shipped_writers()
+
+
+def test_the_default_writer_ships():
+    assert DEFAULT_WRITER in SHIPPED and "best" in SHIPPED
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_shipped_writer_writes_at_its_cards_fidelity(name):
+    """The card's subset figure re-measured from the file: a retrained or damaged file cannot pass as this one."""
+    card = read_card(SHIPPED[name])
+    policy = load_policy(name)
+    assert policy.ac_iteration > 0 and list(policy.classes) == list(card["fidelity_per_class"])
+    measured = writer_fidelity(policy, card["subset"]["per_class"])["all"]
+    assert measured["n"] == card["subset"]["n"]
+    assert measured["iou"] == pytest.approx(card["subset"]["fidelity_iou"], abs=0.002)
+
+
+def test_saved_writer_acts_as_the_run_it_came_from(tiny_run, tmp_path):
+    run_policy = load_run_policy(tiny_run)
+    state = torch.load(tiny_run / "policy.pt", weights_only=True)
+    folder = save_pretrained(state, tmp_path / "mine", {"command": "test"})
+    images, labels = torch.rand(4, 1, 32, 32).round(), torch.zeros(4, dtype=torch.long)
+    for loaded in (load_pretrained(folder), load_policy(folder)):
+        torch.testing.assert_close(loaded(images, labels), run_policy(images, labels), rtol=0, atol=0)
+        assert loaded.classes == run_policy.classes and loaded.fingerprint == run_policy.fingerprint
+    assert load_policy(tiny_run).fingerprint == run_policy.fingerprint  # a run folder still loads by the same call
+
+
+def test_damaged_or_foreign_writers_are_one_line(tmp_path):
+    with pytest.raises(RunFolderError, match="no writer named 'bets'.*best"):
+        load_policy("bets")
+    bad = tmp_path / "bad"
+    shutil.copytree(SHIPPED["best"], bad)
+    (bad / WEIGHTS).write_bytes((bad / WEIGHTS).read_bytes()[:1000])  # a truncated download
+    with pytest.raises(RunFolderError, match=f"{WEIGHTS} is corrupt or unreadable"):
+        load_policy(bad)
+    shutil.copy(SHIPPED["best"] / WEIGHTS, bad / WEIGHTS)
+    meta = json.loads((bad / CONFIG_JSON).read_text())
+    (bad / CONFIG_JSON).write_text(json.dumps({**meta, "format": "something-else/9"}))
+    with pytest.raises(RunFolderError, match="not a writer of format"):
+        load_policy(bad)
+    (bad / CONFIG_JSON).write_text("{not json")
+    with pytest.raises(RunFolderError, match=f"{CONFIG_JSON} is unreadable"):
+        load_policy(bad)
+
+
+def test_eval_writer_command_prints_the_subset_fidelity(capsys):
+    card = read_card(SHIPPED["best"])
+    assert eval_writer(["best", "--per-class", str(card["subset"]["per_class"]), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["fidelity_iou"] == pytest.approx(card["subset"]["fidelity_iou"], abs=0.002)
+
+
+def test_write_config_without_checkpoint_takes_the_shipped_writer():
+    cfg = OmegaConf.create({"checkpoint": None, "method": "policy"})
+    assert writer_of(cfg) == DEFAULT_WRITER
+    assert writer_of(OmegaConf.merge(cfg, {"method": "refine"})) is None  # refine starts from the medians
+    assert writer_of(OmegaConf.merge(cfg, {"checkpoint": "runs/mine"})) == "runs/mine"
