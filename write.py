@@ -9,11 +9,14 @@
     python write.py text=永字八法 method=oracle                         # one out folder per character
     python write.py strokes=<folder> checkpoint=<run folder>          # a character the data lacks: 01_k.png, 02_j.png, ...
     python write.py strokes=<file>.svg method=fit                     # ... as one SVG file, one <path> per stroke
+    python write.py character=永 method=oracle format=csv,svg,gcode,ros2,mp4   # the trajectory in every format
 
 A stroke: ``waypoints.json``, ``joints.csv`` (joint angles at ``control_rate_hz``, with ``pen``) and
 ``preview.png`` into ``out`` (default ``<image folder>/<image stem>_write/``).  A character: the
 same three plus ``writing.gif``, for the whole character as one arm trajectory, into ``out``
-(default ``./<character>_write/``).  Settings and the time law: conf/write.yaml.  A Hydra entry
+(default ``./<character>_write/``).  ``format=`` picks the trajectory's files in place of joints.csv
+alone: ``strokes.svg``, ``writing.gcode``, ``joint_trajectory.yaml`` (ROS 2), ``writing.mp4``
+(``calligraphy.writing.exports``; settings ``export.*``).  Settings and the time law: conf/write.yaml.  A Hydra entry
 point like train.py, so the same ``key=value`` overrides work; a value with Chinese characters
 (``character=永``, ``stroke=横``, a path) is quoted for Hydra here, so it can be typed as it is.  Any input it cannot
 use: ``error: ...`` on stderr, exit code 1, nothing written.  From Python:
@@ -30,6 +33,7 @@ import sys
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from calligraphy.config.export import parse_formats
 from calligraphy.core.image_file import ImageFileError, check_image_file
 
 CHARACTER_MODE = ("character", "text", "strokes")
@@ -37,17 +41,31 @@ UNQUOTED_TEXT = re.compile(r"^([\w.]+)=([^'\"].*)$")
 
 
 def quote_text_values(argv: list[str]) -> list[str]:
-    """Hydra's override grammar takes no CJK characters unquoted: quote such values (a character, a
-    text, a class name, a path)."""
+    """Hydra's override grammar takes no CJK characters unquoted, and reads ``a,b`` as a sweep: quote
+    such values (a character, a text, a class name, a path; ``format=csv,svg``)."""
     out = []
     for arg in argv:
         m = UNQUOTED_TEXT.match(arg)
-        out.append(f"{m.group(1)}='{m.group(2)}'" if m and not m.group(2).isascii() and "'" not in m.group(2) else arg)
+        quote = m and "'" not in m.group(2) and (not m.group(2).isascii() or (m.group(1) == "format" and "," in arg))
+        out.append(f"{m.group(1)}='{m.group(2)}'" if quote else arg)
     return out
+
+
+def export_refusal(cfg: DictConfig) -> str | None:
+    """What makes ``format=`` or the ``export.*`` settings unusable, or None."""
+    try:
+        parse_formats(cfg.format)
+        OmegaConf.to_object(cfg.export)  # the settings' own checks (calligraphy/config/export.py)
+    except ValueError as e:
+        return str(e)
+    return None
 
 
 def refusal(cfg: DictConfig) -> str | None:
     """What makes the arguments unusable, found without loading torch (so a typo answers at once), or None."""
+    problem = export_refusal(cfg)
+    if problem is not None:
+        return problem
     modes = [k for k in CHARACTER_MODE if cfg[k] is not None]
     if len(modes) > 1:
         return f"give one of {', '.join(f'{k}=...' for k in CHARACTER_MODE)}, not {' and '.join(modes)}"
@@ -104,6 +122,9 @@ def main(cfg: DictConfig):
     warning = result.get("warning") if isinstance(result, dict) else None  # a stroke's result; a character's has none
     if warning:
         print(f"warning: {warning}: written with the actor as it was then", file=sys.stderr)
+    for summary in result if isinstance(result, list) else [result]:  # the exports' (a file too big for a tool)
+        for line in summary.get("warnings", []):
+            print(f"warning: {line}", file=sys.stderr)
     print(json.dumps(result, indent=1, ensure_ascii=False))
     return result
 

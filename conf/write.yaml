@@ -1,14 +1,18 @@
 # python write.py checkpoint=<run folder> image=<png> [stroke=j] : write one given stroke with a trained run.
 # python write.py method=fit image=<png> : the same, with waypoints fitted to the image itself (no run).
 # python write.py character=永 [checkpoint=<run folder>] [method=oracle|fit] : a whole character (text=... several).
-# Outputs: waypoints.json, joints.csv, preview.png in one out folder (calligraphy/writing/stroke.py); a
-# character adds writing.gif (calligraphy/writing/character_writer.py).
+# python write.py character=永 method=oracle format=csv,svg,gcode,ros2,mp4 : the trajectory in every export format.
+# Outputs: waypoints.json, preview.png and the formats asked for in one out folder (calligraphy/writing/stroke.py);
+# a character adds writing.gif (calligraphy/writing/character_writer.py).
 checkpoint: ???          # a run folder of train.py (config.yaml + checkpoint.pt), or its checkpoint.pt (method=policy)
 image: ???               # the stroke image (png, jpg, ...): preprocessed as a user data folder's images are
 stroke: null             # the class, letter (j) or Chinese name (横); needed when the model writes several classes
 out: null                # the out folder; null: <image folder>/<image stem>_write/ for a stroke, ./<character>_write/
                          # for a character, ./<text>_write/<nn>_<character>/ for a text (earlier files there are replaced)
 control_rate_hz: 100     # joints.csv: one row every 1 / rate seconds
+format: csv              # the trajectory's files, a comma list of: csv (joints.csv), svg (strokes.svg), gcode
+                         # (writing.gcode), ros2 (joint_trajectory.yaml), mp4 (writing.mp4, characters only);
+                         # their settings: export.* (conf/export/default.yaml, calligraphy/writing/exports/)
 # -- whole characters (give one of character, text, strokes; image= only with character=) --
 character: null          # one character of the built-in data, e.g. 永; with image=: that image shows it (a scan, a
                          # photo, a font glyph: the data's strokes of it are registered to the image and its ink cut
@@ -27,7 +31,7 @@ method: policy           # the stroke method: policy (the run's actor, needs che
 fallback: oracle         # method=policy, a stroke type the run was not trained on: oracle writes it (and says so
                          # in waypoints.json), error stops
 resolution: 128          # the character box in pixels for the written image, its IoU and preview.png
-gif_fps: 20              # writing.gif: frames per second of arm time
+gif_fps: 20              # writing.gif (and writing.mp4): frames per second of arm time
 travel:                  # the moves between strokes, in the air (envs/trajectory.py)
   lift_m: 0.02           # safe height of the brush tip above the paper
   speed_m_s: 0.1         # mean speed of each air move (lift, across, lower); slowed where a joint would pass
@@ -47,6 +51,7 @@ seed: 0                  # the simulated writer's seed (servo noise, camera nois
 
 # write.py makes no Hydra output folder or log file: its only outputs are the files above
 defaults:
+  - export: default      # the export formats' settings (conf/export/default.yaml)
   - _self_
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none

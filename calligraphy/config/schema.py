@@ -21,6 +21,7 @@ from typing import Any, List, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
+from calligraphy.config.export import ExportConfig
 from calligraphy.config.fit import FitConfig
 from envs.config import WriterConfig
 
@@ -153,10 +154,11 @@ class DataConfig:
 
 
 SCHEMAS = {"algorithm": AlgorithmConfig, "model": ModelConfig, "robot": WriterConfig, "data": DataConfig}
+WRITE_SCHEMAS = {"export": ExportConfig}  # write.py's groups (conf/write.yaml), not a run's
 
 
 def register() -> None:
     """Store the schemas in Hydra's ConfigStore as ``<group>/schema`` (idempotent)."""
     cs = ConfigStore.instance()
-    for group, node in SCHEMAS.items():
+    for group, node in {**SCHEMAS, **WRITE_SCHEMAS}.items():
         cs.store(group=group, name="schema", node=node)

@@ -1,4 +1,5 @@
-"""An animated GIF of the brush writing along an arm trajectory (Pillow, already a dependency).
+"""The brush writing along an arm trajectory, as frames and as an animated GIF (Pillow); writing.mp4
+encodes the same frames (``calligraphy.writing.exports.video``).
 
 The ink of each frame is the brush's own (``envs.brush.render``) along the trajectory's pen-down
 samples where forward kinematics put the tip, added frame by frame, so the animation shows what
@@ -19,10 +20,12 @@ from envs.brush import render
 from envs.trajectory import PEN_DOWN, Trajectory
 from envs.writer import WriterConfig
 
-__all__ = ["writing_gif"]
+__all__ = ["GIF_SIZE", "HOLD_S", "gif_bytes", "writing_frames", "writing_gif"]
 
 NO_INK = -10.0  # a press so far below zero that the radius is negative: the brush leaves no ink
 BRUSH_DOWN, BRUSH_UP = (200, 30, 30), (40, 90, 200)  # RGB of the marker on the paper / in the air
+GIF_SIZE = 192  # pixels a side: 3.2 px a millimetre of the 0.06 m writing area
+HOLD_S = 1.0  # seconds the finished character stays on screen before the animation loops
 
 
 def _windows(n: int, rate: float, fps: float) -> list[np.ndarray]:
@@ -33,10 +36,8 @@ def _windows(n: int, rate: float, fps: float) -> list[np.ndarray]:
     return [np.arange(a, b + 1) for a, b in zip(starts, ends)]
 
 
-def writing_gif(
-    traj: Trajectory, writer: WriterConfig, size: int = 192, fps: float = 20.0, hold_s: float = 1.0
-) -> bytes:
-    """The trajectory as a GIF, ``fps`` frames per second of arm time, the last frame held ``hold_s``."""
+def writing_frames(traj: Trajectory, writer: WriterConfig, size: int = GIF_SIZE, fps: float = 20.0) -> list[np.ndarray]:
+    """The trajectory as RGB frames (size, size, 3) uint8, ``fps`` frames per second of arm time."""
     board = writer.board
     uvz = board.from_base(torch.from_numpy(traj.tip)).numpy()  # (S, 3): z < 0 in the air
     down = traj.pen == PEN_DOWN
@@ -70,11 +71,24 @@ def writing_gif(
         else:  # the higher the brush, the larger its ring
             lift = float(-z * board.press_max)
             cv2.circle(rgb, centre, max(3, int(size * (0.01 + 0.15 * lift / board.side))), BRUSH_UP, 1, cv2.LINE_AA)
-        frames.append(Image.fromarray(rgb).quantize(colors=32, method=Image.Quantize.MEDIANCUT))
+        frames.append(rgb)
+    return frames
+
+
+def gif_bytes(frames: list[np.ndarray], fps: float = 20.0, hold_s: float = HOLD_S) -> bytes:
+    """RGB frames as a looping GIF, ``fps`` frames per second, the last frame held ``hold_s``."""
+    images = [Image.fromarray(f).quantize(colors=32, method=Image.Quantize.MEDIANCUT) for f in frames]
     buf = io.BytesIO()
     ms = int(round(1000.0 / fps))
-    durations = [ms] * (len(frames) - 1) + [ms + int(1000 * hold_s)]
-    frames[0].save(
-        buf, format="GIF", save_all=True, append_images=frames[1:], duration=durations, loop=0, optimize=False
+    durations = [ms] * (len(images) - 1) + [ms + int(1000 * hold_s)]
+    images[0].save(
+        buf, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0, optimize=False
     )
     return buf.getvalue()
+
+
+def writing_gif(
+    traj: Trajectory, writer: WriterConfig, size: int = GIF_SIZE, fps: float = 20.0, hold_s: float = HOLD_S
+) -> bytes:
+    """The trajectory as a GIF, ``fps`` frames per second of arm time, the last frame held ``hold_s``."""
+    return gif_bytes(writing_frames(traj, writer, size, fps), fps, hold_s)

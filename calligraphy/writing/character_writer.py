@@ -11,7 +11,9 @@ out folder:
   every frame, its IoU against its reference stroke, notes (a width outside the brush's range, a
   fallback), and where it lies in the trajectory; the character's IoU; the time law;
 * ``preview.png``: reference | written (each stroke its colour, numbered at its start);
-* ``writing.gif``: the brush writing it along the trajectory.
+* ``writing.gif``: the brush writing it along the trajectory;
+* with ``formats`` beyond the default ``csv`` (or without it, no joints.csv): ``strokes.svg``,
+  ``writing.gcode``, ``joint_trajectory.yaml`` (ROS 2), ``writing.mp4`` (``calligraphy.writing.exports``).
 
 Everything is computed before anything is written; the files are staged and moved into place
 together (``calligraphy.writing.outputs.stage_and_publish``), so an error leaves nothing behind.
@@ -27,12 +29,15 @@ import cv2
 import numpy as np
 import torch
 
+from calligraphy.config.export import ExportConfig
 from calligraphy.config.values import make_device, make_writer_config
 from calligraphy.data import STROKE_TYPES
-from calligraphy.writing.animation import writing_gif
+from calligraphy.writing.animation import gif_bytes, writing_frames
 from calligraphy.writing.character import CharacterError, character_strokes, user_strokes
 from calligraphy.writing.character_image import ImageStrokes, image_strokes, in_image_frame
 from calligraphy.writing.errors import WriteError, as_write_error, check_number, check_settings
+from calligraphy.writing.exports.formats import Exports, export_files, export_record
+from calligraphy.writing.exports.written import Written
 from calligraphy.writing.font_glyph import FontError, render_glyph
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
 from calligraphy.writing.outputs import (
@@ -40,7 +45,6 @@ from calligraphy.writing.outputs import (
     JOINTS,
     PREVIEW,
     WAYPOINTS,
-    joints_csv,
     publish,
     trajectory_summary,
     waypoint_records,
@@ -54,7 +58,8 @@ __all__ = ["ANIMATION", "CHARACTER_OUTPUTS", "write_character", "write_text"]
 
 ANIMATION = "writing.gif"
 WRITTEN_IMAGE = "written.png"  # a character image's: what the robot wrote, in that image's frame
-CHARACTER_OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW, ANIMATION)
+CHARACTER_OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW, ANIMATION)  # with the default format=csv
+DEFAULT_EXPORTS = Exports()
 PANEL = 384  # preview panel side in pixels
 PALETTE = [
     (31, 119, 180),
@@ -128,6 +133,7 @@ def compose_character(
     run_info: dict | None,
     gif_fps: float,
     seed: int,
+    exports: Exports = DEFAULT_EXPORTS,
 ) -> tuple[dict[str, bytes], dict]:
     """One character's files (name -> bytes) and its summary, nothing written yet."""
     try:
@@ -154,20 +160,23 @@ def compose_character(
             "flagged_strokes": [i + 1 for i in range(len(strokes)) if plan.notes[i]],
             "seed": seed,
         },
-        "trajectory": trajectory_record(traj, law, travel, paper),
+        "trajectory": trajectory_record(traj, law, travel, paper, "csv" in exports.formats),
         "run": run_info,
         "preview": f"{PREVIEW}: reference | written, strokes numbered in order",
         "animation": f"{ANIMATION}: the brush along the trajectory, {gif_fps:g} frames per second of arm time",
+        "exports": export_record(exports.formats),
     }
+    frames = writing_frames(traj, paper, fps=gif_fps)
+    exported, warnings = export_files(exports, Written(traj, paper, tuple(source.types), name, law, frames, gif_fps))
     files = {
         WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
-        JOINTS: joints_csv(traj),
+        **exported,  # joints.csv where it was, by default
         PREVIEW: preview_png(reference, strokes, waypoints[:, 0, :2]),
-        ANIMATION: writing_gif(traj, paper, fps=gif_fps),
+        ANIMATION: gif_bytes(frames, gif_fps),
     }
     if isinstance(source, ImageStrokes):  # the written ink in the input image's own frame, to score as one likes
         files[WRITTEN_IMAGE] = png_bytes(in_image_frame((strokes.amax(0) >= 0.5).numpy(), source))
-    return files, character_summary(record, plan)
+    return files, {**character_summary(record, plan), "warnings": warnings}
 
 
 def source_record(source):
@@ -222,10 +231,11 @@ def stroke_records(types, plan, stroke_ious, spans, waypoints, paper: WriterConf
     ]
 
 
-def trajectory_record(traj, law: TimeLaw, travel: Travel, paper: WriterConfig) -> dict:
-    """waypoints.json's ``trajectory``: the time law, the moves in the air, what joints.csv holds."""
+def trajectory_record(traj, law: TimeLaw, travel: Travel, paper: WriterConfig, csv: bool = True) -> dict:
+    """waypoints.json's ``trajectory``: the time law, the moves in the air, what joints.csv holds (``csv``:
+    whether it is written)."""
     return {
-        **trajectory_summary(traj, law.control_rate_hz, law.profile),
+        **trajectory_summary(traj, law.control_rate_hz, law.profile, csv),
         "speed_m_s": law.speed_m_s,
         "travel": {"lift_m": travel.lift_m, "speed_m_s": travel.speed_m_s, "profile": travel.profile},
         "max_joint_speed_rad_s": [round(float(v), 4) for v in traj.joint_speeds.max(axis=0)],
@@ -317,14 +327,19 @@ def write_text(
     fallback: str = "oracle",
     invert="auto",
     seed: int = 0,
+    formats="csv",
+    export: ExportConfig | None = None,
 ) -> list[dict]:
     """Write each character of ``text`` (or the folder or SVG file ``strokes``; or the one character of
     ``text`` as ``image`` shows it; or each of ``text`` as ``font`` draws it) into its own out folder.
 
     One character: ``out_dir`` (default ``./<character>_write/``); several: ``out_dir/<nn>_<character>/``
     (default ``./<text>_write/``).  Every character is composed before any is written, so an error
-    in any of them writes nothing.  Returns one summary per character.
+    in any of them writes nothing.  ``formats``: the trajectory's files, as ``format=`` takes them
+    (``"csv,svg,gcode,ros2,mp4"``; ``calligraphy.writing.exports``), with ``export``'s settings (None: the
+    defaults).  Returns one summary per character.
     """
+    exports = Exports.asked(formats, export)
     law = time_law(control_rate_hz, speed_m_s, duration_s, profile, invert)
     travel = travel_between(lift_m, travel_speed_m_s, travel_profile)
     gif_fps = check_outputs(resolution, gif_fps)
@@ -333,7 +348,8 @@ def write_text(
     ctx, run_info = _context(method, checkpoint, device, fallback)
     paper = replace(ctx.writer, resolution=int(resolution))
     composed = [
-        compose_character(src, name, method, ctx, paper, law, travel, run_info, gif_fps, seed) for src, name in sources
+        compose_character(src, name, method, ctx, paper, law, travel, run_info, gif_fps, seed, exports)
+        for src, name in sources
     ]
     targets = out_folders([name for _, name in sources], out_dir)
     results = []

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
+from calligraphy.config.export import ExportConfig
 from calligraphy.writing.character_writer import write_text
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.stroke import write_stroke
@@ -52,7 +53,7 @@ def write_image(cfg: DictConfig) -> dict:
 
 def shared_settings(cfg: DictConfig) -> dict:
     """The settings a stroke and a character take alike: the method, the out folder, the time law,
-    the device, the ink's polarity and the seed."""
+    the device, the ink's polarity, the seed and the export formats."""
     return {
         "method": cfg.method,
         "out_dir": cfg.out,
@@ -63,4 +64,14 @@ def shared_settings(cfg: DictConfig) -> dict:
         "device": cfg.device,
         "invert": cfg.invert,
         "seed": cfg.seed,
+        "formats": cfg.format,
+        "export": export_settings(cfg),
     }
+
+
+def export_settings(cfg: DictConfig) -> ExportConfig:
+    """``export.*`` as the settings' dataclass, their checks' refusal as a WriteError."""
+    try:
+        return OmegaConf.to_object(cfg.export)
+    except ValueError as e:
+        raise WriteError(str(e)) from None

@@ -115,10 +115,11 @@ FRAMES = {
 }
 
 
-def trajectory_summary(traj: Trajectory, control_rate_hz: float, profile: str) -> dict:
-    """The keys that open waypoints.json's ``trajectory``, a stroke's or a character's: joints.csv's samples and length."""
+def trajectory_summary(traj: Trajectory, control_rate_hz: float, profile: str, csv: bool = True) -> dict:
+    """The keys that open waypoints.json's ``trajectory``, a stroke's or a character's: joints.csv's samples and
+    length (``file`` null where format= leaves joints.csv out)."""
     return {
-        "file": JOINTS,
+        "file": JOINTS if csv else None,
         "control_rate_hz": float(control_rate_hz),
         "samples": len(traj.t),
         "duration_s": round(traj.duration_s, 6),

@@ -27,18 +27,18 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from calligraphy.config.export import ExportConfig
 from calligraphy.data import STROKE_TYPES
 from calligraphy.writing.errors import WriteError, check_settings
+from calligraphy.writing.exports.formats import Exports, export_files, export_record
+from calligraphy.writing.exports.written import Written
 from calligraphy.writing.image_input import read_stroke_image
 from calligraphy.writing.outputs import (
     FRAMES,
-    JOINTS,
-    OUTPUTS,
     PREVIEW,
     PREVIEW_SCALE,
     WAYPOINTS,
     joint_trajectory,
-    joints_csv,
     preview_png,
     publish,
     stroke_out_dir,
@@ -47,6 +47,7 @@ from calligraphy.writing.outputs import (
 )
 from calligraphy.writing.sources import fit_source, policy_source
 from envs import RobotWriter, UnreachableWaypointError
+from envs.trajectory import TimeLaw
 
 METHODS = ("policy", "fit")
 
@@ -65,21 +66,22 @@ def write_stroke(
     seed: int = 0,
     method: str = "policy",
     fit_config=None,
+    formats="csv",
+    export: ExportConfig | None = None,
 ) -> dict:
     """Write the stroke in ``image_path`` with the run in ``run_dir``; returns a summary (paths, class, IoU).
 
     ``method="fit"`` needs no run: the waypoints are fitted to the image by gradient descent through
-    the differentiable writer (``calligraphy.fit``), with the default robot and data settings
-    (``fit_config``: a ``calligraphy.fit.FitConfig``, default its defaults).
-
-    ``out_dir`` defaults to ``<image folder>/<image stem>_write/``; files of an earlier write there
-    are replaced.  Raises ``WriteError`` (and writes nothing) for any input it cannot use.
+    the differentiable writer (``calligraphy.fit``) with the default robot and data settings
+    (``fit_config``: a ``calligraphy.fit.FitConfig``, default its defaults).  ``out_dir`` defaults to
+    ``<image folder>/<image stem>_write/`` (files of an earlier write there are replaced).  ``formats``:
+    the trajectory's files as ``format=`` takes them (``"csv,svg,gcode,ros2"``, ``calligraphy.writing.exports``),
+    with ``export``'s settings (None: the defaults).  Any input it cannot use: ``WriteError``, nothing written.
     """
+    exports = stroke_request(method, formats, export)
     image_path = Path(image_path)
     out_dir = stroke_out_dir(image_path, out_dir)
     control_rate_hz, speed_m_s, duration_s = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
-    if method not in METHODS:
-        raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
     gray = read_stroke_image(image_path)  # before the (slower) run: a typo in the path fails at once
     source = policy_source if method == "policy" else functools.partial(fit_source, fit_config=fit_config)
     actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = source(
@@ -89,26 +91,41 @@ def write_stroke(
     written_img = written.image[0, 0].float().cpu().numpy()
     waypoints = actions[0].double().cpu().numpy().reshape(writer_cfg.n_waypoints, 3)
     traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile)
+    law = TimeLaw(control_rate_hz, speed_m_s, duration_s, profile)
+    exported, warnings = export_files(exports, Written(traj, writer_cfg, (letter,), image_path.stem, law))
     record = {
         "class": class_record(letter, label),
         "waypoints": waypoint_records(waypoints, writer_cfg),
         "frames": FRAMES,
         "written": written_record(target, written_img, bool(written.flagged.any()), traj, writer_cfg, seed),
-        "trajectory": trajectory_record(traj, control_rate_hz, profile, writer_cfg),
+        "trajectory": trajectory_record(traj, control_rate_hz, profile, writer_cfg, "csv" in exports.formats),
         "image": image_record(image_path, ink_dark, writer_cfg.resolution, data_norm),
         "method": method,
         "run": run_record,
         "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",
+        "exports": export_record(exports.formats),
     }
-    publish(
-        out_dir,
-        {
-            WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
-            JOINTS: joints_csv(traj),
-            PREVIEW: preview_png(gray, ink_dark, target, written_img),
-        },
-    )
-    return summary(out_dir, record, run_record.get("warning"))
+    files = {
+        WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
+        **exported,  # joints.csv where it was, by default: waypoints.json, joints.csv, preview.png
+        PREVIEW: preview_png(gray, ink_dark, target, written_img),
+    }
+    publish(out_dir, files)
+    return summary(out_dir, list(files), record, run_record.get("warning"), warnings)
+
+
+def stroke_request(method: str, formats, export: ExportConfig | None) -> Exports:
+    """The method and the formats asked for a stroke, checked (all formats but mp4, which animates a
+    character); the exports."""
+    if method not in METHODS:
+        raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
+    exports = Exports.asked(formats, export)
+    if "mp4" in exports.formats:
+        raise WriteError(
+            "format=mp4 is a character's animation (writing.gif's frames); a single stroke has none: "
+            "write it as a character (strokes=<folder with this image as 01_<type>.png>) or leave mp4 out"
+        )
+    return exports
 
 
 def robot_writes(actions: torch.Tensor, writer_cfg, seed: int):
@@ -150,26 +167,27 @@ def image_record(image_path: Path, ink_dark: bool, resolution: int, normalisatio
     }
 
 
-def summary(out_dir: Path, record: dict, warning: str | None) -> dict:
+def summary(out_dir: Path, files: list[str], record: dict, warning: str | None, warnings: list[str]) -> dict:
     """What write_stroke returns: the files and the gist of waypoints.json; ``warning`` is the run's
-    status note, None for a finished run (or a fit, which has no run)."""
+    status note, None for a finished run (or a fit, which has no run); ``warnings`` the exports'."""
     return {
         "out_dir": str(out_dir),
-        "files": [str(out_dir / name) for name in OUTPUTS],
+        "files": [str(out_dir / name) for name in files],
         "class": None if record["class"] is None else record["class"]["letter"],
         "iou": record["written"]["iou"],
         "clamped": record["written"]["clamped"],
         "samples": record["trajectory"]["samples"],
         "duration_s": record["trajectory"]["duration_s"],
         "warning": warning,
+        "warnings": warnings,
     }
 
 
-def trajectory_record(traj, control_rate_hz: float, profile: str, writer_cfg) -> dict:
-    """waypoints.json's ``trajectory``: the time law and what joints.csv holds."""
+def trajectory_record(traj, control_rate_hz: float, profile: str, writer_cfg, csv: bool = True) -> dict:
+    """waypoints.json's ``trajectory``: the time law and what joints.csv holds (``csv``: whether it is written)."""
     speeds = traj.joint_speeds if len(traj.t) > 1 else np.zeros((1, 4))
     return {
-        **trajectory_summary(traj, control_rate_hz, profile),
+        **trajectory_summary(traj, control_rate_hz, profile, csv),
         "mean_speed_m_s": round(traj.path_length_m / traj.duration_s, 6),
         "max_joint_speed_rad_s": [round(float(v), 4) for v in speeds.max(axis=0)],
         "pen": "joints.csv's pen column: 1 while the brush touches the paper (all of a single stroke)",
