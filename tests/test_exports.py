@@ -25,14 +25,15 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from PIL import Image
 
-from calligraphy.config.export import FORMAT_NAMES, ExportConfig, GcodeExport, Ros2Export
-from calligraphy.writing.animation import HOLD_S
+from calligraphy.config.export import FORMAT_NAMES, ExportConfig, GcodeExport, Mp4Export, Ros2Export
+from calligraphy.writing.animation import HOLD_S, writing_frames
 from calligraphy.writing.character import svg_strokes
 from calligraphy.writing.errors import WriteError
-from calligraphy.writing.exports.formats import FORMATS
+from calligraphy.writing.exports.formats import FORMATS, Exports, export_files
 from calligraphy.writing.exports.gcode import writing_gcode
 from calligraphy.writing.exports.ros2 import ARG_MAX_BYTES, joint_trajectory_message
-from calligraphy.writing.exports.written import Written
+from calligraphy.writing.exports.source import ExportSource
+from calligraphy.writing.exports.video import mp4_frames
 from calligraphy.writing.from_config import export_settings
 from calligraphy.writing.stroke import write_stroke
 from calligraphy.writing.svg import rasterise_path, read_svg
@@ -215,12 +216,13 @@ def pen_down_seconds(record) -> list[float]:
     return [hi - lo for lo, hi in (spans[k] for k in sorted(spans))]
 
 
-def trajectory_of(record) -> Written:
+def trajectory_of(record, law: TimeLaw | None = None) -> ExportSource:
     """The write's trajectory made again from waypoints.json's waypoints (6 decimals) and the writer's defaults,
     for other settings."""
-    traj = character_trajectory(list(stroke_waypoints(record)), WriterConfig(resolution=RES), TimeLaw(), Travel())
+    law = law or TimeLaw()
+    traj = character_trajectory(list(stroke_waypoints(record)), WriterConfig(resolution=RES), law, Travel())
     types = tuple(s["type"]["letter"] for s in record["strokes"])
-    return Written(traj, WriterConfig(resolution=RES), types, record["character"], TimeLaw())
+    return ExportSource(traj, WriterConfig(resolution=RES), types, record["character"], law)
 
 
 def test_gcode_settings_place_the_character_on_the_machine(out, record):
@@ -317,6 +319,18 @@ def test_ros2_every_keeps_every_nth_row_and_the_last(record):
     assert msg["points"][0]["time_from_start"] == {"sec": 0, "nanosec": 0}
 
 
+def test_a_ros2_file_too_long_for_one_argument_warns(record):
+    """At 200 Hz 永 is about 1,380 points, over the 128 KiB ros2 topic pub's one argument takes: a warning
+    names the setting that shortens it, and every=2 brings it under."""
+    written = trajectory_of(record, TimeLaw(control_rate_hz=200.0))
+    files, warnings = export_files(Exports.asked("ros2"), written)
+    assert len(files["joint_trajectory.yaml"]) > ARG_MAX_BYTES
+    assert len(warnings) == 1 and "raise export.ros2.every (now 1)" in warnings[0]
+    settings = ExportConfig(ros2=Ros2Export(every=2))
+    files, warnings = export_files(Exports.asked("ros2", settings), written)
+    assert len(files["joint_trajectory.yaml"]) < ARG_MAX_BYTES and warnings == []
+
+
 # ---- MP4 ------------------------------------------------------------------------------------------
 def test_mp4_is_the_gifs_frames_with_the_hold(out):
     video = iio.imread(out / "writing.mp4", index=None)  # imageio's ffmpeg reader
@@ -327,6 +341,15 @@ def test_mp4_is_the_gifs_frames_with_the_hold(out):
     gif.seek(gif.n_frames - 1)
     last = np.asarray(gif.convert("RGB")).astype(float)
     assert np.abs(video[-1].astype(float) - last).mean() < 4  # the finished character, as H.264 keeps it
+
+
+def test_mp4_size_px_draws_its_own_frames(record):
+    """size_px draws the animation again at that size: at the GIF's size, the GIF's frames and the hold."""
+    base = trajectory_of(record)
+    frames = writing_frames(base.traj, base.writer, 192, 20.0)
+    own = mp4_frames(replace(base, frames=None), Mp4Export(size_px=192))
+    assert len(own) == len(frames) + round(HOLD_S * 20) and all(np.array_equal(a, b) for a, b in zip(own, frames))
+    assert all(np.array_equal(f, frames[-1]) for f in own[len(frames) :])
 
 
 # ---- refusals -------------------------------------------------------------------------------------
@@ -359,8 +382,6 @@ def test_a_stroke_has_no_mp4_and_formats_parse_as_typed(tmp_path):
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("write", overrides=["format=[ros2, SVG]", "export.gcode.units=inch"])
     assert export_settings(cfg).gcode.units == "inch"
-    from calligraphy.writing.exports.formats import Exports
-
     assert Exports.asked(cfg.format).formats == ("ros2", "svg") and Exports.asked("csv, gcode,csv").formats == (
         "csv",
         "gcode",

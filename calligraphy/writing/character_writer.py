@@ -37,7 +37,7 @@ from calligraphy.writing.character import CharacterError, character_strokes, use
 from calligraphy.writing.character_image import ImageStrokes, image_strokes, in_image_frame
 from calligraphy.writing.errors import WriteError, as_write_error, check_number, check_settings
 from calligraphy.writing.exports.formats import Exports, export_files, export_record
-from calligraphy.writing.exports.written import Written
+from calligraphy.writing.exports.source import ExportSource
 from calligraphy.writing.font_glyph import FontError, render_glyph
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
 from calligraphy.writing.outputs import (
@@ -167,7 +167,9 @@ def compose_character(
         "exports": export_record(exports.formats),
     }
     frames = writing_frames(traj, paper, fps=gif_fps)
-    exported, warnings = export_files(exports, Written(traj, paper, tuple(source.types), name, law, frames, gif_fps))
+    exported, warnings = export_files(
+        exports, ExportSource(traj, paper, tuple(source.types), name, law, frames, gif_fps)
+    )
     files = {
         WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
         **exported,  # joints.csv where it was, by default

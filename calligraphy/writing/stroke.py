@@ -31,7 +31,7 @@ from calligraphy.config.export import ExportConfig
 from calligraphy.data import STROKE_TYPES
 from calligraphy.writing.errors import WriteError, check_settings
 from calligraphy.writing.exports.formats import Exports, export_files, export_record
-from calligraphy.writing.exports.written import Written
+from calligraphy.writing.exports.source import ExportSource
 from calligraphy.writing.image_input import read_stroke_image
 from calligraphy.writing.outputs import (
     FRAMES,
@@ -92,7 +92,7 @@ def write_stroke(
     waypoints = actions[0].double().cpu().numpy().reshape(writer_cfg.n_waypoints, 3)
     traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile)
     law = TimeLaw(control_rate_hz, speed_m_s, duration_s, profile)
-    exported, warnings = export_files(exports, Written(traj, writer_cfg, (letter,), image_path.stem, law))
+    exported, warnings = export_files(exports, ExportSource(traj, writer_cfg, (letter,), image_path.stem, law))
     record = {
         "class": class_record(letter, label),
         "waypoints": waypoint_records(waypoints, writer_cfg),

@@ -14,9 +14,9 @@ from calligraphy.config.export import ExportConfig, parse_formats
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.exports.gcode import writing_gcode
 from calligraphy.writing.exports.ros2 import ARG_MAX_BYTES, joint_trajectory_yaml
+from calligraphy.writing.exports.source import ExportSource
 from calligraphy.writing.exports.svg import strokes_svg
 from calligraphy.writing.exports.video import writing_mp4
-from calligraphy.writing.exports.written import Written
 from calligraphy.writing.outputs import JOINTS, joints_csv
 
 __all__ = ["FORMATS", "ExportFormat", "Exports", "export_files", "export_record", "formats_asked"]
@@ -26,7 +26,7 @@ __all__ = ["FORMATS", "ExportFormat", "Exports", "export_files", "export_record"
 class ExportFormat:
     file: str
     what: str  # waypoints.json's line for the file
-    make: Callable[[Written, ExportConfig], bytes]
+    make: Callable[[ExportSource, ExportConfig], bytes]
 
 
 FORMATS = {
@@ -75,7 +75,7 @@ def formats_asked(value) -> tuple[str, ...]:
         raise WriteError(str(e)) from None
 
 
-def export_files(exports: Exports, written: Written) -> tuple[dict[str, bytes], list[str]]:
+def export_files(exports: Exports, written: ExportSource) -> tuple[dict[str, bytes], list[str]]:
     """(file name -> bytes of each format asked, warnings about them)."""
     settings = exports.settings
     files = {FORMATS[f].file: FORMATS[f].make(written, settings) for f in exports.formats}

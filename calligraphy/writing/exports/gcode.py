@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from calligraphy.config.export import GcodeExport
-from calligraphy.writing.exports.written import BoardStroke, Written, board_strokes
+from calligraphy.writing.exports.source import BoardStroke, ExportSource, board_strokes
 
 __all__ = ["DECIMALS", "writing_gcode"]
 
@@ -57,7 +57,7 @@ def stroke_moves(s: BoardStroke, cfg: GcodeExport, scale: float) -> tuple[list[s
     return lines, slowed
 
 
-def writing_gcode(written: Written, cfg: GcodeExport) -> bytes:
+def writing_gcode(written: ExportSource, cfg: GcodeExport) -> bytes:
     """writing.gcode's bytes (see the module's docstring)."""
     strokes = board_strokes(written)
     scale = 1.0 if cfg.units == "mm" else 1.0 / INCH_MM
@@ -79,7 +79,7 @@ def writing_gcode(written: Written, cfg: GcodeExport) -> bytes:
     return ("\n".join(header(written, strokes, cfg, slowed) + body) + "\n").encode()
 
 
-def header(written: Written, strokes: list[BoardStroke], cfg: GcodeExport, slowed: int) -> list[str]:
+def header(written: ExportSource, strokes: list[BoardStroke], cfg: GcodeExport, slowed: int) -> list[str]:
     """The file's opening comments (what it writes, its frame, its feeds) and its modal settings."""
     law = written.law
     timing = f"{law.duration_s:g} s a stroke" if law.duration_s is not None else f"{law.speed_m_s:g} m/s mean"

@@ -16,13 +16,16 @@ import numpy as np
 import yaml
 
 from calligraphy.config.export import Ros2Export
-from calligraphy.writing.exports.written import Written
+from calligraphy.writing.exports.source import ExportSource
 
 __all__ = ["ARG_MAX_BYTES", "joint_trajectory_message", "joint_trajectory_yaml"]
 
 MESSAGE = "trajectory_msgs/msg/JointTrajectory"
 ARG_MAX_BYTES = 128 * 1024  # Linux's limit on one command-line argument (MAX_ARG_STRLEN): "$(cat file)" is one
 NS = 10**9
+DUMPER = getattr(
+    yaml, "CSafeDumper", yaml.SafeDumper
+)  # libyaml's emitter where PyYAML has it: the same text, 3x faster
 DECIMALS = 9  # positions: joints.csv's
 VELOCITY_DECIMALS = 6  # rad/s: a micro-radian a second, far below any servo's resolution
 
@@ -33,7 +36,7 @@ def point_rows(n: int, every: int) -> np.ndarray:
     return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
 
 
-def joint_trajectory_message(written: Written, cfg: Ros2Export) -> dict:
+def joint_trajectory_message(written: ExportSource, cfg: Ros2Export) -> dict:
     """The message as plain data (ints, floats, strings, lists, dicts)."""
     t, q = written.traj.t, written.traj.joints
     qd = np.gradient(q, t, axis=0) if len(t) > 2 else np.zeros_like(q)
@@ -55,10 +58,10 @@ def joint_trajectory_message(written: Written, cfg: Ros2Export) -> dict:
     }
 
 
-def joint_trajectory_yaml(written: Written, cfg: Ros2Export) -> bytes:
+def joint_trajectory_yaml(written: ExportSource, cfg: Ros2Export) -> bytes:
     """joint_trajectory.yaml's bytes: a comment, the header and names, then a point a line (flow style)."""
     msg = joint_trajectory_message(written, cfg)
-    flow = lambda v: yaml.safe_dump(v, default_flow_style=True, width=1 << 20, sort_keys=False).strip()  # noqa: E731
+    flow = lambda v: yaml.dump(v, Dumper=DUMPER, default_flow_style=True, width=1 << 20, sort_keys=False).strip()  # noqa: E731
     lines = [
         f"# {MESSAGE}: {written.name}, {len(msg['points'])} points, "
         f"{written.traj.duration_s:g} s after a {cfg.lead_in_s:g} s lead-in",

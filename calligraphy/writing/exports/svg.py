@@ -22,7 +22,7 @@ import torch
 
 from calligraphy.config.export import SvgExport
 from calligraphy.writing.animation import NO_INK
-from calligraphy.writing.exports.written import BoardStroke, Written, board_strokes
+from calligraphy.writing.exports.source import BoardStroke, ExportSource, board_strokes
 from envs.brush import render
 
 __all__ = ["strokes_svg"]
@@ -41,7 +41,7 @@ def _points(pts: np.ndarray) -> str:
     return " L ".join(f"{_mm(x)},{_mm(y)}" for x, y in pts)
 
 
-def outline_paths(strokes: list[BoardStroke], written: Written, grid: int) -> list[str]:
+def outline_paths(strokes: list[BoardStroke], written: ExportSource, grid: int) -> list[str]:
     """Per stroke, its ink's outline as path data in mm: the brush rendered along its samples at
     ``grid`` pixels across the writing area, binarised at 0.5 as the camera does, traced."""
     n = max(len(s.uvz) for s in strokes)
@@ -72,7 +72,7 @@ def centre_line(s: BoardStroke) -> str:
     return "M " + _points(kept)
 
 
-def mean_width(s: BoardStroke, written: Written) -> float:
+def mean_width(s: BoardStroke, written: ExportSource) -> float:
     """The brush width along the stroke, averaged by length on the paper (the press in place adds none)."""
     width = s.width_mm(written.writer)
     seg = np.linalg.norm(np.diff(s.xy_mm, axis=0), axis=1)
@@ -85,7 +85,7 @@ def stroke_id(s: BoardStroke) -> str:
     return f"{s.order:02d}" + (f"_{s.type}" if s.type is not None else "")
 
 
-def strokes_svg(written: Written, cfg: SvgExport) -> bytes:
+def strokes_svg(written: ExportSource, cfg: SvgExport) -> bytes:
     """strokes.svg's bytes (see the module's docstring)."""
     strokes = board_strokes(written)
     side = _mm(strokes[0].side_mm)

@@ -13,14 +13,14 @@ import numpy as np
 from calligraphy.config.export import MACROBLOCK, Mp4Export
 from calligraphy.writing.animation import HOLD_S, writing_frames
 from calligraphy.writing.errors import WriteError
-from calligraphy.writing.exports.written import Written
+from calligraphy.writing.exports.source import ExportSource
 
 __all__ = ["mp4_frames", "writing_mp4"]
 
 CODEC = "libx264"  # H.264 in yuv420p (imageio-ffmpeg's default pixel format): what every player decodes
 
 
-def mp4_frames(written: Written, cfg: Mp4Export) -> list[np.ndarray]:
+def mp4_frames(written: ExportSource, cfg: Mp4Export) -> list[np.ndarray]:
     """The video's frames: the animation's (``written.frames``) or drawn at ``cfg.size_px``, the last held."""
     if cfg.size_px is None:
         if written.frames is None:
@@ -33,7 +33,7 @@ def mp4_frames(written: Written, cfg: Mp4Export) -> list[np.ndarray]:
     return list(frames) + [frames[-1]] * int(round(HOLD_S * written.fps))
 
 
-def writing_mp4(written: Written, cfg: Mp4Export) -> bytes:
+def writing_mp4(written: ExportSource, cfg: Mp4Export) -> bytes:
     """writing.mp4's bytes at ``written.fps`` frames a second of arm time."""
     frames = np.stack(mp4_frames(written, cfg))
     try:

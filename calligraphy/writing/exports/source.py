@@ -17,13 +17,13 @@ from calligraphy.writing.errors import WriteError
 from envs.trajectory import PEN_DOWN, TimeLaw, Trajectory
 from envs.writer import WriterConfig
 
-__all__ = ["BoardStroke", "Written", "board_strokes"]
+__all__ = ["BoardStroke", "ExportSource", "board_strokes"]
 
 MM = 1000.0
 
 
 @dataclass(frozen=True)
-class Written:
+class ExportSource:
     """A write's trajectory and what describes it, for the exports."""
 
     traj: Trajectory
@@ -61,7 +61,7 @@ class BoardStroke:
         return 2.0 * writer.brush.radius(torch.from_numpy(self.uvz[:, 2])).numpy() * self.side_mm
 
 
-def board_strokes(written: Written) -> list[BoardStroke]:
+def board_strokes(written: ExportSource) -> list[BoardStroke]:
     """The strokes of ``written`` in order, each its run of pen-down samples."""
     traj, board = written.traj, written.writer.board
     uvz = board.from_base(torch.from_numpy(traj.tip)).numpy()
