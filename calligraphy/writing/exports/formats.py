@@ -83,8 +83,8 @@ def export_files(exports: Exports, written: ExportSource) -> tuple[dict[str, byt
     ros2 = files.get(FORMATS["ros2"].file)
     if ros2 is not None and len(ros2) > ARG_MAX_BYTES:
         warnings.append(
-            f"{FORMATS['ros2'].file} is {len(ros2) / 1024:.0f} KiB, over the {ARG_MAX_BYTES // 1024} KiB one argument of "
-            f'ros2 topic pub "$(cat ...)" may hold on Linux: raise export.ros2.every (now {settings.ros2.every}) '
+            f"{FORMATS['ros2'].file} is {len(ros2) / 1024:.0f} KiB, over the {ARG_MAX_BYTES // 1024} KiB one "
+            f'argument of ros2 topic pub "$(cat ...)" may hold on Linux: raise export.ros2.every (now {settings.ros2.every}) '
             "or load the file with rosidl_runtime_py.set_message_fields"
         )
     return files, warnings

@@ -4,10 +4,11 @@ Per stroke: ``G0`` up to the safe height, ``G0`` across to above its first sampl
 the plunge feed, then one ``G1`` per pen-down sample of the trajectory (the press into the paper, the
 stroke, the rise out of it), each at the feed that covers it in the time law's time (the sample
 interval; samples that do not move at the file's precision are merged into the next move, their time
-with them, so a stroke takes its time law's time); then ``G0`` up again.  X and Y are the writing area's (``origin_mm`` its bottom-left
-corner, +Y towards the character's top unless ``y_up`` is false), Z is ``z_paper_mm`` less
-``press_scale`` times the simulated press depth (0: a pen at the paper), the safe height above the
-paper.  Only G0, G1, G20/G21, G90 and F: GRBL, Marlin and LinuxCNC read them alike.
+with them, so a stroke takes its time law's time); then ``G0`` up again.  X and Y are the writing
+area's (``origin_mm`` its bottom-left corner, +Y towards the character's top unless ``y_up`` is
+false), Z is ``z_paper_mm`` less ``press_scale`` times the simulated press depth (0: a pen at the
+paper), the safe height above the paper.  Only G0, G1, G20/G21, G90 and F: GRBL, Marlin and LinuxCNC
+read them alike.
 """
 
 from __future__ import annotations

@@ -4,10 +4,12 @@ The message's fields as YAML, the form ``ros2 topic pub`` takes (``rosidl_runtim
 ``set_message_fields``), written without ROS: ``header`` (stamp 0: the controller starts on receipt),
 ``joint_names`` (the config's, for joints.csv's j1..j4), and one ``points`` entry per joints.csv row
 (every ``every``-th and the last): ``positions`` as joints.csv's (radians, to 1e-9), ``velocities``
-(to 1e-6 rad/s) their central differences in time (``numpy.gradient``; zero at the first and the last point, where the
-arm is at rest), ``time_from_start`` as ``{sec, nanosec}``, ``lead_in_s`` plus the row's time.
+(to 1e-6 rad/s) their central differences in time (``numpy.gradient``; zero at the first and the last
+point, where the arm is at rest), ``time_from_start`` as ``{sec, nanosec}``, ``lead_in_s`` plus the
+row's time.
 
-    ros2 topic pub --once /<controller>/joint_trajectory trajectory_msgs/msg/JointTrajectory "$(cat joint_trajectory.yaml)"
+    ros2 topic pub --once /<controller>/joint_trajectory trajectory_msgs/msg/JointTrajectory \
+        "$(cat joint_trajectory.yaml)"
 """
 
 from __future__ import annotations
@@ -61,7 +63,10 @@ def joint_trajectory_message(written: ExportSource, cfg: Ros2Export) -> dict:
 def joint_trajectory_yaml(written: ExportSource, cfg: Ros2Export) -> bytes:
     """joint_trajectory.yaml's bytes: a comment, the header and names, then a point a line (flow style)."""
     msg = joint_trajectory_message(written, cfg)
-    flow = lambda v: yaml.dump(v, Dumper=DUMPER, default_flow_style=True, width=1 << 20, sort_keys=False).strip()  # noqa: E731
+
+    def flow(value) -> str:  # one line, however long
+        return yaml.dump(value, Dumper=DUMPER, default_flow_style=True, width=1 << 20, sort_keys=False).strip()
+
     lines = [
         f"# {MESSAGE}: {written.name}, {len(msg['points'])} points, "
         f"{written.traj.duration_s:g} s after a {cfg.lead_in_s:g} s lead-in",
