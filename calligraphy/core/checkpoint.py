@@ -9,11 +9,14 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import pickle
 import tempfile
+import threading
 from pathlib import Path
 
+from calligraphy.core.safe_load import LoadError, load_tensors
+
 CHECKPOINT = "checkpoint.pt"
+_UMASK_LOCK = threading.Lock()
 
 
 class CheckpointError(RuntimeError):
@@ -25,11 +28,25 @@ def fingerprint(structure: dict) -> str:
     return hashlib.sha256(json.dumps(structure, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def current_umask() -> int:
+    """The process's umask, read without changing it: os.umask(0) and back would, for that moment, give
+    every file another thread creates (a page serving several writes at once) the mode 0666."""
+    try:
+        with open("/proc/self/status") as f:  # Linux: the Umask line, since 4.7
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    with _UMASK_LOCK:  # elsewhere the only way to read it is to set it and set it straight back
+        umask = os.umask(0o077)  # the safe side for the moment it is set
+        os.umask(umask)
+    return umask
+
+
 def new_file_mode() -> int:
     """The permission bits open() gives a new file under the process's umask (mkstemp gives 0600)."""
-    umask = os.umask(0)  # the only way to read it; set straight back
-    os.umask(umask)
-    return 0o666 & ~umask
+    return 0o666 & ~current_umask()
 
 
 def write_atomic(path: str | Path, write) -> Path:
@@ -66,24 +83,13 @@ def write_json_atomic(path: str | Path, obj) -> Path:
 
 
 def load_checkpoint(path: str | Path, expect_fingerprint: str | None = None, map_location="cpu") -> dict:
-    import torch  # noqa: PLC0415 (torch: 2 s; as save_atomic's)
-
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at {path}")
     try:
-        # weights_only: tensors, numbers, strings and containers only, so a checkpoint from anyone runs no code
-        state = torch.load(path, map_location=map_location, weights_only=True)
-    except pickle.UnpicklingError as e:  # what weights_only refuses (an object that would run code), or garbage
-        what = next((line.strip().rstrip(".") for line in str(e).splitlines() if "GLOBAL" in line), None)
-        if what is None:  # torch's message is a paragraph: its one line that says what it found
-            found = next((line.strip() for line in str(e).splitlines() if "Unsupported" in line), "not a pickle")
-            raise CheckpointError(f"checkpoint {path} is corrupt or unreadable (UnpicklingError: {found})") from None
-        raise CheckpointError(
-            f"checkpoint {path} holds more than tensors and plain values, refused unread ({what[:160]})"
-        ) from None
-    except Exception as e:  # zip and torch errors all mean the same thing here
-        raise CheckpointError(f"checkpoint {path} is corrupt or unreadable ({type(e).__name__}: {e})") from None
+        state = load_tensors(path, map_location, what="checkpoint")
+    except LoadError as e:
+        raise CheckpointError(str(e)) from None
     if not isinstance(state, dict) or "fingerprint" not in state or "models" not in state:
         raise CheckpointError(f"{path} is not a calligraphy-robot checkpoint")
     if expect_fingerprint is not None and state["fingerprint"] != expect_fingerprint:

@@ -13,6 +13,7 @@ from typing import Mapping
 import torch
 from torch import nn
 
+from calligraphy.core.cache import read_cached
 from calligraphy.core.checkpoint import save_atomic, write_json_atomic
 from calligraphy.eval.floor import floor
 from calligraphy.eval.inception import InceptionFeatures
@@ -33,6 +34,23 @@ def make_extractors(
     return extractors
 
 
+def check_features(features, n: int) -> None:
+    """A ValueError unless ``features`` is an (n, d) float tensor of finite numbers."""
+    if not isinstance(features, torch.Tensor) or features.ndim != 2 or features.shape[0] != n:
+        raise ValueError(f"{type(features).__name__} {tuple(getattr(features, 'shape', ()))}, not ({n}, d) features")
+    if not features.is_floating_point() or not bool(torch.isfinite(features).all()):
+        raise ValueError("features that are not finite numbers")
+
+
+def check_floor(part) -> None:
+    """A ValueError unless ``part`` is the floor's {class: {metric: number or null}}."""
+    if not isinstance(part, dict) or not part:
+        raise ValueError(f"a {type(part).__name__}, not the floor's classes")
+    for values in part.values():
+        if not isinstance(values, dict) or not all(v is None or isinstance(v, (int, float)) for v in values.values()):
+            raise ValueError("a class whose values are not numbers")
+
+
 def real_features(
     dataset, extractors: Mapping[str, nn.Module], cache_dir: str | os.PathLike | None = None
 ) -> dict[str, torch.Tensor]:
@@ -46,8 +64,9 @@ def real_features(
             continue
         digest = hashlib.sha256(json.dumps([dataset_settings(dataset), key], sort_keys=True).encode()).hexdigest()[:16]
         path = Path(cache_dir) / f"features_{name}_{digest}.pt"
-        if path.is_file():
-            out[name] = torch.load(path, map_location="cpu", weights_only=True)
+        cached = read_cached(path, lambda t: check_features(t, len(dataset.images)))
+        if cached is not None:
+            out[name] = cached
         else:
             out.update(compute_features(dataset.images, {name: ex}))
             save_atomic(out[name], path)
@@ -98,9 +117,8 @@ def cached_floor(
                 json.dumps([dataset_settings(dataset), key, "floor", seed], sort_keys=True).encode()
             ).hexdigest()[:16]
             path = Path(cache_dir) / f"floor_{name}_{digest}.json"
-        if path is not None and path.is_file():
-            part = json.loads(path.read_text())
-        else:
+        part = None if path is None else read_cached(path, check_floor, load=lambda p: json.loads(p.read_text()))
+        if part is None:
             part = floor(dataset, {name: ex}, seed, features={name: feats[name]})
             if path is not None:
                 write_json_atomic(path, part)

@@ -26,6 +26,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from calligraphy.core.cache import read_cached
 from calligraphy.core.checkpoint import save_atomic
 from calligraphy.data.settings import dataset_settings  # re-exported: the caches' key of a data set
 
@@ -183,13 +184,19 @@ def _held_out(dataset):
     return type(dataset)(classes=dataset.classes, split="test", **kwargs)
 
 
-def _load_cached(path: Path, device: str) -> StrokeFeatures:
-    blob = torch.load(path, map_location="cpu", weights_only=True)
-    cfg = blob["config"]
-    net = StrokeClassifier(cfg["n_classes"], cfg["feature_dim"], cfg["width"])
-    net.load_state_dict(blob["state_dict"])
-    meta = dict(blob["meta"], path=str(path), loaded=True)
-    return StrokeFeatures(net, meta=meta).to(device)
+def _load_cached(path: Path, device: str) -> StrokeFeatures | None:
+    """The extractor cached at ``path``; None where there is none or it is damaged (said, and rebuilt)."""
+    built = {}
+
+    def build(blob) -> None:  # a blob of other keys or shapes fails here, and is rebuilt
+        cfg = blob["config"]
+        net = StrokeClassifier(cfg["n_classes"], cfg["feature_dim"], cfg["width"])
+        net.load_state_dict(blob["state_dict"])
+        built["net"], built["meta"] = net, dict(blob["meta"], path=str(path), loaded=True)
+
+    if read_cached(path, build) is None:
+        return None
+    return StrokeFeatures(built["net"], meta=built["meta"]).to(device)
 
 
 def _train_meta(extractor: StrokeFeatures, dataset, test, key: str, settings: dict, recipe: dict, seconds: float):
@@ -231,8 +238,9 @@ def load_or_train_stroke_features(
     }
     key = hashlib.sha256(json.dumps({"data": settings, "recipe": recipe}, sort_keys=True).encode()).hexdigest()[:16]
     path = Path(cache_dir) / f"stroke_features_{key}.pt"
-    if path.is_file():
-        return _load_cached(path, device)
+    cached = _load_cached(path, device)
+    if cached is not None:
+        return cached
 
     start = time.perf_counter()
     net = train_stroke_classifier(

@@ -20,6 +20,7 @@ from calligraphy.config.structure import structure_of
 from calligraphy.config.values import make_device
 from calligraphy.core.checkpoint import CHECKPOINT, CheckpointError, fingerprint, load_checkpoint, save_atomic
 from calligraphy.core.run_files import CONFIG, POLICY, RunFolderError, check_run_folder
+from calligraphy.core.safe_load import LoadError, load_tensors
 from calligraphy.data.records import resolve_classes
 from calligraphy.nets.build import make_chao_networks, make_networks
 
@@ -86,9 +87,9 @@ def load_policy(folder, device: str = "cpu") -> Policy:
     if not (folder / POLICY).exists():  # a run folder written before policy.pt
         return Policy.from_state(policy_state_of_checkpoint(folder), device)
     try:
-        state = torch.load(folder / POLICY, map_location="cpu", weights_only=True)
-    except Exception as e:  # pickle, zip and torch errors all mean the same thing here
-        raise RunFolderError(f"{folder / POLICY} is corrupt or unreadable ({type(e).__name__}: {e})") from None
+        state = load_tensors(folder / POLICY, what="policy")
+    except LoadError as e:
+        raise RunFolderError(str(e)) from None
     try:
         return Policy.from_state(state, device)
     except (KeyError, RuntimeError, ValueError, TypeError) as e:

@@ -12,6 +12,7 @@ from matplotlib.figure import Figure
 from omegaconf import OmegaConf
 from PIL import Image, ImageDraw, ImageFont
 
+from calligraphy.core.safe_load import load_tensors
 from calligraphy.data.from_config import make_dataset
 from calligraphy.report.runs import Run, read_scalars
 
@@ -58,7 +59,7 @@ def _tile(images: torch.Tensor, h: int, w: int) -> np.ndarray:
 def grid_png(run: Run, path: Path, classes: list[str]) -> tuple[Path, str | None]:
     """Rows = classes; left the first 8 strokes the trained actor wrote (written.pt, "end"), right 8
     training strokes of the class.  Returns (path, a note when the real strokes could not be loaded)."""
-    written = torch.load(run.written, map_location="cpu", weights_only=True)["end"]
+    written = load_tensors(run.written, what="written strokes")["end"]
     run_classes = run.classes
     note, real = None, None
     try:

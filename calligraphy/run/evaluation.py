@@ -20,6 +20,7 @@ from calligraphy.core.cache import cache_dir
 from calligraphy.core.checkpoint import CHECKPOINT, save_atomic, write_json_atomic
 from calligraphy.core.run_files import EVAL, WRITTEN, RunFolderError, check_run_folder
 from calligraphy.core.run_status import FolderLock
+from calligraphy.core.safe_load import LoadError, load_tensors
 from calligraphy.data.from_config import make_dataset
 from calligraphy.eval.evaluate import cached_floor, evaluate_images, make_extractors
 from calligraphy.eval.fidelity import fidelity, fidelity_from_actions, oracle_fidelity
@@ -79,9 +80,12 @@ def _evaluated_run(run_dir: Path):
     cfg = load_config(run_dir)
     try:
         out = json.loads((run_dir / EVAL).read_text())
-        written = torch.load(run_dir / WRITTEN, weights_only=True)
-    except Exception as e:  # json, pickle and zip errors all mean a damaged file here
-        raise RunFolderError(f"{run_dir}: {EVAL} or {WRITTEN} is corrupt ({type(e).__name__}: {e})") from None
+    except (OSError, ValueError) as e:
+        raise RunFolderError(f"{run_dir / EVAL} is corrupt ({type(e).__name__}: {e})") from None
+    try:
+        written = load_tensors(run_dir / WRITTEN, what="written strokes")
+    except LoadError as e:
+        raise RunFolderError(str(e)) from None
     return out, written, make_dataset(cfg.data, "train")
 
 

@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 import torch
 
+from calligraphy.core.checkpoint import current_umask
 from calligraphy.core.images import grid_image
 from calligraphy.writing.errors import WriteError, as_write_error
 from envs import UnreachableWaypointError, WriterConfig
@@ -140,9 +141,7 @@ def stage_and_publish(out_dir: Path, files: dict[str, bytes]) -> None:
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".tmp", dir=out_dir.parent))
     try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; the published folder should not be
+        os.chmod(tmp, 0o777 & ~current_umask())  # mkdtemp makes it private; the published folder should not be
         for name, data in files.items():
             with open(tmp / name, "wb") as f:
                 f.write(data)
