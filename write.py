@@ -62,8 +62,14 @@ def refusal(cfg: DictConfig) -> str | None:
             f"give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
             "or method=fit image=<png>), or character=<character> (see conf/write.yaml)"
         )
+    return image_refusal(cfg, cfg.image)
+
+
+def image_refusal(cfg: DictConfig, image) -> str | None:
+    """What is wrong with the image file, from its header and within the limits, or None."""
     try:
-        check_image_file(cfg.image)
+        limits = cfg.limits
+        check_image_file(image, limits.max_image_bytes, limits.max_image_side_px, limits.max_image_pixels)
     except ImageFileError as e:
         return str(e)
     return None
@@ -79,10 +85,7 @@ def character_refusal(cfg: DictConfig, mode: str) -> str | None:
     if cfg.font is not None and mode == "strokes":
         return "font= draws the characters of text= or character=; strokes= gives its own"
     if image is not None:
-        try:
-            check_image_file(image)
-        except ImageFileError as e:
-            return str(e)
+        return image_refusal(cfg, image)
     return None
 
 

@@ -44,9 +44,13 @@ device: auto             # auto: cuda when torch sees a GPU, else cpu; or cpu, c
 invert: auto             # auto: tell dark ink on light paper from light on dark by the border pixels;
                          # false: dark ink (as a user data folder is read); true: light ink on dark
 seed: 0                  # the simulated writer's seed (servo noise, camera noise, if the run's robot has any)
+# limits: what one write may ask for (characters of text=, strokes, waypoints, resolution, samples, GIF
+# frames, SVG and image size), each bound named in its refusal; the values and their readings are in
+# calligraphy/config/limits.py, e.g. limits.max_characters=200 to write a longer text
 
 # write.py makes no Hydra output folder or log file: its only outputs are the files above
 defaults:
+  - limits: default        # calligraphy/config/limits.py's WriteLimits
   - _self_
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none

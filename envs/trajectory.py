@@ -18,7 +18,7 @@ such sample strictly above the surface).  Nothing here knows about learning.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -65,6 +65,7 @@ class TimeLaw:
     speed_m_s: float = 0.04  # mean brush speed along the path (3-D: pressing counts as motion)
     duration_s: float | None = None
     profile: str = "minimum_jerk"  # starts and stops at rest (peak speed 1.875 x the mean), or constant
+    max_samples: int = MAX_SAMPLES  # of the whole trajectory: every move's samples counted before it is sampled
 
     def __post_init__(self):
         if self.profile not in PROFILES:
@@ -122,16 +123,19 @@ def _arc(fine: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fine, axis=0), axis=1))])
 
 
-def _timed(fine: np.ndarray, duration: float, rate: float, profile: str) -> tuple[np.ndarray, np.ndarray]:
+def _timed(
+    fine: np.ndarray, duration: float, rate: float, profile: str, budget: int = MAX_SAMPLES
+) -> tuple[np.ndarray, np.ndarray]:
     """(F, 3) path -> sample times k / rate from 0 and the points there; the last sample is the
-    first at or after ``duration``, holding the path's end."""
+    first at or after ``duration``, holding the path's end.  ``budget``: the samples the trajectory has left."""
     cum = _arc(fine)
     length = float(cum[-1])
     samples = duration * rate
-    if not samples <= MAX_SAMPLES:  # refused before anything of that size is allocated
+    if not samples + 1 <= budget:  # refused before anything of that size is allocated (NaN too)
         raise TrajectoryTooLongError(
-            f"the trajectory would have {samples:.3g} samples ({duration:.3g} s at {rate:g} Hz), over the limit of "
-            f"{MAX_SAMPLES:,}: raise speed_m_s (the path is {length:.4f} m), or set duration_s, or lower control_rate_hz"
+            f"a move of {duration:.3g} s at {rate:g} Hz would take {samples + 1:.3g} samples, more than the {budget:,} "
+            f"left of the trajectory's max_samples: raise speed_m_s (the path is {length:.4f} m), or set duration_s, "
+            "or lower control_rate_hz"
         )
     n = int(math.ceil(samples - 1e-9))
     t = np.arange(n + 1) / rate
@@ -214,7 +218,7 @@ def _stroke_move(
     duration = max(
         float(law.duration_s) if law.duration_s is not None and kind == "stroke" else length / law.speed_m_s, law.period
     )
-    t, xyz = _timed(fine, duration, law.control_rate_hz, law.profile)
+    t, xyz = _timed(fine, duration, law.control_rate_hz, law.profile, law.max_samples)
     joints, clamped = _joints(xyz, t, writer_cfg, what)
     return _Move(kind, k, PEN_DOWN, t, joints, clamped, length, fine[-1])
 
@@ -230,7 +234,7 @@ def _air_move(
     limit = math.radians(writer_cfg.geometry.max_joint_speed_deg_s)
     what = f"{kind} move before stroke {k}" if kind != "lift" else f"lift after stroke {k}"
     for _ in range(8):
-        t, xyz = _timed(fine, duration, law.control_rate_hz, travel.profile)
+        t, xyz = _timed(fine, duration, law.control_rate_hz, travel.profile, law.max_samples)
         joints, clamped = _joints(xyz, t, writer_cfg, what)
         peak = _peak_speed(joints, law.control_rate_hz)
         if peak <= limit:
@@ -302,21 +306,25 @@ def character_trajectory(
         raise ValueError("a character trajectory needs at least one stroke")
     up = np.array([0.0, 0.0, travel.lift_m])
     moves: list[_Move] = []
+
+    def left() -> TimeLaw:  # the law with the samples the moves so far leave of its max_samples
+        return replace(law, max_samples=law.max_samples - sum(len(m.t) - 1 for m in moves))
+
     for k, wps in enumerate(strokes):
         fine = _stroke_path(wps, writer_cfg)
         start, end = fine[0], fine[-1]
         surface_in, surface_out = start * [1, 1, 0], end * [1, 1, 0]
         if k > 0:
-            moves.append(_air_move(moves[-1].end, surface_in + up, "travel", k, travel, law, writer_cfg))
-        moves.append(_air_move(surface_in + up, surface_in, "lower", k, travel, law, writer_cfg))
+            moves.append(_air_move(moves[-1].end, surface_in + up, "travel", k, travel, left(), writer_cfg))
+        moves.append(_air_move(surface_in + up, surface_in, "lower", k, travel, left(), writer_cfg))
         if start[2] < 0:
             moves.append(
-                _stroke_move(np.stack([surface_in, start]), k, law, writer_cfg, "press", f"press into stroke {k}")
+                _stroke_move(np.stack([surface_in, start]), k, left(), writer_cfg, "press", f"press into stroke {k}")
             )
-        moves.append(_stroke_move(fine, k, law, writer_cfg, what=f"stroke {k}"))
+        moves.append(_stroke_move(fine, k, left(), writer_cfg, what=f"stroke {k}"))
         if end[2] < 0:
             moves.append(
-                _stroke_move(np.stack([end, surface_out]), k, law, writer_cfg, "rise", f"rise out of stroke {k}")
+                _stroke_move(np.stack([end, surface_out]), k, left(), writer_cfg, "rise", f"rise out of stroke {k}")
             )
-        moves.append(_air_move(surface_out, surface_out + up, "lift", k, travel, law, writer_cfg))
+        moves.append(_air_move(surface_out, surface_out + up, "lift", k, travel, left(), writer_cfg))
     return _assemble(moves, writer_cfg, law)

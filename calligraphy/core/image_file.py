@@ -5,6 +5,8 @@ file lazily, decoding nothing), so a small file that would decode to gigabytes i
 
 from __future__ import annotations
 
+import struct
+import threading
 import warnings
 from pathlib import Path
 
@@ -15,6 +17,8 @@ MAX_FILE_BYTES = 64 * 2**20
 MAX_SIDE_PX = 16_384
 MAX_PIXELS = 50_000_000
 
+_WARNINGS_LOCK = threading.Lock()
+
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".pbm", ".ppm")
 
 
@@ -22,8 +26,10 @@ class ImageFileError(ValueError):
     """An image path that names no readable image file, with what is wrong."""
 
 
-def check_image_file(path: str | Path) -> Path:
-    """``path`` as a Path if it is an existing file with an image suffix, else ImageFileError."""
+def check_image_file(
+    path: str | Path, max_bytes: int = MAX_FILE_BYTES, max_side: int = MAX_SIDE_PX, max_pixels: int = MAX_PIXELS
+) -> Path:
+    """``path`` as a Path if it is an existing file with an image suffix within the limits, else ImageFileError."""
     path = Path(path)
     if not path.exists():
         raise ImageFileError(f"image not found: {path}")
@@ -31,27 +37,34 @@ def check_image_file(path: str | Path) -> Path:
         raise ImageFileError(f"image {path} is not a file")
     if path.suffix.lower() not in IMAGE_SUFFIXES:
         raise ImageFileError(f"image {path} is not an image file (expected one of {', '.join(IMAGE_SUFFIXES)})")
-    check_image_size(path)
+    check_image_size(path, max_bytes, max_side, max_pixels)
     return path
 
 
-def check_image_size(path: Path) -> None:
-    """The file's bytes and, from its header, its pixels within the limits above, else ImageFileError.
-    A header Pillow cannot read is left to the decoder, which names the problem."""
+def check_image_size(
+    path: Path, max_bytes: int = MAX_FILE_BYTES, max_side: int = MAX_SIDE_PX, max_pixels: int = MAX_PIXELS
+) -> None:
+    """The file's bytes and, from its header, its pixels within the limits above, else ImageFileError;
+    a file whose header Pillow cannot read is refused too (its size unknown, it is never decoded)."""
     size = path.stat().st_size
-    if size > MAX_FILE_BYTES:
-        raise ImageFileError(
-            f"image {path} is {size / 2**20:.1f} MiB, more than the {MAX_FILE_BYTES // 2**20} MiB an image may be"
-        )
-    limits = f"an image may have at most {MAX_SIDE_PX:,} px a side and {MAX_PIXELS:,} pixels"
+    if size > max_bytes:
+        raise ImageFileError(f"image {path} is {size:,} bytes, more than the {max_bytes:,} bytes an image may be")
+    limits = f"an image may have at most {max_side:,} px a side and {max_pixels:,} pixels"
     try:
-        with warnings.catch_warnings():
+        # catch_warnings changes the process's filters while it runs: one thread at a time, or two
+        # interleaved would leave the warning ignored for good
+        with _WARNINGS_LOCK, warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # our limits are lower and said below
             with Image.open(path) as im:
                 width, height = im.size
     except Image.DecompressionBombError as e:  # Pillow's own limit, far above ours: its words give the size
         raise ImageFileError(f"image {path} is too large ({e}): {limits}") from None
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError):
-        return
-    if max(width, height) > MAX_SIDE_PX or width * height > MAX_PIXELS:
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, struct.error) as e:
+        # no size to check, so nothing is decoded: OpenCV reads formats Pillow does not (Radiance HDR,
+        # say), whose header could promise any size
+        raise ImageFileError(
+            f"image {path} is not a readable image (its header names no size: {type(e).__name__}; "
+            f"corrupt, or not a {path.suffix} file)"
+        ) from None
+    if max(width, height) > max_side or width * height > max_pixels:
         raise ImageFileError(f"image {path} is {width} x {height} px: {limits}")

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from calligraphy.config.schema import CROP_MARGIN
-from calligraphy.core.image_file import IMAGE_SUFFIXES
+from calligraphy.core.image_file import IMAGE_SUFFIXES, check_image_size
 from calligraphy.data.records import STROKE_TYPES, resolve_classes
 from envs.preprocess import preprocess_image
 
@@ -117,6 +117,7 @@ def image_files(folder: Path) -> tuple[list[Path], list[Path]]:
 
 def read_image(path: Path, resolution: int, normalisation: str, margin: float) -> np.ndarray:
     """One image file through the camera's preprocessing: (R, R) float32 in {0, 1}."""
+    check_image_size(path)  # from its header, before anything decodes it: a small file may promise gigabytes
     gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if gray is None or gray.size == 0:
         raise ValueError(f"not a readable image: {path} (expected one of {', '.join(IMAGE_SUFFIXES)})")

@@ -19,7 +19,7 @@ from envs.brush import render
 from envs.trajectory import PEN_DOWN, Trajectory
 from envs.writer import WriterConfig
 
-__all__ = ["writing_gif"]
+__all__ = ["frame_windows", "writing_gif"]
 
 NO_INK = -10.0  # a press so far below zero that the radius is negative: the brush leaves no ink
 BRUSH_DOWN, BRUSH_UP = (200, 30, 30), (40, 90, 200)  # RGB of the marker on the paper / in the air
@@ -33,14 +33,20 @@ def _windows(n: int, rate: float, fps: float) -> list[np.ndarray]:
     return [np.arange(a, b + 1) for a, b in zip(starts, ends)]
 
 
+def frame_windows(traj: Trajectory, fps: float) -> list[np.ndarray]:
+    """The samples of each of the GIF's frames: ``fps`` a second of arm time, at most one a sample."""
+    return _windows(len(traj.t), 1.0 / float(np.diff(traj.t).min()) if len(traj.t) > 1 else fps, fps)
+
+
 def writing_gif(
     traj: Trajectory, writer: WriterConfig, size: int = 192, fps: float = 20.0, hold_s: float = 1.0
 ) -> bytes:
-    """The trajectory as a GIF, ``fps`` frames per second of arm time, the last frame held ``hold_s``."""
+    """The trajectory as a GIF, ``fps`` frames per second of arm time, the last frame held ``hold_s``
+    (``len(frame_windows(traj, fps))`` frames, each rendered before the GIF is encoded)."""
     board = writer.board
     uvz = board.from_base(torch.from_numpy(traj.tip)).numpy()  # (S, 3): z < 0 in the air
     down = traj.pen == PEN_DOWN
-    windows = _windows(len(traj.t), 1.0 / float(np.diff(traj.t).min()) if len(traj.t) > 1 else fps, fps)
+    windows = frame_windows(traj, fps)
     width = max(len(w) for w in windows)
     paths = np.zeros((len(windows), width, 3))
     for f, w in enumerate(windows):

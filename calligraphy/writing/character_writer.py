@@ -29,12 +29,13 @@ import torch
 
 from calligraphy.config.values import make_device, make_writer_config
 from calligraphy.data import STROKE_TYPES
-from calligraphy.writing.animation import writing_gif
+from calligraphy.writing.animation import frame_windows, writing_gif
 from calligraphy.writing.character import CharacterError, character_strokes, user_strokes
 from calligraphy.writing.character_image import ImageStrokes, image_strokes, in_image_frame
 from calligraphy.writing.errors import WriteError, as_write_error, check_number, check_settings
 from calligraphy.writing.font_glyph import FontError, render_glyph
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
+from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits, check_count, check_strokes_input
 from calligraphy.writing.outputs import (
     FRAMES,
     JOINTS,
@@ -128,6 +129,7 @@ def compose_character(
     run_info: dict | None,
     gif_fps: float,
     seed: int,
+    limits: WriteLimits = DEFAULT_LIMITS,
 ) -> tuple[dict[str, bytes], dict]:
     """One character's files (name -> bytes) and its summary, nothing written yet."""
     try:
@@ -139,6 +141,13 @@ def compose_character(
     reference = source.reference(paper.resolution)
     waypoints = plan.waypoints.double().numpy()
     traj = as_write_error(character_trajectory, list(waypoints), paper, law, travel)
+    frames = len(frame_windows(traj, gif_fps))
+    check_count(
+        f"the frames of {name}'s {ANIMATION} ({traj.duration_s:.1f} s at {gif_fps:g} fps)",
+        frames,
+        "max_gif_frames",
+        limits,
+    )
     stroke_ious = [iou(strokes[i], reference[i]) for i in range(len(strokes))]
     record = {
         "character": name,
@@ -252,7 +261,7 @@ def character_summary(record: dict, plan) -> dict:
     }
 
 
-def _context(method, checkpoint, device, fallback):
+def _context(method, checkpoint, device, fallback, limits: WriteLimits = DEFAULT_LIMITS):
     if method not in STROKE_METHODS:
         raise WriteError(f"unknown method {method!r}; expected one of {', '.join(STROKE_METHODS)}")
     if checkpoint is None:
@@ -262,7 +271,7 @@ def _context(method, checkpoint, device, fallback):
             raise WriteError(f"device: {e}") from None
         return MethodContext(WriterConfig(), None, fallback, device=dev), None
 
-    policy, run_dir = load_run(checkpoint, device)
+    policy, run_dir = load_run(checkpoint, device, limits)
     cfg = policy.cfg
     run_info = {
         "run_dir": str(run_dir.resolve()),
@@ -275,9 +284,9 @@ def _context(method, checkpoint, device, fallback):
     return MethodContext(make_writer_config(cfg.robot), policy, fallback, device=str(policy.device)), run_info
 
 
-def time_law(control_rate_hz, speed_m_s, duration_s, profile, invert) -> TimeLaw:
+def time_law(control_rate_hz, speed_m_s, duration_s, profile, invert, max_samples: int) -> TimeLaw:
     """The time law of each stroke, its settings checked (``invert`` too: the last setting of a write)."""
-    return TimeLaw(*check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert), profile)
+    return TimeLaw(*check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert), profile, max_samples)
 
 
 def travel_between(lift_m, speed_m_s, profile) -> Travel:
@@ -287,10 +296,11 @@ def travel_between(lift_m, speed_m_s, profile) -> Travel:
     return Travel(check_number("lift_m", lift_m), check_number("travel_speed_m_s", speed_m_s), profile)
 
 
-def check_outputs(resolution, gif_fps) -> float:
+def check_outputs(resolution, gif_fps, limits: WriteLimits = DEFAULT_LIMITS) -> float:
     """The character box's pixels and the animation's frame rate, checked; the frame rate."""
     if int(check_number("resolution", resolution)) != resolution or resolution < 16:
         raise WriteError(f"resolution must be an integer >= 16, got {resolution!r}")
+    check_count("resolution", int(resolution), "max_resolution", limits)
     return check_number("gif_fps", gif_fps)
 
 
@@ -317,23 +327,26 @@ def write_text(
     fallback: str = "oracle",
     invert="auto",
     seed: int = 0,
+    limits: WriteLimits = DEFAULT_LIMITS,
 ) -> list[dict]:
     """Write each character of ``text`` (or the folder or SVG file ``strokes``; or the one character of
     ``text`` as ``image`` shows it; or each of ``text`` as ``font`` draws it) into its own out folder.
 
     One character: ``out_dir`` (default ``./<character>_write/``); several: ``out_dir/<nn>_<character>/``
     (default ``./<text>_write/``).  Every character is composed before any is written, so an error
-    in any of them writes nothing.  Returns one summary per character.
+    in any of them writes nothing.  Returns one summary per character.  Anything asked beyond ``limits``
+    (calligraphy/writing/limits.py) is a WriteError naming the bound.
     """
-    law = time_law(control_rate_hz, speed_m_s, duration_s, profile, invert)
+    law = time_law(control_rate_hz, speed_m_s, duration_s, profile, invert, limits.max_samples)
     travel = travel_between(lift_m, travel_speed_m_s, travel_profile)
-    gif_fps = check_outputs(resolution, gif_fps)
+    gif_fps = check_outputs(resolution, gif_fps, limits)
     # every character checked before the run loads
-    sources = character_sources(text, strokes, invert, image, font, font_index)
-    ctx, run_info = _context(method, checkpoint, device, fallback)
+    sources = character_sources(text, strokes, invert, image, font, font_index, limits)
+    ctx, run_info = _context(method, checkpoint, device, fallback, limits)
     paper = replace(ctx.writer, resolution=int(resolution))
     composed = [
-        compose_character(src, name, method, ctx, paper, law, travel, run_info, gif_fps, seed) for src, name in sources
+        compose_character(src, name, method, ctx, paper, law, travel, run_info, gif_fps, seed, limits)
+        for src, name in sources
     ]
     targets = out_folders([name for _, name in sources], out_dir)
     results = []
@@ -344,16 +357,24 @@ def write_text(
 
 
 def character_sources(
-    text: str | None, strokes, invert, image=None, font=None, font_index: int = 0
+    text: str | None, strokes, invert, image=None, font=None, font_index: int = 0, limits=DEFAULT_LIMITS
 ) -> list[tuple[object, str]]:
-    """(strokes, name) of each character to write: the user's ``strokes``; a character's ``image`` cut
-    into the data's strokes of it; each of ``text``'s characters drawn in ``font`` and cut so; or each
-    of ``text``'s characters as the data has it."""
+    """(strokes, name) of each character to write, each within ``limits``' strokes (``find_sources``)."""
+    sources = find_sources(text, strokes, invert, image, font, font_index, limits)
+    for source, name in sources:
+        check_count(f"the strokes of {name}", len(source.types), "max_strokes", limits)
+    return sources
+
+
+def find_sources(text: str | None, strokes, invert, image, font, font_index: int, limits) -> list[tuple[object, str]]:
+    """The user's ``strokes``; a character's ``image`` cut into the data's strokes of it; each of
+    ``text``'s characters drawn in ``font`` and cut so; or each of ``text``'s characters as the data has it."""
     if strokes is not None:
         if text is not None or image is not None or font is not None:
             raise WriteError(
                 "strokes= gives the character's strokes itself: give no character=, text=, image= or font= with it"
             )
+        check_strokes_input(strokes, limits)
         source = _source(None, strokes, invert)
         return [(source, source.name)]
     if not isinstance(text, str) or not text.strip():
@@ -361,18 +382,19 @@ def character_sources(
             "give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>"
         )
     chars = [c for c in text if not c.isspace()]
+    check_count("the characters of text=", len(chars), "max_characters", limits)
     if image is not None:
         if font is not None or len(chars) != 1:
             raise WriteError("image= shows one character: give it with character=<that character> (and no font=)")
-        return [(image_source(image, chars[0], invert), chars[0])]
+        return [(image_source(image, chars[0], invert, limits), chars[0])]
     if font is not None:
         return [(font_source(font, font_index, c), c) for c in chars]
     return [(_source(c, None, invert), c) for c in chars]
 
 
-def image_source(image, char: str, invert) -> ImageStrokes:
+def image_source(image, char: str, invert, limits: WriteLimits = DEFAULT_LIMITS) -> ImageStrokes:
     """A character's image, cut into the data's strokes of ``char``."""
-    gray = read_stroke_image(image)
+    gray = read_stroke_image(image, limits)
     dark = detect_ink_is_dark(gray) if invert == "auto" else not invert
     try:
         return image_strokes(gray, char, dark, source=Path(image))

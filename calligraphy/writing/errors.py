@@ -16,8 +16,10 @@ def as_write_error(make, *args):
     """Run a trajectory builder; a stroke the arm cannot follow becomes a ``WriteError`` for the user."""
     try:
         return make(*args)
-    except (UnreachableWaypointError, JointSpeedError, TrajectoryTooLongError) as e:
+    except (UnreachableWaypointError, JointSpeedError) as e:
         raise WriteError(str(e)) from None
+    except TrajectoryTooLongError as e:  # the trajectory's max_samples is the write's limits.max_samples
+        raise WriteError(str(e).replace("max_samples", "limits.max_samples")) from None
 
 
 def check_number(name: str, value, allow_none: bool = False) -> float | None:

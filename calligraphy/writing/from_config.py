@@ -4,9 +4,11 @@
 from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from calligraphy.writing.character_writer import write_text
 from calligraphy.writing.errors import WriteError
+from calligraphy.writing.limits import WriteLimits
 from calligraphy.writing.stroke import write_stroke
 from calligraphy.writing.stroke_methods import STROKE_METHODS
 
@@ -50,10 +52,19 @@ def write_image(cfg: DictConfig) -> dict:
     return write_stroke(given(cfg, "checkpoint"), cfg.image, stroke=cfg.stroke, **shared_settings(cfg))
 
 
+def write_limits(cfg: DictConfig) -> WriteLimits:
+    """conf/write.yaml's ``limits`` (calligraphy/config/limits.py), each checked."""
+    try:
+        return OmegaConf.to_object(cfg.limits)
+    except (ValueError, OmegaConfBaseException) as e:
+        raise WriteError(str(e).splitlines()[0]) from None
+
+
 def shared_settings(cfg: DictConfig) -> dict:
     """The settings a stroke and a character take alike: the method, the out folder, the time law,
-    the device, the ink's polarity and the seed."""
+    the device, the ink's polarity, the seed and the limits."""
     return {
+        "limits": write_limits(cfg),
         "method": cfg.method,
         "out_dir": cfg.out,
         "control_rate_hz": cfg.control_rate_hz,

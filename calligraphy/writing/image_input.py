@@ -14,6 +14,7 @@ from calligraphy.core.image_file import ImageFileError, check_image_file
 # treated exactly as the same PNG in a user data folder
 from calligraphy.data.folder import PREPROCESS_NORMALISATION
 from calligraphy.writing.errors import WriteError
+from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits
 from envs.preprocess import binarize, preprocess_image
 
 # what a stroke image must hold: smaller images, or less ink (a speck of dust, which crop
@@ -23,10 +24,11 @@ MIN_INK_PX = 16
 MIN_INK_FRACTION = 5e-4  # of the image's pixels: 8,000 of a 4000x4000 scan
 
 
-def read_stroke_image(path: str | Path) -> np.ndarray:
-    """The image file -> HxW uint8 grey, as the folder loader reads it (plus transparency on white)."""
+def read_stroke_image(path: str | Path, limits: WriteLimits = DEFAULT_LIMITS) -> np.ndarray:
+    """The image file -> HxW uint8 grey, as the folder loader reads it (plus transparency on white);
+    its bytes and, from its header, its pixels within ``limits`` before anything decodes it."""
     try:
-        path = check_image_file(path)
+        path = check_image_file(path, limits.max_image_bytes, limits.max_image_side_px, limits.max_image_pixels)
     except ImageFileError as e:
         raise WriteError(str(e)) from None
     gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
@@ -38,9 +40,16 @@ def read_stroke_image(path: str | Path) -> np.ndarray:
     if raw is not None and raw.ndim == 3 and raw.shape[2] == 4:
         # a drawing tool's transparent background is usually black with alpha 0: put it on white
         # paper, or the whole background would read as ink
-        alpha = raw[..., 3].astype(np.float64) / np.iinfo(raw.dtype).max
-        if alpha.min() < 1.0:
-            gray = np.clip(alpha * gray + (1.0 - alpha) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+        # in uint8 (255 - alpha x ink), not floats: a 50-megapixel image stays a few hundred MB
+        alpha = raw[..., 3]
+        if alpha.dtype != np.uint8:  # 16-bit, or float in [0, 1]
+            alpha = cv2.convertScaleAbs(
+                alpha, alpha=255.0 / (np.iinfo(alpha.dtype).max if alpha.dtype.kind in "ui" else 1)
+            )
+        if alpha.shape != gray.shape:  # the grey image turned by its EXIF orientation, the raw one not
+            gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE | cv2.IMREAD_IGNORE_ORIENTATION)
+        if int(alpha.min()) < 255:
+            gray = 255 - cv2.multiply(255 - gray, alpha, scale=1.0 / 255.0)
     return gray
 
 

@@ -18,6 +18,7 @@ import torch
 from calligraphy.core.checkpoint import current_umask
 from calligraphy.core.images import grid_image
 from calligraphy.writing.errors import WriteError, as_write_error
+from calligraphy.writing.limits import DEFAULT_LIMITS
 from envs import UnreachableWaypointError, WriterConfig
 from envs.arm import Arm
 from envs.trajectory import TimeLaw, Trajectory, stroke_trajectory
@@ -37,12 +38,13 @@ def joint_trajectory(
     speed_m_s: float = 0.04,
     duration_s: float | None = None,
     profile: str = "minimum_jerk",
+    max_samples: int = DEFAULT_LIMITS.max_samples,
 ) -> Trajectory:
     """(N, 3) waypoints in action space -> joint angles sampled at the control rate (pen down
-    throughout); ``envs.trajectory.stroke_trajectory`` with its errors as ``WriteError``."""
-    return as_write_error(
-        stroke_trajectory, waypoints, writer_cfg, TimeLaw(control_rate_hz, speed_m_s, duration_s, profile)
-    )
+    throughout), at most ``max_samples`` of them; ``envs.trajectory.stroke_trajectory`` with its errors
+    as ``WriteError``."""
+    law = TimeLaw(control_rate_hz, speed_m_s, duration_s, profile, max_samples)
+    return as_write_error(stroke_trajectory, waypoints, writer_cfg, law)
 
 
 # ---- the outputs ---------------------------------------------------------------------------------

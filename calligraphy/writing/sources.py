@@ -20,17 +20,20 @@ from calligraphy.fit import FitConfig, fit_strokes
 from calligraphy.nets.policy import load_policy
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.image_input import preprocess_stroke
+from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits, check_writer
 from envs import WriterConfig
 from envs.writer import check_action
 
 
-def load_run(run_dir: str | Path, device: str = "cpu"):
-    """A run folder (or its checkpoint.pt) -> its Policy (calligraphy/nets/policy.py), every failure as a WriteError naming it."""
+def load_run(run_dir: str | Path, device: str = "cpu", limits: WriteLimits = DEFAULT_LIMITS):
+    """A run folder (or its checkpoint.pt) -> its Policy (calligraphy/nets/policy.py), every failure as a
+    WriteError naming it; its robot (from a config.yaml anyone may have edited) within ``limits``."""
     try:
         run_dir = check_run_folder(run_dir, need=(CONFIG, CHECKPOINT))
         policy = load_policy(run_dir, device)
     except RunFolderError as e:
         raise WriteError(f"checkpoint: {e}") from None
+    check_writer(make_writer_config(policy.cfg.robot), limits, f"checkpoint {run_dir}")
     return policy, run_dir
 
 
@@ -58,9 +61,9 @@ def class_label(policy, stroke) -> tuple[int, str | None]:
     return letters.index(letter), letter
 
 
-def policy_source(run_dir, gray, image_path, stroke, invert, device):
+def policy_source(run_dir, gray, image_path, stroke, invert, device, limits: WriteLimits = DEFAULT_LIMITS):
     """The run's trained actor: its robot, its data preprocessing, its class label."""
-    policy, run_dir = load_run(run_dir, device)
+    policy, run_dir = load_run(run_dir, device, limits)
     cfg = policy.cfg
     writer_cfg = make_writer_config(cfg.robot)
     target, ink_dark = preprocess_stroke(

@@ -30,6 +30,7 @@ import torch
 from calligraphy.data import STROKE_TYPES
 from calligraphy.writing.errors import WriteError, check_settings
 from calligraphy.writing.image_input import read_stroke_image
+from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits
 from calligraphy.writing.outputs import (
     FRAMES,
     JOINTS,
@@ -65,6 +66,7 @@ def write_stroke(
     seed: int = 0,
     method: str = "policy",
     fit_config=None,
+    limits: WriteLimits = DEFAULT_LIMITS,
 ) -> dict:
     """Write the stroke in ``image_path`` with the run in ``run_dir``; returns a summary (paths, class, IoU).
 
@@ -73,22 +75,26 @@ def write_stroke(
     (``fit_config``: a ``calligraphy.fit.FitConfig``, default its defaults).
 
     ``out_dir`` defaults to ``<image folder>/<image stem>_write/``; files of an earlier write there
-    are replaced.  Raises ``WriteError`` (and writes nothing) for any input it cannot use.
+    are replaced.  Raises ``WriteError`` (and writes nothing) for any input it cannot use, or that asks
+    for more than ``limits`` allow (calligraphy/writing/limits.py).
     """
     image_path = Path(image_path)
     out_dir = stroke_out_dir(image_path, out_dir)
     control_rate_hz, speed_m_s, duration_s = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
     if method not in METHODS:
         raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
-    gray = read_stroke_image(image_path)  # before the (slower) run: a typo in the path fails at once
-    source = policy_source if method == "policy" else functools.partial(fit_source, fit_config=fit_config)
+    gray = read_stroke_image(image_path, limits)  # before the (slower) run: a typo in the path fails at once
+    if method == "policy":
+        source = functools.partial(policy_source, limits=limits)
+    else:
+        source = functools.partial(fit_source, fit_config=fit_config)
     actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = source(
         run_dir, gray, image_path, stroke, invert, device
     )
     written = robot_writes(actions, writer_cfg, seed)
     written_img = written.image[0, 0].float().cpu().numpy()
     waypoints = actions[0].double().cpu().numpy().reshape(writer_cfg.n_waypoints, 3)
-    traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile)
+    traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile, limits.max_samples)
     record = {
         "class": class_record(letter, label),
         "waypoints": waypoint_records(waypoints, writer_cfg),
