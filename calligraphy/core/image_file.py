@@ -5,9 +5,12 @@ file lazily, decoding nothing), so a small file that would decode to gigabytes i
 
 from __future__ import annotations
 
+import os
 import struct
+import tempfile
 import threading
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 from PIL import Image, UnidentifiedImageError
@@ -18,6 +21,7 @@ MAX_SIDE_PX = 16_384
 MAX_PIXELS = 50_000_000
 
 _WARNINGS_LOCK = threading.Lock()
+_STDERR_LOCK = threading.Lock()
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".pbm", ".ppm")
 
@@ -68,3 +72,22 @@ def check_image_size(
         ) from None
     if max(width, height) > max_side or width * height > max_pixels:
         raise ImageFileError(f"image {path} is {width} x {height} px: {limits}")
+
+
+@contextmanager
+def decoder_messages():
+    """While it runs, what the image libraries under OpenCV print on stderr (libpng's and libjpeg's
+    complaints, OpenCV's own log) goes to a list it yields instead: a corrupt image is then one error
+    line that quotes the decoder, not a screenful.  It swaps the process's file descriptor 2, so one
+    thread at a time; another thread's stderr in those milliseconds lands in the list too."""
+    found: list[str] = []
+    with _STDERR_LOCK, tempfile.TemporaryFile() as sink:
+        saved = os.dup(2)
+        try:
+            os.dup2(sink.fileno(), 2)
+            yield found
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            found.extend(line.strip() for line in sink.read().decode(errors="replace").splitlines() if line.strip())

@@ -8,7 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from calligraphy.core.image_file import ImageFileError, check_image_file
+from calligraphy.core.image_file import ImageFileError, check_image_file, decoder_messages
 
 # the folder loader's data-set-normalisation -> preprocess_image mapping, so a PNG given here is
 # treated exactly as the same PNG in a user data folder
@@ -31,12 +31,15 @@ def read_stroke_image(path: str | Path, limits: WriteLimits = DEFAULT_LIMITS) ->
         path = check_image_file(path, limits.max_image_bytes, limits.max_image_side_px, limits.max_image_pixels)
     except ImageFileError as e:
         raise WriteError(str(e)) from None
-    gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    with decoder_messages() as said:
+        gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED) if gray is not None else None
     if gray is None or gray.size == 0:
+        plain = [line for line in said if not line.startswith("[")] or said  # libpng's words before OpenCV's log
+        why = f"; the decoder said: {plain[0][:120]}" if said else ""
         raise WriteError(
-            f"image {path} is not a readable image (OpenCV cannot decode it: corrupt, or not a {path.suffix} file)"
+            f"image {path} is not a readable image (OpenCV cannot decode it: corrupt, or not a {path.suffix} file{why})"
         )
-    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if raw is not None and raw.ndim == 3 and raw.shape[2] == 4:
         # a drawing tool's transparent background is usually black with alpha 0: put it on white
         # paper, or the whole background would read as ink
