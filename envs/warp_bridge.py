@@ -7,22 +7,30 @@ CUDA stream, so a Warp launch is ordered with the torch work around it and needs
 from __future__ import annotations
 
 import os
+import threading
 from typing import Sequence
 
 import torch
 import warp as wp
 
 _initialised = False
+_INIT_LOCK = threading.Lock()  # a page's threads may write at once: Warp is initialised by one of them
+# one launch at a time in a process: two threads' CPU tiled launches at once crash inside Warp (a
+# segmentation fault, tests/test_concurrent_writes.py), and a module's first launch builds it; a CUDA
+# launch only queues work on torch's stream, so holding the lock costs it microseconds
+_LAUNCH_LOCK = threading.RLock()
 
 
 def _warp():
     global _initialised
     if not _initialised:
-        # Warp greets and logs every module load at INFO; keep users' consoles for their own metrics
-        if os.environ.get("CALLIGRAPHY_WARP_VERBOSE", "0") != "1":
-            wp.config.log_level = wp.LOG_WARNING
-        wp.init()
-        _initialised = True
+        with _INIT_LOCK:
+            if not _initialised:
+                # Warp greets and logs every module load at INFO; keep users' consoles for their own metrics
+                if os.environ.get("CALLIGRAPHY_WARP_VERBOSE", "0") != "1":
+                    wp.config.log_level = wp.LOG_WARNING
+                wp.init()
+                _initialised = True
     return wp
 
 
@@ -58,13 +66,14 @@ def launch(
     go = wp.launch
     if block_dim is not None:
         go, extra = wp.launch_tiled, {**extra, "block_dim": int(block_dim)}
-    if device.type == "cuda":
-        stream = wp.stream_from_torch(torch.cuda.current_stream(device))
-        go(kernel, dim=tuple(dim), inputs=list(inputs), device=stream.device, stream=stream, **extra)
-    elif device.type == "cpu":
-        go(kernel, dim=tuple(dim), inputs=list(inputs), device="cpu", **extra)
-    else:
+    if device.type not in ("cuda", "cpu"):
         raise ValueError(f"unsupported device {device}; Warp kernels run on cpu or cuda")
+    with _LAUNCH_LOCK:
+        if device.type == "cuda":
+            stream = wp.stream_from_torch(torch.cuda.current_stream(device))
+            go(kernel, dim=tuple(dim), inputs=list(inputs), device=stream.device, stream=stream, **extra)
+        else:
+            go(kernel, dim=tuple(dim), inputs=list(inputs), device="cpu", **extra)
 
 
 def scalar_type(dtype: torch.dtype):
