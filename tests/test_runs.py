@@ -4,12 +4,15 @@ run folders from others opened without running their code."""
 import json
 import os
 import shutil
+import signal
+import time
 from datetime import datetime, timedelta
 from pathlib import Path
 
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
+from test_runfolder import train_py
 
 import calligraphy.run.heartbeat as heartbeat
 from calligraphy.core.checkpoint import CHECKPOINT, CheckpointError, load_checkpoint
@@ -130,3 +133,40 @@ def test_a_checkpoint_that_would_run_code_is_refused_unread(tiny_run, tmp_path, 
     with pytest.raises(RunFolderError, match="refused unread"):
         load_policy(shared)
     assert not marker.exists()
+
+
+BEAT_GAP_S = 10.0  # the longest status.json may go unchanged while a run trains (run.status_every_s: 5)
+WATCH_S = 30.0  # how long the training process is watched: six beats
+
+
+def test_a_training_process_beats_every_few_seconds_and_is_listed_died_after_sigkill(tmp_path, capsys):
+    """train.py in its own process: status.json's step moves on at least every BEAT_GAP_S while it
+    trains; SIGKILLed, python -m calligraphy.runs lists it as died."""
+    run = tmp_path / "run"
+    args = ["+experiment=smoke", "run.progress=false", "logger=none", "run.checkpoint_every=0", "run.images_every=0"]
+    first = train_py(*args, "algorithm.gan.pretrain_iterations=100000000", f"hydra.run.dir={run}")
+    try:
+        deadline = time.time() + 120
+        while (read_status(run) or {}).get("state") != "running":
+            assert first.poll() is None and time.time() < deadline, first.stderr.read() if first.poll() else "timeout"
+            time.sleep(0.2)
+        changes, last, start = [], read_status(run).get("step"), time.monotonic()
+        while time.monotonic() - start < WATCH_S:
+            step = (read_status(run) or {}).get("step", last)
+            if step != last:
+                changes.append(time.monotonic())
+                last = step
+            time.sleep(0.2)
+        gaps = [b - a for a, b in zip([start, *changes], [*changes, time.monotonic()])]
+        assert len(changes) >= WATCH_S / BEAT_GAP_S and max(gaps) < BEAT_GAP_S, gaps
+        assert read_status(run)["where"].startswith("gan iteration") and runs_main([str(tmp_path)]) == 0
+        assert capsys.readouterr().out.startswith("running")
+        first.send_signal(signal.SIGKILL)
+        first.communicate(timeout=60)
+    finally:
+        if first.poll() is None:
+            first.kill()
+            first.communicate()
+    assert runs_main([str(tmp_path)]) == 0
+    (line,) = capsys.readouterr().out.splitlines()
+    assert line.startswith("died") and "gan iteration" in line and str(run) in line
