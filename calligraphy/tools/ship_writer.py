@@ -12,10 +12,9 @@ import json
 import sys
 from pathlib import Path
 
-import torch
-
 from calligraphy.core.machine import describe
 from calligraphy.core.run_files import POLICY, SUMMARY, RunFolderError, check_run_folder
+from calligraphy.core.safe_load import LoadError, load_tensors
 from calligraphy.eval.writer import writer_fidelity
 from calligraphy.nets.pretrained import SHIPPED, load_pretrained, save_pretrained
 
@@ -31,7 +30,7 @@ def _training(folder: Path) -> dict:
 
 def ship(run: Path, name: str, card: dict, out_root: Path = SHIPPED) -> dict:
     folder = check_run_folder(run, need=(POLICY, SUMMARY))
-    state = torch.load(folder / POLICY, map_location="cpu", weights_only=True)
+    state = load_tensors(folder / POLICY, what="policy")
     card = {"name": name, **card, **_training(folder)}
     target = save_pretrained(state, out_root / name, card)
     policy = load_pretrained(target)  # the figures are the shipped file's own
@@ -61,7 +60,7 @@ def main(argv=None) -> int:
     card = {"command": a.command, "commit": a.commit, "trained_on": a.trained_on}
     try:
         card = ship(a.run, a.name, card, a.out_root)
-    except (RunFolderError, OSError, json.JSONDecodeError) as e:
+    except (RunFolderError, LoadError, OSError, json.JSONDecodeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     print(json.dumps(card, indent=1, ensure_ascii=False))

@@ -15,8 +15,10 @@ import cv2
 import numpy as np
 import torch
 
+from calligraphy.core.checkpoint import current_umask
 from calligraphy.core.images import grid_image
 from calligraphy.writing.errors import WriteError, as_write_error
+from calligraphy.writing.limits import DEFAULT_LIMITS
 from envs import UnreachableWaypointError, WriterConfig
 from envs.arm import Arm
 from envs.trajectory import TimeLaw, Trajectory, stroke_trajectory
@@ -36,12 +38,13 @@ def joint_trajectory(
     speed_m_s: float = 0.04,
     duration_s: float | None = None,
     profile: str = "minimum_jerk",
+    max_samples: int = DEFAULT_LIMITS.max_samples,
 ) -> Trajectory:
     """(N, 3) waypoints in action space -> joint angles sampled at the control rate (pen down
-    throughout); ``envs.trajectory.stroke_trajectory`` with its errors as ``WriteError``."""
-    return as_write_error(
-        stroke_trajectory, waypoints, writer_cfg, TimeLaw(control_rate_hz, speed_m_s, duration_s, profile)
-    )
+    throughout), at most ``max_samples`` of them; ``envs.trajectory.stroke_trajectory`` with its errors
+    as ``WriteError``."""
+    law = TimeLaw(control_rate_hz, speed_m_s, duration_s, profile, max_samples)
+    return as_write_error(stroke_trajectory, waypoints, writer_cfg, law)
 
 
 # ---- the outputs ---------------------------------------------------------------------------------
@@ -141,9 +144,7 @@ def stage_and_publish(out_dir: Path, files: dict[str, bytes]) -> None:
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".tmp", dir=out_dir.parent))
     try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; the published folder should not be
+        os.chmod(tmp, 0o777 & ~current_umask())  # mkdtemp makes it private; the published folder should not be
         for name, data in files.items():
             with open(tmp / name, "wb") as f:
                 f.write(data)

@@ -22,27 +22,31 @@ from calligraphy.nets.pretrained import load_pretrained, read_card
 from calligraphy.nets.writers import writer_folder
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.image_input import preprocess_stroke
+from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits, check_writer
 from envs import WriterConfig
 from envs.writer import check_action
 
 
-def load_run(writer: str | Path, device: str = "cpu"):
+def load_run(writer: str | Path, device: str = "cpu", limits: WriteLimits = DEFAULT_LIMITS):
     """A writer (a shipped writer's name, a save_pretrained folder, a run folder or its checkpoint.pt)
-    -> (its Policy, the record of where it came from), every failure as a WriteError naming it."""
+    -> (its Policy, the record of where it came from), every failure as a WriteError naming it; its
+    robot (from a config anyone may have edited) within ``limits``."""
     try:
         folder, pretrained = writer_folder(writer)
         if pretrained:
-            return _pretrained(writer, folder, device)
-        folder = check_run_folder(folder, need=(CONFIG, CHECKPOINT))
-        policy = load_run_policy(folder, device)
+            policy, record = _pretrained(writer, folder, device)
+        else:
+            folder = check_run_folder(folder, need=(CONFIG, CHECKPOINT))
+            policy = load_run_policy(folder, device)
+            record = {
+                "run_dir": str(folder.resolve()),
+                **_trained(policy),
+                "state": state_of(folder),  # finished, or how far from it (calligraphy/run/folder.py)
+                "warning": status_note(folder),  # None for a finished run
+            }
     except RunFolderError as e:
         raise WriteError(f"checkpoint: {e}") from None
-    record = {
-        "run_dir": str(folder.resolve()),
-        **_trained(policy),
-        "state": state_of(folder),  # finished, or how far from it (calligraphy/run/folder.py)
-        "warning": status_note(folder),  # None for a finished run
-    }
+    check_writer(make_writer_config(policy.cfg.robot), limits, f"checkpoint {writer}")
     return policy, record
 
 
@@ -92,9 +96,9 @@ def class_label(policy, stroke) -> tuple[int, str | None]:
     return letters.index(letter), letter
 
 
-def policy_source(run_dir, gray, image_path, stroke, invert, device):
+def policy_source(run_dir, gray, image_path, stroke, invert, device, limits: WriteLimits = DEFAULT_LIMITS):
     """The run's trained actor: its robot, its data preprocessing, its class label."""
-    policy, record = load_run(run_dir, device)
+    policy, record = load_run(run_dir, device, limits)
     cfg = policy.cfg
     writer_cfg = make_writer_config(cfg.robot)
     target, ink_dark = preprocess_stroke(
