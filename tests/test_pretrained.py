@@ -3,6 +3,7 @@ fidelity their cards state, and refusing a damaged or foreign file in one line."
 
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 import torch
@@ -83,3 +84,16 @@ def test_write_config_without_checkpoint_takes_the_shipped_writer():
     assert writer_of(cfg) == DEFAULT_WRITER
     assert writer_of(OmegaConf.merge(cfg, {"method": "refine"})) is None  # refine starts from the medians
     assert writer_of(OmegaConf.merge(cfg, {"checkpoint": "runs/mine"})) == "runs/mine"
+
+
+def readme_row(name: str, card: dict) -> str:
+    """The README's row of a shipped writer, from its card: the figures there are the card's."""
+    classes = " ".join(card["fidelity_per_class"])
+    trained = f"`{card['command']}` at {card['commit']}, {card['trained_on']}, {card['training_wall_s']:,.0f} s"
+    return f"| `{name}` | {classes} | {trained} | {card['fidelity_iou']:.3f} ({card['test_strokes']} strokes) |"
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_readme_states_each_writers_card(name):
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert readme_row(name, read_card(SHIPPED[name])) in readme

@@ -9,7 +9,9 @@ table is generated from committed data, so no measured number of a table is type
 - ``<!-- table: metric REPORT_JSON METRIC + CSV -->``: the same with the CSV's columns beside it,
   its rows matched on their first column (the class code);
 - ``<!-- table: csv CSV [align=lrr] -->``: a table of measured rows whose run folders are not
-  kept, its header the CSV's first row; a cell that is wholly ``**...**`` is bold.
+  kept, its header the CSV's first row; a cell that is wholly ``**...**`` is bold;
+- ``<!-- table: writers FOLDER -->``: the shipped writers' cards (``FOLDER/<name>/config.json``,
+  calligraphy/nets/pretrained.py): command, commit, machine, training time and fidelity of each.
 
 Paths are relative to the results page's folder.
 """
@@ -30,8 +32,8 @@ __all__ = ["PLACES", "note_blocks", "read_notes"]
 
 # the named places of RESULTS.md, in page order: after the start-vs-end tables the two learner
 # sections, and the discussion after the report's links and figure
-PLACES = ("learners", "all_types", "discussion")
-PLACEHOLDER = re.compile(r"^<!-- table: (metric|csv) (.+?) -->$", re.MULTILINE)
+PLACES = ("learners", "all_types", "writers", "discussion")
+PLACEHOLDER = re.compile(r"^<!-- table: (metric|csv|writers) (.+?) -->$", re.MULTILINE)
 TABLE_LINE = re.compile(r"^\|.*\|$", re.MULTILINE)
 
 
@@ -92,6 +94,25 @@ def _metric_table(args: str, base: Path) -> Table:
     return table
 
 
+def _writers_table(args: str, base: Path) -> Table:
+    header = ["writer", "classes", "command", "commit", "trained on", "training (s)", "test strokes", "fidelity IoU"]
+    rows = []
+    for path in sorted((base / args.strip()).glob("*/config.json")):
+        try:
+            card = json.loads(path.read_text(encoding="utf-8"))["card"]
+            row = [card["name"], " ".join(card["fidelity_per_class"]), f"`{card['command']}`", card["commit"]]
+            row += [card["trained_on"], f"{card['training_wall_s']:,.0f}", str(card["test_strokes"])]
+            rows.append([Cell(c) for c in row + [f"{card['fidelity_iou']:.4f}"]])
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ReportError(f"notes: writer card {path}: {type(e).__name__}: {e}") from None
+    if not rows:
+        raise ReportError(f"notes: no writer cards under {base / args.strip()}")
+    return Table(header, rows, align="lllllrrr")
+
+
+TABLES = {"metric": _metric_table, "csv": _csv_table, "writers": _writers_table}
+
+
 def note_blocks(text: str, base: Path) -> list:
     """The notes text as blocks: its prose as paragraphs, each placeholder as the table it names."""
     blocks, at = [], 0
@@ -99,7 +120,7 @@ def note_blocks(text: str, base: Path) -> list:
         prose = text[at : m.start()].strip("\n")
         if prose:
             blocks.append(Para(prose))
-        blocks.append((_metric_table if m.group(1) == "metric" else _csv_table)(m.group(2), Path(base)))
+        blocks.append(TABLES[m.group(1)](m.group(2), Path(base)))
         at = m.end()
     rest = text[at:].strip("\n")
     return blocks + ([Para(rest)] if rest else [])

@@ -37,7 +37,7 @@ from calligraphy.report.tables import aggregate
 __all__ = ["DATA_NAME", "build_results", "rebuild_results", "render_results"]
 
 DATA_NAME = "results.json"  # in the figures folder (default docs/results beside the page)
-BEFORE_FIGURES = ("learners", "all_types")  # notes places after the start-vs-end tables
+BEFORE_FIGURES = ("learners", "all_types", "writers")  # notes places after the start-vs-end tables
 AFTER_FIGURES = ("discussion",)
 
 
