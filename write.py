@@ -5,6 +5,8 @@
     python write.py character=永 checkpoint=<run folder>              # a character of the built-in data
     python write.py character=永 method=oracle                        # ... by its oracle waypoints, no run
     python write.py image=yong.jpg character=永 method=refine          # a photo, scan or glyph of 永, as it shows it
+    python write.py image=unknown.png                                 # a character not named: read, or split by its skeleton
+    python write.py image=unknown.png character=? method=fit          # ... by any method (character=? : read it)
     python write.py text=永字八法 font=/path/Font.ttf method=fit          # each character as the font draws it
     python write.py text=永字八法 method=oracle                         # one out folder per character
     python write.py strokes=<folder> checkpoint=<run folder>          # a character the data lacks: 01_k.png, 02_j.png, ...
@@ -44,6 +46,18 @@ def quote_text_values(argv: list[str]) -> list[str]:
         m = UNQUOTED_TEXT.match(arg)
         out.append(f"{m.group(1)}='{m.group(2)}'" if m and not m.group(2).isascii() and "'" not in m.group(2) else arg)
     return out
+
+
+def unknown_character(cfg: DictConfig) -> bool:
+    """``image=`` alone (no character, text, strokes, stroke class or run, method not fit): a whole character the
+    user does not name, read from the image (a stroke image is written with checkpoint= or method=fit)."""
+    alone = all(cfg[k] is None for k in (*CHARACTER_MODE, "stroke", "font"))
+    return (
+        alone
+        and not OmegaConf.is_missing(cfg, "image")
+        and OmegaConf.is_missing(cfg, "checkpoint")
+        and cfg.method != "fit"
+    )
 
 
 def refusal(cfg: DictConfig) -> str | None:
@@ -88,6 +102,8 @@ def character_refusal(cfg: DictConfig, mode: str) -> str | None:
 
 @hydra.main(config_path="conf", config_name="write", version_base="1.3")
 def main(cfg: DictConfig):
+    if unknown_character(cfg):  # read by the path that needs no run: refine from what the image gives
+        cfg.character, cfg.method = "?", "refine" if cfg.method == "policy" else cfg.method
     problem = refusal(cfg)
     if problem is not None:
         print(f"error: {problem}", file=sys.stderr)

@@ -12,7 +12,8 @@ control_rate_hz: 100     # joints.csv: one row every 1 / rate seconds
 # -- whole characters (give one of character, text, strokes; image= only with character=) --
 character: null          # one character of the built-in data, e.g. 永; with image=: that image shows it (a scan, a
                          # photo, a font glyph: the data's strokes of it are registered to the image and its ink cut
-                         # into them; outputs add written.png, the written ink in the image's frame)
+                         # into them; outputs add written.png, the written ink in the image's frame); ? with image=:
+                         # read the character from the image (image= alone does so, by method=refine: no run needed)
 text: null               # several characters, one out folder each, e.g. 永字八法
 font: null               # with text= or character=: each character drawn in this font (.ttf .otf .ttc .otc) and
                          # written as it draws it

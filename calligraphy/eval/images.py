@@ -14,6 +14,12 @@ writes each stroke; the robot writes them all.  Per character, in the image's ow
 
 The ``oracle`` method writes the data's medians as registered, with no learning: the floor of the
 known-character path.
+
+``--unknown`` takes the path of a character the user does not name (``calligraphy.writing.unknown_character``):
+each image is read without its name, and besides the scores above, per image the path taken, the character
+read and its confidence, the strokes found against the data's count of the named character; over the
+images ``recognition`` (the share read right), ``read_or_count`` (read right, or on the skeleton path a
+stroke count within 1 of the true one) and ``stroke_count_ratio`` (found over true, CalliRewrite's measure).
 """
 
 from __future__ import annotations
@@ -34,10 +40,11 @@ from calligraphy.core.image_file import IMAGE_SUFFIXES
 from calligraphy.core.run_files import RunFolderError
 from calligraphy.core.stats import mean_ci
 from calligraphy.nets.policy import load_policy
-from calligraphy.writing.character import CharacterError
+from calligraphy.writing.character import CharacterError, character_strokes
 from calligraphy.writing.character_image import ImageStrokes, image_strokes, iou
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
 from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
+from calligraphy.writing.unknown_character import unknown_strokes
 from envs import RobotWriter, WriterConfig
 
 RESOLUTION = 128  # px of the character box the scores are taken in: the test sets' glyph size
@@ -52,12 +59,45 @@ def chamfer(a: np.ndarray, b: np.ndarray) -> float:
     return float((to_b[a > 0].mean() + to_a[b > 0].mean()) / 2 / a.shape[0])
 
 
-def cut_image(path: Path):
-    """One character image cut into its strokes, and the seconds it took."""
+def cut_image(path: Path, unknown: bool = False):
+    """One character image cut into its strokes (named by its file, or read from it), and the seconds it took."""
     start = time.perf_counter()
     gray = read_stroke_image(path)
-    strokes = image_strokes(gray, path.stem, detect_ink_is_dark(gray), source=path)
+    if unknown:
+        found = unknown_strokes(gray, detect_ink_is_dark(gray), source=path)
+        strokes = replace(found.strokes, found=found.record())
+    else:
+        strokes = image_strokes(gray, path.stem, detect_ink_is_dark(gray), source=path)
     return strokes, time.perf_counter() - start
+
+
+def reading_scores(files: list[Path], cuts) -> dict:
+    """How the unknown-character path read each image against its name."""
+    rows = []
+    for path, cut in zip(files, cuts):
+        true = len(character_strokes(path.stem).types)
+        found, read = cut.found, cut.found["read"]
+        right = found["path"] == "recognised" and read["character"] == path.stem
+        rows.append(
+            {
+                "character": path.stem,
+                "path": found["path"],
+                "read": read["character"],
+                "confidence": read["confidence"],
+                "strokes_found": found["strokes_found"],
+                "strokes_true": true,
+                "read_right": right,
+                "read_or_count": right or (found["path"] == "skeleton" and abs(found["strokes_found"] - true) <= 1),
+            }
+        )
+    share = lambda key: round(float(np.mean([r[key] for r in rows])), 4)  # noqa: E731
+    return {
+        "recognition": share("read_right"),
+        "read_or_count": share("read_or_count"),
+        "recognised_path": round(float(np.mean([r["path"] == "recognised" for r in rows])), 4),
+        "stroke_count_ratio": mean_ci([r["strokes_found"] / r["strokes_true"] for r in rows]),
+        "images": rows,
+    }
 
 
 def plan_together(cuts: list, method):
@@ -119,7 +159,7 @@ SCORES = ("iou", "chamfer", "stroke_iou", "seconds")
 
 
 def evaluate_images(
-    folder, methods=("oracle",), run_dir=None, resolution: int = RESOLUTION, limit=None, device="cpu"
+    folder, methods=("oracle",), run_dir=None, resolution: int = RESOLUTION, limit=None, device="cpu", unknown=False
 ) -> dict:
     """Every character image of ``folder`` cut once and written by each of ``methods``."""
     files = character_images(folder)[:limit]
@@ -128,9 +168,10 @@ def evaluate_images(
     writer = replace(writer, resolution=int(resolution), on_unreachable="clamp")
     ctx = MethodContext(writer, policy, "oracle", device=str(device))
     planners = {m: make_stroke_method(m, ctx) for m in methods}  # every method checked before any work
-    cuts, cut_seconds = zip(*(cut_image(p) for p in files))
+    cuts, cut_seconds = zip(*(cut_image(p, unknown) for p in files))
     return {
         "folder": str(folder),
+        **({"unknown": reading_scores(files, cuts)} if unknown else {}),
         "run": None if run_dir is None else str(run_dir),
         "n": len(cuts),
         "resolution": resolution,
@@ -146,16 +187,23 @@ def main(argv=None) -> int:
     p.add_argument("--resolution", type=int, default=RESOLUTION)
     p.add_argument("--limit", type=int, default=None, help="the first N images only")
     p.add_argument("--device", default="cpu")
+    p.add_argument("--unknown", action="store_true", help="read each image's character (not told it): the unknown path")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     try:
-        out = evaluate_images(a.folder, a.method.split(","), a.run, a.resolution, a.limit, a.device)
+        out = evaluate_images(a.folder, a.method.split(","), a.run, a.resolution, a.limit, a.device, a.unknown)
     except (ValueError, CharacterError, RunFolderError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     if a.json:
         print(json.dumps(out, indent=1, ensure_ascii=False))
     else:
+        if a.unknown:
+            u = out["unknown"]
+            print(
+                f"read right {u['recognition']:.3f}, read or stroke count within 1 {u['read_or_count']:.3f}, "
+                f"stroke-count ratio {u['stroke_count_ratio']['mean']:.3f}"
+            )
         for method, scores in out["methods"].items():
             cells = [f"{k} {scores[k]['mean']:.4g} ± {scores[k]['half_width']:.2g}" for k in SCORES]
             print(f"{method}: " + ", ".join(cells) + f" (95% intervals, {out['n']} characters)")

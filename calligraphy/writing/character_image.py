@@ -74,6 +74,7 @@ class ImageStrokes(FolderStrokes):
     registration: Registration = None
     char: str = ""
     image_shape: tuple[int, int] = (0, 0)  # the input image's (height, width), px
+    found: dict | None = None  # a character the user did not name: how it was found (unknown_character.Found.record)
     has_oracle = True
 
     @property

@@ -31,7 +31,7 @@ from calligraphy.config.values import make_device, make_writer_config
 from calligraphy.data import STROKE_TYPES
 from calligraphy.writing.animation import writing_gif
 from calligraphy.writing.character import CharacterError, character_strokes, user_strokes
-from calligraphy.writing.character_image import ImageStrokes, image_strokes, in_image_frame
+from calligraphy.writing.character_image import ImageStrokes, character_ink, image_strokes, in_image_frame
 from calligraphy.writing.errors import WriteError, as_write_error, check_number, check_settings
 from calligraphy.writing.font_glyph import FontError, render_glyph
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
@@ -47,6 +47,7 @@ from calligraphy.writing.outputs import (
 )
 from calligraphy.writing.sources import load_run
 from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
+from calligraphy.writing.unknown_character import UNREAD, check_ink, unknown_strokes
 from envs import RobotWriter, UnreachableWaypointError, WriterConfig
 from envs.trajectory import TimeLaw, Travel, character_trajectory
 
@@ -180,6 +181,7 @@ def source_record(source):
             "strokes": "the built-in data's decomposition, registered to the image",
             "box_px": {"x0": round(reg.box[0], 2), "y0": round(reg.box[1], 2), "side": round(reg.box[2], 2)},
             "registration_iou": round(reg.iou, 4),
+            **({"recognition": source.found} if source.found is not None else {}),
             "written_image": f"{WRITTEN_IMAGE}: the written ink, dark on white, in the image's frame and size",
         }
     return "built-in data" if source.has_oracle else str(Path(source.folder).resolve())
@@ -239,8 +241,10 @@ def trajectory_record(traj, law: TimeLaw, travel: Travel, paper: WriterConfig) -
 
 def character_summary(record: dict, plan) -> dict:
     """What write_text returns for a character: the gist of its waypoints.json."""
+    found = record["source"].get("recognition") if isinstance(record["source"], dict) else None
     return {
         "character": record["character"],
+        **({"recognition": found} if found is not None else {}),
         "method": record["method"],
         "strokes": len(plan.waypoints),
         "iou": record["written"]["iou"],
@@ -361,6 +365,10 @@ def character_sources(
             "give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>"
         )
     chars = [c for c in text if not c.isspace()]
+    if image is not None and chars == [UNREAD]:
+        if font is not None:
+            raise WriteError("image= without a character reads the character from the image: give no font= with it")
+        return [unknown_source(image, invert)]
     if image is not None:
         if font is not None or len(chars) != 1:
             raise WriteError("image= shows one character: give it with character=<that character> (and no font=)")
@@ -375,9 +383,23 @@ def image_source(image, char: str, invert) -> ImageStrokes:
     gray = read_stroke_image(image)
     dark = detect_ink_is_dark(gray) if invert == "auto" else not invert
     try:
+        check_ink(character_ink(gray, dark), Path(image))
         return image_strokes(gray, char, dark, source=Path(image))
     except CharacterError as e:
         raise WriteError(f"image {image}: {e}") from None
+
+
+def unknown_source(image, invert) -> tuple[ImageStrokes, str]:
+    """A character's image the user does not name: read among the data's, else split by its skeleton;
+    named by the character read, or by the image's stem on the skeleton path."""
+    gray = read_stroke_image(image)
+    dark = detect_ink_is_dark(gray) if invert == "auto" else not invert
+    try:
+        found = unknown_strokes(gray, dark, source=Path(image))
+    except CharacterError as e:
+        raise WriteError(f"image {image}: {e}") from None
+    name = found.strokes.char if found.path == "recognised" else Path(image).stem
+    return replace(found.strokes, found=found.record()), name
 
 
 def font_source(font, index: int, char: str) -> ImageStrokes:
