@@ -89,6 +89,12 @@ def check_ink(ink: np.ndarray, source) -> None:
     where = source or "the image"
     if not ink.any():
         raise CharacterError(f"no ink in {where} after binarisation (empty image; wrong invert?)")
+    half = half_width(ink)
+    if half > MAX_HALF_WIDTH:
+        raise CharacterError(
+            f"{where} is neither a character of the data nor readable as strokes: its ink is {2 * half:.0%} of its "
+            f"box thick (a blot; strokes are at most {2 * MAX_HALF_WIDTH:.0%})"
+        )
     n = several_characters(ink)
     if n > 1:
         raise CharacterError(
@@ -102,18 +108,23 @@ def skeleton_box(ink: np.ndarray) -> tuple[float, float, float]:
     return (x0 + x1) / 2 - side / 2, (y0 + y1) / 2 - side / 2, side
 
 
+def half_width(ink: np.ndarray) -> float:
+    """The ink's thickest half-width as a share of its skeleton box."""
+    small = resample_box(ink, skeleton_box(ink), SKELETON_PX) >= 0.5
+    return float(cv2.distanceTransform(small.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE).max()) / SKELETON_PX
+
+
 def skeleton_cut(ink: np.ndarray, reading: Reading, source) -> ImageStrokes:
     """The image's ink split into its skeleton's strokes, ordered, typed and cut."""
     box = skeleton_box(ink)
     small = resample_box(ink, box, SKELETON_PX) >= 0.5
-    half = cv2.distanceTransform(small.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE).max() / SKELETON_PX
-    lines = skeleton_strokes(small) if half <= MAX_HALF_WIDTH else []
+    half = half_width(ink)
+    lines = skeleton_strokes(small)
     if not 1 <= len(lines) <= most_strokes():
-        why = f"ink {2 * half:.0%} of its box thick" if half > MAX_HALF_WIDTH else f"{len(lines)} strokes"
         raise CharacterError(
             f"{source or 'the image'} is neither a character of the data (read {reading.character} at confidence "
-            f"{reading.confidence:.2f}) nor readable as strokes (its skeleton gives {why}; a character has 1 to "
-            f"{most_strokes()} strokes)"
+            f"{reading.confidence:.2f}) nor readable as strokes (its skeleton gives {len(lines)} strokes; a "
+            f"character has 1 to {most_strokes()})"
         )
     uv = [(p + 0.5) / SKELETON_PX for p in lines]
     order = writing_order(uv)
@@ -125,12 +136,15 @@ def skeleton_cut(ink: np.ndarray, reading: Reading, source) -> ImageStrokes:
         canvas = np.zeros((WORK, WORK), np.uint8)
         cv2.polylines(canvas, [np.round(p * WORK - 0.5).astype(np.int32)], False, 1, width)
         placed.append(canvas.astype(np.float32))
+    cut = segment(fixed, placed)
+    inked = [k for k in range(len(uv)) if cut[k].any()]  # a centre line whose ink all went to others is no stroke
+    uv, placed, cut = [uv[k] for k in inked], [placed[k] for k in inked], cut[inked]
     reg = Registration(box, np.eye(2, 3), [np.eye(2, 3)] * len(uv), iou(np.maximum.reduce(placed), fixed))
     return ImageStrokes(
         folder=source,
         files=[source] * len(uv),
         types=stroke_types(uv),
-        ink=segment(fixed, placed),
+        ink=cut,
         medians=uv,
         registration=reg,
         char=UNREAD,

@@ -1,0 +1,116 @@
+"""A character image the user does not name: recognised among the data's, else split by its skeleton."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from calligraphy.eval.characters import split_characters
+from calligraphy.writing.character import CharacterError, character_strokes
+from calligraphy.writing.glyph_gallery import gallery, glyph
+from calligraphy.writing.recognise import recognise
+from calligraphy.writing.skeleton_graph import skeleton_strokes
+from calligraphy.writing.unknown_character import unknown_strokes
+
+FONTS = Path(__file__).parent / "data" / "font_characters"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def font_glyph(font: str, char: str) -> np.ndarray:
+    return cv2.imread(str(FONTS / font / f"{char}.png"), cv2.IMREAD_GRAYSCALE)
+
+
+@pytest.mark.parametrize(("font", "char"), [("noto_sans_sc", "丁"), ("noto_serif_sc", "下"), ("noto_sans_sc", "佩")])
+def test_recognition_reads_the_right_character_of_a_font_glyph(font, char):
+    reading = recognise(font_glyph(font, char), ink_is_dark=True)
+    assert reading.character == char
+    assert reading.strokes is not None and reading.strokes.char == char
+    assert len(reading.strokes.types) == len(character_strokes(char).types)
+
+
+def test_a_data_glyph_is_read_sure_and_takes_the_recognised_path():
+    gray = np.where(glyph("永", 160) > 0.5, 20, 235).astype(np.uint8)
+    found = unknown_strokes(gray, ink_is_dark=True)
+    assert found.path == "recognised" and found.reading.character == "永" and found.reading.confidence >= 0.3
+
+
+def test_the_skeleton_path_gives_the_stroke_count_on_held_out_data_glyphs():
+    """Every 40th test-split character (35): the skeleton's stroke count is within one of the data's for at
+    least half of them (measured: 60%), and exact for the simplest."""
+    chars = split_characters("test", n=None)[::40]
+    close = [abs(len(skeleton_strokes(glyph(c, 128) > 0.5)) - len(character_strokes(c).types)) <= 1 for c in chars]
+    assert np.mean(close) >= 0.5
+    for simple, count in (("十", 2), ("一", 1)):
+        assert len(skeleton_strokes(glyph(simple, 128) > 0.5)) == count
+
+
+def test_a_corrupt_descriptor_cache_is_said_and_rebuilt(tmp_path, capsys):
+    first = gallery(str(tmp_path))
+    (path,) = tmp_path.glob("glyph_descriptors_*.npz")
+    path.write_bytes(path.read_bytes()[:1000])
+    gallery.cache_clear()
+    again = gallery(str(tmp_path))
+    gallery.cache_clear()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "rebuilding" in err[0] and str(path) in err[0]
+    assert np.array_equal(first.features, again.features)
+
+
+def side_by_side(*chars: str) -> np.ndarray:
+    return np.concatenate([font_glyph("noto_sans_sc", c) for c in chars], axis=1)
+
+
+@pytest.mark.parametrize(
+    ("gray", "message"),
+    [
+        (np.full((120, 120), 240, np.uint8), "no ink"),
+        (side_by_side("丁", "下"), "shows 2 characters"),
+        (
+            np.where(cv2.circle(np.zeros((200, 200), np.uint8), (100, 100), 70, 1, -1) > 0, 10, 240).astype(np.uint8),
+            "neither a character of the data",
+        ),
+    ],
+    ids=["no-ink", "several", "unreadable"],
+)
+def test_bad_unknown_images_are_refused(gray, message):
+    with pytest.raises(CharacterError, match=message):
+        unknown_strokes(gray, ink_is_dark=True)
+
+
+@pytest.mark.parametrize(
+    ("gray", "message"),
+    [(side_by_side("丁", "下", "丈"), "shows 3 characters"), (np.full((64, 64), 250, np.uint8), "no ink")],
+    ids=["several", "no-ink"],
+)
+def test_write_py_refuses_in_one_error_line_and_writes_nothing(tmp_path, gray, message):
+    cv2.imwrite(str(tmp_path / "in.png"), gray)
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "write.py"), f"image={tmp_path / 'in.png'}", f"out={out}"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    lines = [line for line in proc.stderr.splitlines() if not line.startswith("Warp")]
+    assert proc.returncode == 1 and len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
+    assert not out.exists()
+
+
+def test_write_py_reads_an_unnamed_glyph_and_says_how(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "write.py"), f"image={FONTS / 'noto_sans_sc' / '丁.png'}", f"out={out}"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 0, proc.stderr
+    said = json.loads(proc.stdout)["recognition"]
+    assert said["path"] == "recognised" and said["read"]["character"] == "丁" and said["strokes_found"] == 2
+    record = json.loads((out / "waypoints.json").read_text())
+    assert record["source"]["recognition"] == said and record["method"] == "refine"
+    assert (out / "written.png").is_file()
