@@ -10,9 +10,9 @@
     python write.py strokes=<folder> checkpoint=<run folder>          # a character the data lacks: 01_k.png, 02_j.png, ...
     python write.py strokes=<file>.svg method=fit                     # ... as one SVG file, one <path> per stroke
 
-A stroke: ``waypoints.json``, ``joints.csv`` (joint angles at ``control_rate_hz``, with ``pen``) and
-``preview.png`` into ``out`` (default ``<image folder>/<image stem>_write/``).  A character: the
-same three plus ``writing.gif``, for the whole character as one arm trajectory, into ``out``
+A stroke: ``waypoints.json``, ``joints.csv`` (joint angles at ``control_rate_hz``, with ``pen``),
+``preview.png`` and ``writing.gif`` into ``out`` (default ``<image folder>/<image stem>_write/``).  A
+character: the same four, for the whole character as one arm trajectory, into ``out``
 (default ``./<character>_write/``).  Settings and the time law: conf/write.yaml.  A Hydra entry
 point like train.py, so the same ``key=value`` overrides work; a value with Chinese characters
 (``character=永``, ``stroke=横``, a path) is quoted for Hydra here, so it can be typed as it is.  Any input it cannot
@@ -24,66 +24,13 @@ use: ``error: ...`` on stderr, exit code 1, nothing written.  From Python:
 from __future__ import annotations
 
 import json
-import re
 import sys
 
 import hydra
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from calligraphy.core.image_file import ImageFileError, check_image_file
-
-CHARACTER_MODE = ("character", "text", "strokes")
-UNQUOTED_TEXT = re.compile(r"^([\w.]+)=([^'\"].*)$")
-
-
-def quote_text_values(argv: list[str]) -> list[str]:
-    """Hydra's override grammar takes no CJK characters unquoted: quote such values (a character, a
-    text, a class name, a path)."""
-    out = []
-    for arg in argv:
-        m = UNQUOTED_TEXT.match(arg)
-        out.append(f"{m.group(1)}='{m.group(2)}'" if m and not m.group(2).isascii() and "'" not in m.group(2) else arg)
-    return out
-
-
-def refusal(cfg: DictConfig) -> str | None:
-    """What makes the arguments unusable, found without loading torch (so a typo answers at once), or None."""
-    modes = [k for k in CHARACTER_MODE if cfg[k] is not None]
-    if len(modes) > 1:
-        return f"give one of {', '.join(f'{k}=...' for k in CHARACTER_MODE)}, not {' and '.join(modes)}"
-    if modes:
-        return character_refusal(cfg, modes[0])
-    if cfg.font is not None:
-        return "font= draws the characters of text= (or character=): give text=<characters> with it"
-    needs = ("checkpoint", "image") if cfg.method == "policy" else ("image",)
-    missing = [k for k in needs if OmegaConf.is_missing(cfg, k)]
-    if missing:
-        return (
-            f"give {' and '.join(f'{k}=...' for k in missing)} (python write.py checkpoint=<run folder> image=<png>, "
-            "or method=fit image=<png>), or character=<character> (see conf/write.yaml)"
-        )
-    try:
-        check_image_file(cfg.image)
-    except ImageFileError as e:
-        return str(e)
-    return None
-
-
-def character_refusal(cfg: DictConfig, mode: str) -> str | None:
-    """What a character's arguments ask that no character path reads (an input dropped without a word)."""
-    if cfg.stroke is not None:
-        return f"stroke= has no effect with {mode}=: the data's decomposition gives each stroke's type"
-    image = None if OmegaConf.is_missing(cfg, "image") else cfg.image
-    if image is not None and mode != "character":
-        return f"image= shows one character: give it with character=<that character>, not {mode}="
-    if cfg.font is not None and mode == "strokes":
-        return "font= draws the characters of text= or character=; strokes= gives its own"
-    if image is not None:
-        try:
-            check_image_file(image)
-        except ImageFileError as e:
-            return str(e)
-    return None
+from calligraphy.config.compose import quote_text_values
+from calligraphy.writing.refusal import refusal
 
 
 @hydra.main(config_path="conf", config_name="write", version_base="1.3")
@@ -94,16 +41,16 @@ def main(cfg: DictConfig):
         sys.exit(1)
     # the writer loads torch and Warp: a refusal above answers in 1 s, the writer's first error in 5 s
     from calligraphy.writing.errors import WriteError  # noqa: PLC0415 (torch, Warp: 4 s; refusal() answers first)
-    from calligraphy.writing.from_config import write_characters, write_image  # noqa: PLC0415 (as WriteError)
+    from calligraphy.writing.from_config import warning_line, write  # noqa: PLC0415 (as WriteError)
 
     try:
-        result = write_characters(cfg) if any(cfg[k] is not None for k in CHARACTER_MODE) else write_image(cfg)
+        result = write(cfg)
     except WriteError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(1)
-    warning = result.get("warning") if isinstance(result, dict) else None  # a stroke's result; a character's has none
+    warning = warning_line(result)
     if warning:
-        print(f"warning: {warning}: written with the actor as it was then", file=sys.stderr)
+        print(warning, file=sys.stderr)
     print(json.dumps(result, indent=1, ensure_ascii=False))
     return result
 

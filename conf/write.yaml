@@ -1,8 +1,8 @@
 # python write.py checkpoint=<run folder> image=<png> [stroke=j] : write one given stroke with a trained run.
 # python write.py method=fit image=<png> : the same, with waypoints fitted to the image itself (no run).
 # python write.py character=永 [checkpoint=<run folder>] [method=oracle|fit] : a whole character (text=... several).
-# Outputs: waypoints.json, joints.csv, preview.png in one out folder (calligraphy/writing/stroke.py); a
-# character adds writing.gif (calligraphy/writing/character_writer.py).
+# Outputs: waypoints.json, joints.csv, preview.png, writing.gif in one out folder (calligraphy/writing/stroke.py,
+# calligraphy/writing/character_writer.py); a character image adds written.png.
 checkpoint: ???          # a run folder of train.py (config.yaml + checkpoint.pt), or its checkpoint.pt (method=policy)
 image: ???               # the stroke image (png, jpg, ...): preprocessed as a user data folder's images are
 stroke: null             # the class, letter (j) or Chinese name (横); needed when the model writes several classes
@@ -27,7 +27,7 @@ method: policy           # the stroke method: policy (the run's actor, needs che
 fallback: oracle         # method=policy, a stroke type the run was not trained on: oracle writes it (and says so
                          # in waypoints.json), error stops
 resolution: 128          # the character box in pixels for the written image, its IoU and preview.png
-gif_fps: 20              # writing.gif: frames per second of arm time
+gif_fps: 20              # writing.gif (a stroke's and a character's): frames per second of arm time
 travel:                  # the moves between strokes, in the air (envs/trajectory.py)
   lift_m: 0.02           # safe height of the brush tip above the paper
   speed_m_s: 0.1         # mean speed of each air move (lift, across, lower); slowed where a joint would pass

@@ -16,12 +16,14 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from PIL import Image
 
 from calligraphy.config.schema import CROP_MARGIN
 from calligraphy.core.checkpoint import CHECKPOINT
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.image_input import preprocess_stroke, read_stroke_image
 from calligraphy.writing.outputs import (
+    ANIMATION,
     JOINTS,
     OUTPUTS,
     PREVIEW,
@@ -108,6 +110,14 @@ def test_write_stroke_writes_waypoints_joints_and_preview(run, stroke_png, tmp_p
     preview = cv2.imread(str(out / PREVIEW), cv2.IMREAD_GRAYSCALE)
     assert preview is not None and preview.shape == preview_size(32)
     assert (preview < 128).any() and (preview > 200).any()  # ink on paper
+
+    gif = Image.open(out / ANIMATION)  # the brush along the trajectory (Pillow merges frames that do not change)
+    assert gif.n_frames > 10 and gif.size == (192, 192)
+    gif.seek(0)
+    first = np.asarray(gif.convert("L"))
+    gif.seek(gif.n_frames - 1)
+    last = np.asarray(gif.convert("L"))
+    assert (last < 128).sum() > (first < 128).sum()  # the ink grows as the brush moves
 
 
 def test_time_law_speed_and_profiles():

@@ -1,13 +1,28 @@
-"""A config composed as train.py would compose it, from Python (the tools, the benchmarks, the tests)."""
+"""A config composed as train.py or write.py would compose it, from Python (the tools, the benchmarks,
+the tests, the page), and the quoting their command lines give a value Hydra's grammar would refuse."""
 
 from __future__ import annotations
+
+import re
 
 from hydra import compose, initialize_config_dir
 
 from calligraphy.config.paths import CONF
 
+UNQUOTED_TEXT = re.compile(r"^([\w.]+)=([^'\"].*)$")
 
-def compose_config(overrides: list[str]):
-    """The Hydra config train.py would run with these overrides."""
+
+def compose_config(overrides: list[str], name: str = "config"):
+    """The Hydra config train.py (``name="config"``) or write.py (``name="write"``) would run with these overrides."""
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose("config", overrides=overrides)
+        return compose(name, overrides=overrides)
+
+
+def quote_text_values(argv: list[str]) -> list[str]:
+    """Hydra's override grammar takes no CJK characters unquoted: quote such values (a character, a
+    text, a class name, a path)."""
+    out = []
+    for arg in argv:
+        m = UNQUOTED_TEXT.match(arg)
+        out.append(f"{m.group(1)}='{m.group(2)}'" if m and not m.group(2).isascii() and "'" not in m.group(2) else arg)
+    return out

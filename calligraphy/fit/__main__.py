@@ -2,7 +2,7 @@
 
     python -m calligraphy.fit --split test --json        # the held-out test strokes: IoU per class
     python -m calligraphy.fit --folder my_scans/ --json  # a folder of class sub-folders
-    python -m calligraphy.fit --image stroke.png         # one image: waypoints.json, joints.csv, preview.png
+    python -m calligraphy.fit --image stroke.png         # one image: waypoints.json, joints.csv, preview.png, writing.gif
 
 The images alone are used (no medians).  ``--image`` writes what ``write.py method=fit`` writes.
 Any input it cannot use: ``error: ...`` on stderr, exit code 1, nothing written.
@@ -108,7 +108,7 @@ def main(argv=None) -> int:
     what = parser.add_mutually_exclusive_group(required=True)
     what.add_argument("--split", choices=("train", "test", "all"), help="the built-in data set's split")
     what.add_argument("--folder", help="a folder of class sub-folders of stroke images")
-    what.add_argument("--image", help="one stroke image: write waypoints.json, joints.csv, preview.png")
+    what.add_argument("--image", help="one stroke image: write waypoints.json, joints.csv, preview.png, writing.gif")
     parser.add_argument(
         "--classes", default=None, help="comma list of classes (--split; default: the six default classes)"
     )

@@ -36,6 +36,7 @@ from calligraphy.writing.errors import WriteError, as_write_error, check_number,
 from calligraphy.writing.font_glyph import FontError, render_glyph
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
 from calligraphy.writing.outputs import (
+    ANIMATION,
     FRAMES,
     JOINTS,
     PREVIEW,
@@ -52,7 +53,6 @@ from envs.trajectory import TimeLaw, Travel, character_trajectory
 
 __all__ = ["ANIMATION", "CHARACTER_OUTPUTS", "write_character", "write_text"]
 
-ANIMATION = "writing.gif"
 WRITTEN_IMAGE = "written.png"  # a character image's: what the robot wrote, in that image's frame
 CHARACTER_OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW, ANIMATION)
 PANEL = 384  # preview panel side in pixels

@@ -1,5 +1,6 @@
 """write.py's config (conf/write.yaml) to the writer's calls: a character, a text or a user's strokes
-(``write_text``), or one stroke image (``write_stroke``)."""
+(``write_text``), or one stroke image (``write_stroke``).  write.py and the page (calligraphy.app)
+both call ``write``, after ``calligraphy.writing.refusal.refusal``."""
 
 from __future__ import annotations
 
@@ -7,8 +8,20 @@ from omegaconf import DictConfig, OmegaConf
 
 from calligraphy.writing.character_writer import write_text
 from calligraphy.writing.errors import WriteError
+from calligraphy.writing.refusal import writes_characters
 from calligraphy.writing.stroke import write_stroke
 from calligraphy.writing.stroke_methods import STROKE_METHODS
+
+
+def write(cfg: DictConfig) -> list[dict] | dict:
+    """What the config asks: whole characters (a text's list of summaries, or one character's), or one stroke image."""
+    return write_characters(cfg) if writes_characters(cfg) else write_image(cfg)
+
+
+def warning_line(result: list[dict] | dict) -> str | None:
+    """The run's status note as the one ``warning:`` line (a stroke written by an unfinished run), else None."""
+    warning = result.get("warning") if isinstance(result, dict) else None  # a stroke's result; a character's has none
+    return f"warning: {warning}: written with the actor as it was then" if warning else None
 
 
 def given(cfg: DictConfig, key: str):
@@ -38,7 +51,6 @@ def write_characters(cfg: DictConfig) -> list[dict] | dict:
         travel_speed_m_s=cfg.travel.speed_m_s,
         travel_profile=cfg.travel.profile,
         resolution=cfg.resolution,
-        gif_fps=cfg.gif_fps,
         fallback=cfg.fallback,
         **shared_settings(cfg),
     )
@@ -52,7 +64,7 @@ def write_image(cfg: DictConfig) -> dict:
 
 def shared_settings(cfg: DictConfig) -> dict:
     """The settings a stroke and a character take alike: the method, the out folder, the time law,
-    the device, the ink's polarity and the seed."""
+    the device, the ink's polarity, the seed and the animation's frame rate."""
     return {
         "method": cfg.method,
         "out_dir": cfg.out,
@@ -63,4 +75,5 @@ def shared_settings(cfg: DictConfig) -> dict:
         "device": cfg.device,
         "invert": cfg.invert,
         "seed": cfg.seed,
+        "gif_fps": cfg.gif_fps,
     }

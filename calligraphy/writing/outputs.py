@@ -1,5 +1,5 @@
-"""The files a write leaves: ``waypoints.json``, ``joints.csv``, ``preview.png`` (and a character's
-``writing.gif``), what goes in them (the arm's joint trajectory, each waypoint in every frame), and
+"""The files a write leaves: ``waypoints.json``, ``joints.csv``, ``preview.png``, ``writing.gif``
+(and a character image's ``written.png``), what goes in them (the arm's joint trajectory, each waypoint in every frame), and
 the out folder they are staged beside, in a hidden folder, and moved into together, so an error
 leaves no partial output."""
 
@@ -21,8 +21,8 @@ from envs import UnreachableWaypointError, WriterConfig
 from envs.arm import Arm
 from envs.trajectory import TimeLaw, Trajectory, stroke_trajectory
 
-WAYPOINTS, JOINTS, PREVIEW = "waypoints.json", "joints.csv", "preview.png"
-OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW)
+WAYPOINTS, JOINTS, PREVIEW, ANIMATION = "waypoints.json", "joints.csv", "preview.png", "writing.gif"
+OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW, ANIMATION)
 PREVIEW_SCALE = 8  # 32 px panels become 256 px: big enough to judge a stroke by eye
 PREVIEW_GAP = 16  # grey pixels between the panels
 CSV_HEADER = ("t_s", "j1_rad", "j2_rad", "j3_rad", "j4_rad", "tip_x_m", "tip_y_m", "tip_z_m", "pen")

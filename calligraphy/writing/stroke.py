@@ -2,7 +2,7 @@
 
 ``write_stroke(run_dir, image_path, stroke=...)`` reads a user's PNG exactly as a user data folder
 (``calligraphy.data.load_image_folder``) would, runs the run's trained policy on it, has the
-simulated robot write the result, and saves three files in one out folder:
+simulated robot write the result, and saves four files in one out folder:
 
 * ``waypoints.json``: the class, the waypoints in action space [0, 1], on the writing area (m), in
   the arm's base frame (m) with their joint angles, the run's provenance, the IoU of target and
@@ -10,7 +10,8 @@ simulated robot write the result, and saves three files in one out folder:
 * ``joints.csv``: the commanded joint angles (radians) at the control rate, with the brush tip that
   forward kinematics puts there (metres, base frame) and the pen state (1 on the paper), every sample
   checked against the joint limits and the arm's maximum joint speed (``envs/trajectory.py``);
-* ``preview.png``: original | preprocessed target | what the simulated robot wrote, upscaled.
+* ``preview.png``: original | preprocessed target | what the simulated robot wrote, upscaled;
+* ``writing.gif``: the brush writing it along the trajectory (as a character's, calligraphy/writing/animation.py).
 
 Every input is checked before anything touches the disk, the outputs are staged in a hidden
 temporary folder beside the out folder and moved into place only once all of them are written, so
@@ -28,9 +29,11 @@ import numpy as np
 import torch
 
 from calligraphy.data import STROKE_TYPES
-from calligraphy.writing.errors import WriteError, check_settings
+from calligraphy.writing.animation import writing_gif
+from calligraphy.writing.errors import WriteError, check_number, check_settings
 from calligraphy.writing.image_input import read_stroke_image
 from calligraphy.writing.outputs import (
+    ANIMATION,
     FRAMES,
     JOINTS,
     OUTPUTS,
@@ -65,6 +68,7 @@ def write_stroke(
     seed: int = 0,
     method: str = "policy",
     fit_config=None,
+    gif_fps: float = 20.0,
 ) -> dict:
     """Write the stroke in ``image_path`` with the run in ``run_dir``; returns a summary (paths, class, IoU).
 
@@ -78,6 +82,7 @@ def write_stroke(
     image_path = Path(image_path)
     out_dir = stroke_out_dir(image_path, out_dir)
     control_rate_hz, speed_m_s, duration_s = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
+    gif_fps = check_number("gif_fps", gif_fps)
     if method not in METHODS:
         raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
     gray = read_stroke_image(image_path)  # before the (slower) run: a typo in the path fails at once
@@ -99,6 +104,7 @@ def write_stroke(
         "method": method,
         "run": run_record,
         "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",
+        "animation": f"{ANIMATION}: the brush along the trajectory, {gif_fps:g} frames per second of arm time",
     }
     publish(
         out_dir,
@@ -106,6 +112,7 @@ def write_stroke(
             WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
             JOINTS: joints_csv(traj),
             PREVIEW: preview_png(gray, ink_dark, target, written_img),
+            ANIMATION: writing_gif(traj, writer_cfg, fps=gif_fps),
         },
     )
     return summary(out_dir, record, run_record.get("warning"))
