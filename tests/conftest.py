@@ -34,6 +34,30 @@ def device(request):
     return request.param
 
 
+def in_ci() -> bool:
+    """Whether this is a CI run (.ci/run exports CI=1): there a test that needs a system tool fails
+    where the tool is missing, instead of skipping, so a check never silently stops running."""
+    return os.environ.get("CI", "").lower() not in ("", "0", "false", "no")
+
+
+def skip_or_fail(reason: str):
+    """Skip on a developer's machine; fail in CI (``in_ci``), where nothing may skip for a missing tool."""
+    if in_ci():
+        pytest.fail(f"{reason}: CI must have it (.ci/run installs it)")
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="session")
+def chromium() -> str:
+    """Debian's Chromium (``apt-get install chromium``), the browser of the report and page tests."""
+    from calligraphy.report.browser import find_chromium
+
+    path = find_chromium()
+    if path is None:
+        skip_or_fail("no chromium / chromium-browser / google-chrome on PATH (apt-get install chromium)")
+    return path
+
+
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory):
     """One tiny trained run folder, shared by the tests that write with a run."""

@@ -15,7 +15,7 @@ from hydra import compose, initialize_config_dir
 from PIL import Image, ImageStat
 
 from calligraphy.report import ReportError, build_report, mean_ci
-from calligraphy.report.browser import dump_dom, find_chromium
+from calligraphy.report.browser import dump_dom
 from calligraphy.report.runs import Run
 from calligraphy.report.tables import aggregate, format_cell
 from calligraphy.run.training import train
@@ -200,10 +200,8 @@ def test_a_folder_without_runs_is_named(tmp_path, runs):
     assert report_main([str(tmp_path / "nowhere")]) == 1
 
 
-def test_chromium_renders_it(request, tmp_path):
-    if find_chromium() is None:
-        pytest.skip("no chromium / chromium-browser / google-chrome on PATH (apt-get install chromium)")
-    report = request.getfixturevalue("report")  # after the skip: no training runs for nothing
+def test_chromium_renders_it(chromium, request, tmp_path):
+    report = request.getfixturevalue("report")  # after the browser check: no training runs for nothing
     shot = tmp_path / "shot.png"
     out = tmp_path / "again"
     assert (
