@@ -94,3 +94,12 @@ def test_the_page_s_command_line_refuses_in_one_line(args, message):
         [sys.executable, "-m", "calligraphy.app", *args], cwd=ROOT, capture_output=True, text=True, timeout=120
     )
     assert res.returncode == 1 and res.stderr.startswith(message) and res.stderr.count("\n") == 1, res.stderr
+
+
+@pytest.mark.parametrize("ci, outcome", [("1", pytest.fail.Exception), ("", pytest.skip.Exception)])
+def test_a_missing_browser_fails_in_ci_and_skips_elsewhere(monkeypatch, ci, outcome):
+    from conftest import skip_or_fail
+
+    monkeypatch.setenv("CI", ci)
+    with pytest.raises(outcome, match="no chromium"):
+        skip_or_fail("no chromium on PATH")

@@ -19,12 +19,14 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
+from calligraphy.app.settings import BUILT_IN
 from calligraphy.writing.outputs import CSV_HEADER
 
 ROOT = Path(__file__).resolve().parents[1]
 GLYPH = ROOT / "tests/data/font_characters/noto_sans_sc/丁.png"  # 丁: two strokes, both in the data
 START_S = 180  # the page's start (torch, Warp, gradio) on a loaded 2-core CPU
 WRITE_MS = 120_000  # one write, on the same
+pytestmark = pytest.mark.xdist_group("page")  # one worker starts the page and the browser once for all three
 
 
 def free_port() -> int:
@@ -135,7 +137,13 @@ def test_a_stroke_drawn_on_the_canvas_is_written_and_its_files_download(tiny_run
         widths = page.eval_on_selector_all(f"{gallery} img", "imgs => imgs.map(i => i.naturalWidth)")
         assert widths and all(w > 0 for w in widths), (gallery, widths)
     shot = os.environ.get("CALLIGRAPHY_PAGE_SCREENSHOT")
-    if shot:
+    if shot:  # the README's: the same stroke fitted (the tiny run's actor has learnt nothing to show)
+        page.get_by_label("fit").check()
+        choose(page, "#writer", BUILT_IN)  # fit takes no run
+        page.click("#write-draw")
+        page.wait_for_selector("#summary:has-text('by fit'), #error .error")
+        assert page.inner_text("#error") == ""
+        page.wait_for_timeout(1500)  # the arm's animation a second and a half in
         page.screenshot(path=shot, full_page=True)
 
 

@@ -52,9 +52,10 @@ def shown(outcome: Outcome) -> tuple:
     """The outputs' values: the error line, the summary, the previews, the animations, the files."""
     if outcome.error is not None:
         return f'<p class="error">{html.escape(outcome.error)}</p>', "", [], [], []
-    names = [r.get("character") or r.get("class") or "" for r in outcome.results]
-    previews = [(str(p), n) for p, n in zip(outcome.previews, names)]
-    animations = [(str(p), n) for p, n in zip(outcome.animations, names)]
+    names = [r["character"] if "character" in r else (r["class"] or "stroke") for r in outcome.results]
+    panels = ["reference | written" if "character" in r else "original | target | written" for r in outcome.results]
+    previews = [(str(p), f"{n}: {what}") for p, n, what in zip(outcome.previews, names, panels)]
+    animations = [(str(p), f"{n}: the arm writing it") for p, n in zip(outcome.animations, names)]
     return "", summary_html(outcome), previews, animations, [str(p) for p in outcome.files]
 
 
@@ -77,22 +78,11 @@ def build_page(requests: Requests, runs: list[str]) -> gr.Blocks:
                     elem_id="writer",
                 )
                 inputs = input_tabs(requests, method, writer)
-                animations = gr.Gallery(
-                    label="the arm writing it", columns=2, object_fit="contain", height=320, elem_id="animations"
-                )
+                animations = opened_gallery("the arm writing it", "animations")
             with gr.Column(scale=1):
                 error = gr.HTML(elem_id="error")
                 summary = gr.HTML(elem_id="summary")
-                previews = (
-                    gr.Gallery(  # opened on the first image: a wide preview shown whole, not as a square thumbnail
-                        label="target | written",
-                        preview=True,
-                        selected_index=0,
-                        object_fit="contain",
-                        height=420,
-                        elem_id="previews",
-                    )
-                )
+                previews = opened_gallery("target | written", "previews")
                 files = gr.File(label="the files the write wrote", file_count="multiple", elem_id="files")
         for button, handler, fields in inputs:
             button.click(
@@ -102,6 +92,11 @@ def build_page(requests: Requests, runs: list[str]) -> gr.Blocks:
                 concurrency_id="write",
             )
     return page
+
+
+def opened_gallery(label: str, elem_id: str) -> gr.Gallery:
+    """A gallery opened on its first image, shown whole (a wide preview, an animation), not as square thumbnails."""
+    return gr.Gallery(label=label, preview=True, selected_index=0, object_fit="contain", height=420, elem_id=elem_id)
 
 
 def input_tabs(requests: Requests, method, writer) -> list[tuple]:
