@@ -5,6 +5,7 @@ refused.  ``CALLIGRAPHY_PAGE_SCREENSHOT=docs/page.png`` makes the drawing test s
 screenshot there."""
 
 import csv
+import io
 import json
 import math
 import os
@@ -16,6 +17,7 @@ import time
 import urllib.request
 from pathlib import Path
 
+import numpy as np
 import pytest
 from PIL import Image
 
@@ -73,9 +75,17 @@ def browser(chromium):
         b.close()
 
 
+@pytest.fixture(scope="module")
+def context(browser):
+    """One browser profile for the module's pages: the page's scripts load from its cache after the first."""
+    c = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+    yield c
+    c.close()
+
+
 @pytest.fixture
-def page(browser, server):
-    p = browser.new_page(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+def page(context, server):
+    p = context.new_page()
     p.set_default_timeout(WRITE_MS)
     p.goto(server)
     p.wait_for_selector("#canvas canvas")
@@ -143,8 +153,24 @@ def test_a_stroke_drawn_on_the_canvas_is_written_and_its_files_download(tiny_run
         page.click("#write-draw")
         page.wait_for_selector("#summary:has-text('by fit'), #error .error")
         assert page.inner_text("#error") == ""
-        page.wait_for_timeout(1500)  # the arm's animation a second and a half in
+        at_the_end_of_the_stroke(page)
         page.screenshot(path=shot, full_page=True)
+
+
+def at_the_end_of_the_stroke(page, cycle_s: float = 2.5):
+    """Wait until the arm's animation shows the whole stroke (its held last frame): the most ink seen over
+    one loop of the GIF, seen again."""
+
+    def ink() -> int:
+        shot = np.asarray(Image.open(io.BytesIO(page.locator("#animations").screenshot())).convert("L"))
+        return int((shot < 128).sum())
+
+    seen = []
+    deadline = time.monotonic() + cycle_s
+    while time.monotonic() < deadline:
+        seen.append(ink())
+    while ink() < 0.95 * max(seen):
+        pass
 
 
 def test_a_character_image_is_written_as_it_shows_the_character(page, tmp_path):
