@@ -9,7 +9,7 @@ import html
 
 import gradio as gr
 
-from calligraphy.app.request import Outcome, Requests
+from calligraphy.app.request import KEEP_S, Outcome, Requests
 from calligraphy.app.settings import BUILT_IN
 from calligraphy.config.values import make_device
 from calligraphy.data import STROKE_TYPES
@@ -29,6 +29,14 @@ def stroke_choices() -> list[tuple[str, str]]:
     return [("not said (the writer's only class)", ANY_CLASS)] + [
         (f"{letter}  {t.name}  {t.english}", letter) for letter, t in STROKE_TYPES.items()
     ]
+
+
+def device_name(device: str) -> str:
+    """The device write.yaml's ``device`` names (auto: cuda where torch sees a GPU); a ValueError for one torch lacks."""
+    try:
+        return str(make_device(device))
+    except (ValueError, RuntimeError) as e:  # torch's words for a device type it does not know
+        raise ValueError(f"device: {str(e).splitlines()[0]}") from None
 
 
 def summary_html(outcome: Outcome) -> str:
@@ -62,10 +70,12 @@ def shown(outcome: Outcome) -> tuple:
 def build_page(requests: Requests, runs: list[str]) -> gr.Blocks:
     """The page over ``requests``; ``runs``: run folders offered as writers beside the built-in one."""
     base = requests.base
-    with gr.Blocks(title=TITLE, analytics_enabled=False) as page:
+    # gradio's own copies (uploads, the files it serves) go as the request folders do: an hour on
+    keep = (int(KEEP_S), int(KEEP_S))
+    with gr.Blocks(title=TITLE, analytics_enabled=False, delete_cache=keep) as page:
         gr.Markdown(
             f"# {TITLE}\nThe simulated 4-DOF arm writes what you give it (write.py's settings: conf/write.yaml). "
-            f"Writing on **{make_device(base.device)}**."
+            f"Writing on **{device_name(base.device)}**."
         )
         with gr.Row():
             with gr.Column(scale=1):
