@@ -3,7 +3,7 @@
 # python write.py character=永 [checkpoint=<writer>] [method=oracle|fit] : a whole character (text=... several).
 # python write.py character=永 method=oracle format=csv,svg,gcode,ros2,mp4 : the trajectory in every export format.
 # Outputs: waypoints.json, preview.png and the formats asked for in one out folder (calligraphy/writing/stroke.py);
-# a character adds writing.gif (calligraphy/writing/character_writer.py).
+# writing.gif (calligraphy/writing/stroke.py, character_writer.py); a character image adds written.png.
 checkpoint: null         # the writer of method=policy (and refine's start): a shipped writer's name (best,
                          # calligraphy/pretrained/), a folder with model.safetensors + config.json, or a run
                          # folder of train.py (config.yaml + checkpoint.pt) or its checkpoint.pt; null: method=policy
@@ -36,7 +36,7 @@ method: policy           # the stroke method: policy (the run's actor, needs che
 fallback: oracle         # method=policy, a stroke type the run was not trained on: oracle writes it (and says so
                          # in waypoints.json), error stops
 resolution: 128          # the character box in pixels for the written image, its IoU and preview.png
-gif_fps: 20              # writing.gif (and writing.mp4): frames per second of arm time
+gif_fps: 20              # writing.gif (a stroke's and a character's) and writing.mp4: frames per second of arm time
 travel:                  # the moves between strokes, in the air (envs/trajectory.py)
   lift_m: 0.02           # safe height of the brush tip above the paper
   speed_m_s: 0.1         # mean speed of each air move (lift, across, lower); slowed where a joint would pass

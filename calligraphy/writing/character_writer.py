@@ -42,6 +42,7 @@ from calligraphy.writing.font_glyph import FontError, render_glyph
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
 from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits, check_count, check_strokes_input
 from calligraphy.writing.outputs import (
+    ANIMATION,
     FRAMES,
     JOINTS,
     PREVIEW,
@@ -58,7 +59,6 @@ from envs.trajectory import TimeLaw, Travel, character_trajectory
 
 __all__ = ["ANIMATION", "CHARACTER_OUTPUTS", "write_character", "write_text"]
 
-ANIMATION = "writing.gif"
 WRITTEN_IMAGE = "written.png"  # a character image's: what the robot wrote, in that image's frame
 CHARACTER_OUTPUTS = (WAYPOINTS, JOINTS, PREVIEW, ANIMATION)  # with the default format=csv
 DEFAULT_EXPORTS = Exports()

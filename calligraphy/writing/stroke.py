@@ -2,7 +2,7 @@
 
 ``write_stroke(run_dir, image_path, stroke=...)`` reads a user's PNG exactly as a user data folder
 (``calligraphy.data.load_image_folder``) would, runs the run's trained policy on it, has the
-simulated robot write the result, and saves three files in one out folder:
+simulated robot write the result, and saves four files in one out folder:
 
 * ``waypoints.json``: the class, the waypoints in action space [0, 1], on the writing area (m), in
   the arm's base frame (m) with their joint angles, the run's provenance, the IoU of target and
@@ -10,7 +10,8 @@ simulated robot write the result, and saves three files in one out folder:
 * ``joints.csv``: the commanded joint angles (radians) at the control rate, with the brush tip that
   forward kinematics puts there (metres, base frame) and the pen state (1 on the paper), every sample
   checked against the joint limits and the arm's maximum joint speed (``envs/trajectory.py``);
-* ``preview.png``: original | preprocessed target | what the simulated robot wrote, upscaled.
+* ``preview.png``: original | preprocessed target | what the simulated robot wrote, upscaled;
+* ``writing.gif``: the brush writing it along the trajectory (as a character's, calligraphy/writing/animation.py).
 
 Every input is checked before anything touches the disk, the outputs are staged in a hidden
 temporary folder beside the out folder and moved into place only once all of them are written, so
@@ -29,12 +30,14 @@ import torch
 
 from calligraphy.config.export import ExportConfig
 from calligraphy.data import STROKE_TYPES
-from calligraphy.writing.errors import WriteError, check_settings
+from calligraphy.writing.animation import gif_bytes, writing_frames
+from calligraphy.writing.errors import WriteError, check_number, check_settings
 from calligraphy.writing.exports.formats import Exports, export_files, export_record
 from calligraphy.writing.exports.source import ExportSource
 from calligraphy.writing.image_input import read_stroke_image
 from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits
 from calligraphy.writing.outputs import (
+    ANIMATION,
     FRAMES,
     PREVIEW,
     PREVIEW_SCALE,
@@ -70,6 +73,7 @@ def write_stroke(
     formats="csv",
     export: ExportConfig | None = None,
     limits: WriteLimits = DEFAULT_LIMITS,
+    gif_fps: float = 20.0,
 ) -> dict:
     """Write the stroke in ``image_path`` with the run in ``run_dir``; returns a summary (paths, class, IoU).
 
@@ -85,6 +89,7 @@ def write_stroke(
     image_path = Path(image_path)
     out_dir = stroke_out_dir(image_path, out_dir)
     control_rate_hz, speed_m_s, duration_s = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
+    gif_fps = check_number("gif_fps", gif_fps)
     gray = read_stroke_image(image_path, limits)  # before the (slower) run: a typo in the path fails at once
     if method == "policy":
         source = functools.partial(policy_source, limits=limits)
@@ -98,7 +103,10 @@ def write_stroke(
     waypoints = actions[0].double().cpu().numpy().reshape(writer_cfg.n_waypoints, 3)
     traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile, limits.max_samples)
     law = TimeLaw(control_rate_hz, speed_m_s, duration_s, profile, limits.max_samples)
-    exported, warnings = export_files(exports, ExportSource(traj, writer_cfg, (letter,), image_path.stem, law))
+    frames = writing_frames(traj, writer_cfg, fps=gif_fps)  # writing.gif's, and writing.mp4's where asked
+    exported, warnings = export_files(
+        exports, ExportSource(traj, writer_cfg, (letter,), image_path.stem, law, frames, gif_fps)
+    )
     record = {
         "class": class_record(letter, label),
         "waypoints": waypoint_records(waypoints, writer_cfg),
@@ -109,29 +117,24 @@ def write_stroke(
         "method": method,
         "run": run_record,
         "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",
+        "animation": f"{ANIMATION}: the brush along the trajectory, {gif_fps:g} frames per second of arm time",
         "exports": export_record(exports.formats),
     }
     files = {
         WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
-        **exported,  # joints.csv where it was, by default: waypoints.json, joints.csv, preview.png
+        **exported,  # joints.csv where it was, by default
         PREVIEW: preview_png(gray, ink_dark, target, written_img),
+        ANIMATION: gif_bytes(frames, gif_fps),
     }
     publish(out_dir, files)
     return summary(out_dir, list(files), record, run_record.get("warning"), warnings)
 
 
 def stroke_request(method: str, formats, export: ExportConfig | None) -> Exports:
-    """The method and the formats asked for a stroke, checked (all formats but mp4, which animates a
-    character); the exports."""
+    """The method and the formats asked for a stroke, checked; the exports."""
     if method not in METHODS:
         raise WriteError(f"unknown method {method!r}; expected one of {METHODS}")
-    exports = Exports.asked(formats, export)
-    if "mp4" in exports.formats:
-        raise WriteError(
-            "format=mp4 is a character's animation (writing.gif's frames); a single stroke has none: "
-            "write it as a character (strokes=<folder with this image as 01_<type>.png>) or leave mp4 out"
-        )
-    return exports
+    return Exports.asked(formats, export)
 
 
 def robot_writes(actions: torch.Tensor, writer_cfg, seed: int):
