@@ -41,8 +41,10 @@ def test_refusals_are_write_py_s_lines_and_write_nothing(requests, tmp_path):
     outcome = requests.write(image=bad, method="fit")
     assert outcome.error == f"error: {refusal(requests.config(tmp_path / 'x', image=str(bad), method='fit'))}"
     assert "is not an image file" in outcome.error and not outcome.files and not outcome.results
-    outcome = requests.write(image=bad, method="policy", writer=BUILT_IN)  # no checkpoint= until one ships
-    assert outcome.error.startswith("error: give checkpoint=...")
+    outcome = requests.write(
+        image=tmp_path / "none.png", method="policy", writer=BUILT_IN
+    )  # the shipped writer needs no run
+    assert "checkpoint" not in outcome.error and "none.png" in outcome.error
     outcome = requests.write(character="永字", method="oracle")  # the writer's own refusal (WriteError)
     assert outcome.error == "error: character must be one character, got '永字' (several: text=...)"
     assert not any(tmp_path.glob("write-*/out"))

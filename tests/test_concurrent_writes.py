@@ -67,5 +67,5 @@ def test_eight_writes_at_once_give_what_they_give_one_at_a_time(tiny_run, images
         else:
             assert record["image"]["path"] == str(kwargs["image_path"].resolve())
             assert record["class"]["letter"] == kwargs["stroke"]
-            assert set(mine) == {"waypoints.json", "joints.csv", "preview.png"}
+            assert set(mine) == {"waypoints.json", "joints.csv", "preview.png", "writing.gif"}
     assert len({files_of(together / name)["joints.csv"] for name, _ in jobs}) == len(jobs)  # 8 different writes

@@ -28,7 +28,6 @@ from PIL import Image
 from calligraphy.config.export import FORMAT_NAMES, ExportConfig, GcodeExport, Mp4Export, Ros2Export
 from calligraphy.writing.animation import HOLD_S, writing_frames
 from calligraphy.writing.character import svg_strokes
-from calligraphy.writing.errors import WriteError
 from calligraphy.writing.exports.formats import FORMATS, Exports, export_files
 from calligraphy.writing.exports.gcode import writing_gcode
 from calligraphy.writing.exports.ros2 import ARG_MAX_BYTES, joint_trajectory_message
@@ -375,10 +374,7 @@ def test_bad_formats_and_settings_are_one_error_line(arg, message, tmp_path, mon
     assert code == 1 and err.startswith(message) and err.count("\n") == 1 and not (tmp_path / "x").exists()
 
 
-def test_a_stroke_has_no_mp4_and_formats_parse_as_typed(tmp_path):
-    with pytest.raises(WriteError, match="format=mp4 is a character's animation"):
-        write_stroke(None, tmp_path / "none.png", method="fit", formats="svg,mp4", out_dir=tmp_path / "o")
-    assert not (tmp_path / "o").exists()
+def test_formats_parse_as_typed(tmp_path):
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("write", overrides=["format=[ros2, SVG]", "export.gcode.units=inch"])
     assert export_settings(cfg).gcode.units == "inch"
@@ -396,13 +392,16 @@ def test_a_stroke_is_exported_from_its_own_trajectory(tiny_run, tmp_path):
     canvas = np.full((200, 200), 255, np.uint8)
     cv2.line(canvas, (40, 110), (165, 92), 0, 16)
     cv2.imwrite(str(image), canvas)
-    result = write_stroke(tiny_run, image, stroke="横", out_dir=tmp_path / "o", formats="svg,gcode,ros2")
+    result = write_stroke(tiny_run, image, stroke="横", out_dir=tmp_path / "o", formats="svg,gcode,ros2,mp4")
     out = tmp_path / "o"
     assert {p.name for p in out.iterdir()} == {
         "waypoints.json",
         "preview.png",
-        *(FORMATS[f].file for f in ("svg", "gcode", "ros2")),
+        "writing.gif",
+        *(FORMATS[f].file for f in ("svg", "gcode", "ros2", "mp4")),
     }
+    video = iio.imread(out / "writing.mp4", index=None)  # a stroke's animation too: writing.gif's frames
+    assert len(video) >= Image.open(out / "writing.gif").n_frames
     assert sorted(result["files"]) == sorted(str(p) for p in out.iterdir())
     record = json.loads((out / "waypoints.json").read_text())
     assert record["trajectory"]["file"] is None  # format= left joints.csv out

@@ -276,10 +276,10 @@ def test_bad_input_is_one_error_line_and_writes_nothing(finished, tmp_path, caps
 def test_no_stroke_and_unbounded_inputs_are_refused_with_their_limits(finished, tmp_path):
     from calligraphy.data import load_image_folder
     from calligraphy.writing.errors import WriteError
+    from calligraphy.writing.limits import DEFAULT_LIMITS
     from calligraphy.writing.stroke import write_stroke
     from envs import BoardFrame
     from envs.arm import ArmGeometry
-    from envs.trajectory import MAX_SAMPLES
 
     dust = np.full((4000, 4000), 255, np.uint8)
     dust[2000, 2000] = 0
@@ -292,7 +292,9 @@ def test_no_stroke_and_unbounded_inputs_are_refused_with_their_limits(finished, 
     stroke = np.full((200, 200), 255, np.uint8)
     cv2.line(stroke, (40, 110), (165, 92), 0, 16)
     cv2.imwrite(str(tmp_path / "stroke.png"), stroke)
-    with pytest.raises(WriteError, match=f"over the limit of {MAX_SAMPLES:,}.*speed_m_s"):
+    with pytest.raises(
+        WriteError, match=f"more than the {DEFAULT_LIMITS.max_samples:,} left of .*limits.max_samples: raise speed_m_s"
+    ):
         write_stroke(finished, tmp_path / "stroke.png", stroke="j", out_dir=tmp_path / "out", speed_m_s=1e-9)
     assert not (tmp_path / "out").exists()
     with pytest.raises(ValueError, match="side must be > 0"):

@@ -23,7 +23,7 @@ from calligraphy.eval.evaluate import cached_floor, real_features
 from calligraphy.eval.stroke_features import load_or_train_stroke_features
 from calligraphy.fit.cache import fitted
 from calligraphy.fit.optimise import FitConfig
-from calligraphy.nets.policy import load_policy
+from calligraphy.nets.policy import load_run_policy
 from calligraphy.report.figures import grid_png
 from calligraphy.report.runs import Run
 from calligraphy.writing.errors import WriteError
@@ -68,12 +68,12 @@ def test_load_tensors_refuses_code_and_names_damage_in_one_line(tmp_path):
         assert str(tmp_path / name) in str(damaged.value)
 
 
-def test_a_policy_that_would_run_code_is_refused_by_load_policy_and_the_writer(shared, tmp_path):
+def test_a_policy_that_would_run_code_is_refused_by_load_run_policy_and_the_writer(shared, tmp_path):
     marker = tmp_path / "PWNED"
     state = torch.load(shared / POLICY, weights_only=True)
     torch.save({**state, "classes": RunsCode(marker)}, shared / POLICY)
     with pytest.raises(RunFolderError, match="policy .*policy.pt holds more than tensors") as e:
-        load_policy(shared)
+        load_run_policy(shared)
     assert one_line(str(e.value))
     png = tmp_path / "stroke.png"
     shutil.copy(Path(__file__).parent / "data" / "procedural_strokes" / "j" / "00.png", png)

@@ -12,9 +12,8 @@ from calligraphy.core.run_files import RunFolderError
 from calligraphy.nets.policy import Policy, load_run_policy
 from calligraphy.nets.pretrained import is_pretrained_folder, load_pretrained, shipped_writers
 
-DEFAULT_WRITER = (
-    "best_all_types"  # load_policy() with no name, write.py method=policy without checkpoint=: every stroke type
-)
+# load_policy() with no name, write.py method=policy without checkpoint=: the best recipe, the paper's six classes
+DEFAULT_WRITER = "best"
 
 
 def writer_folder(writer: str | Path) -> tuple[Path, bool]:

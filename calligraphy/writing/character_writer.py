@@ -394,6 +394,7 @@ def find_sources(text: str | None, strokes, invert, image, font, font_index: int
             "give character=<one character>, text=<characters> or strokes=<folder of its stroke images, or an .svg file>"
         )
     chars = [c for c in text if not c.isspace()]
+    check_count("the characters of text=", len(chars), "max_characters", limits)
     if image is not None and chars == [UNREAD]:
         if font is not None:
             raise WriteError("image= without a character reads the character from the image: give no font= with it")
