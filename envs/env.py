@@ -1,11 +1,18 @@
-"""``CalligraphyEnv``: the robot writing module as a batched, single-step TorchRL environment.
+"""``CalligraphyEnv``: the robot writing module as a batched TorchRL environment, a stroke in K sub-actions.
 
 reset -> the state: a stroke image to write (``observation``) and its class (``label``), drawn from a
 stroke source (the built-in data set by default) or given in the reset TensorDict (the paper's method
-passes generator images, state = G(z)).  step(action) -> the image the robot wrote (``written``) and a
-reward; done after one step.  The paper's reward is the discriminator's score, which changes during
-training, so the learner usually scores ``written`` itself; the env's own reward is a plain image
-similarity (Eq. 11's cosine by default), useful for the cosine-DDPG ablation and for sanity checks.
+passes generator images, state = G(z)), a clean board (``written``) and step 0.  With ``sub_actions=1``
+(the paper's single step) the action is the whole stroke's waypoints and the episode is one step.  With
+``sub_actions=K`` each step's action is the next n/K of the stroke's n waypoints, continuing the brush
+path from the last one given; the canvas after step t is what the robot writes along the spline through
+the t * n/K waypoints given so far (``waypoints`` holds them), so the canvas after step K is exactly the
+single-step env's writing of the whole stroke.  Done after K steps.
+
+The reward (envs/rewards.py) is a score of the canvas (Eq. 11's cosine by default, IoU, or a
+``StepScore`` such as a discriminator conditioned on the step), paid at the end (``terminal``), as its
+change over each step (``dense``) or after every step (``per_step``).  The paper's reward is the
+discriminator's score, which changes during training, so its learner scores ``written`` itself.
 """
 
 from __future__ import annotations
@@ -17,29 +24,15 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from envs.rewards import REWARDS, TIMINGS, StepScore, as_step_score, cosine_similarity, iou, timed_reward
 from envs.source import StrokeSource
-from envs.writer import RobotWriter, WriterConfig
+from envs.writer import RobotWriter, WriterConfig, check_action
 
-
-def cosine_similarity(state: torch.Tensor, written: torch.Tensor) -> torch.Tensor:
-    """Eq. 11: cosine similarity of the flattened images, (B, 1, H, W) x2 -> (B, 1)."""
-    a, b = state.flatten(1), written.flatten(1)
-    return (torch.nn.functional.cosine_similarity(a, b, dim=1, eps=1e-8))[:, None]
-
-
-def iou(state: torch.Tensor, written: torch.Tensor) -> torch.Tensor:
-    """Intersection over union of binarised images, (B, 1, H, W) x2 -> (B, 1); two blanks score 1."""
-    a, b = state.flatten(1) >= 0.5, written.flatten(1) >= 0.5
-    inter = (a & b).sum(1).float()
-    union = (a | b).sum(1).float()
-    return torch.where(union > 0, inter / union.clamp_min(1), torch.ones_like(union))[:, None]
-
-
-REWARDS: dict[str, Callable] = {"cosine": cosine_similarity, "iou": iou}
+__all__ = ["CalligraphyEnv", "REWARDS", "StepScore", "StrokeSource", "cosine_similarity", "iou"]
 
 
 class CalligraphyEnv(EnvBase):
-    """Batched single-step env: one stroke per batch element per episode.
+    """Batched env: one stroke per batch element per episode, written in ``sub_actions`` steps.
 
     Args:
         batch_size: number of strokes written per step.
@@ -47,8 +40,10 @@ class CalligraphyEnv(EnvBase):
         writer: a ``WriterConfig`` (arm, brush, camera) or a ready ``RobotWriter``.
         source: a ``StrokeSource`` (the env knows no data set: the built-in one is
             ``calligraphy.data.StrokeDataset(split="train").as_source()``).
-        reward: "cosine" (Eq. 11), "iou", or a callable ``(state, written) -> (B, 1)``.
+        reward: "cosine" (Eq. 11), "iou", a callable ``(state, written) -> (B, 1)`` or a ``StepScore``.
         seed: seeds state sampling and servo noise.
+        sub_actions: K, the steps a stroke is written in (a divisor of the writer's ``n_waypoints``).
+        reward_timing: "terminal", "dense" or "per_step" (envs/rewards.py).
     """
 
     def __init__(
@@ -57,8 +52,10 @@ class CalligraphyEnv(EnvBase):
         device: str | torch.device = "cpu",
         writer: WriterConfig | RobotWriter | None = None,
         source: StrokeSource | None = None,  # required; None only to name the problem
-        reward: str | Callable = "cosine",
+        reward: str | Callable | StepScore = "cosine",
         seed: int | None = 0,
+        sub_actions: int = 1,
+        reward_timing: str = "terminal",
     ):
         if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
             raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
@@ -79,11 +76,24 @@ class CalligraphyEnv(EnvBase):
                 f"stroke images are {tuple(self.source.images.shape[-2:])} but the robot writes "
                 f"{cfg.resolution}x{cfg.resolution}: use the same resolution"
             )
-        if isinstance(reward, str):
-            if reward not in REWARDS:
-                raise ValueError(f"unknown reward {reward!r}; expected one of {sorted(REWARDS)} or a callable")
-            reward = REWARDS[reward]
-        self.reward_fn = reward
+        self.score_fn = as_step_score(reward)
+        if reward_timing not in TIMINGS:
+            raise ValueError(f"unknown reward_timing {reward_timing!r}; expected one of {TIMINGS}")
+        self.reward_timing = reward_timing
+        n = cfg.n_waypoints
+        if isinstance(sub_actions, bool) or not isinstance(sub_actions, int) or not 1 <= sub_actions <= n:
+            raise ValueError(
+                f"sub_actions must be an integer in [1, {n}] (the writer's n_waypoints), got {sub_actions!r}"
+            )
+        if n % sub_actions:
+            raise ValueError(
+                f"sub_actions={sub_actions} must divide the stroke's {n} waypoints (robot.n_waypoints), "
+                f"so that every step adds as many: one of {[k for k in range(1, n + 1) if n % k == 0]}"
+            )
+        self.sub_actions, self.waypoints_per_step = sub_actions, n // sub_actions
+        self._last_step = torch.full(
+            (1, 1), sub_actions, dtype=torch.int64, device=device
+        )  # made once: no copy in a graph
         self._images = self.source.images.to(self.device)
         self._labels = self.source.labels.to(self.device)
         n_classes = len(self.source.class_names)
@@ -95,11 +105,16 @@ class CalligraphyEnv(EnvBase):
             label=Categorical(n_classes, shape=(batch_size,), dtype=torch.long, device=self.device),
             # a target was out of reach and clamped (robot.on_unreachable=clamp)
             unreachable=Binary(n=1, shape=(batch_size, 1), dtype=torch.bool, device=self.device),
+            # steps taken (0 on the clean board), and the waypoints given so far (zeros after them)
+            step=Bounded(0, sub_actions, shape=(batch_size, 1), dtype=torch.int64, device=self.device),
+            waypoints=Bounded(0.0, 1.0, shape=(batch_size, n, 3), dtype=torch.float32, device=self.device),
+            # the canvas's score (what the dense reward's next change starts from)
+            score=Unbounded(shape=(batch_size, 1), dtype=torch.float32, device=self.device),
             shape=self.batch_size,
             device=self.device,
         )
         self.action_spec = Bounded(
-            0.0, 1.0, shape=(batch_size, cfg.action_size), dtype=torch.float32, device=self.device
+            0.0, 1.0, shape=(batch_size, 3 * self.waypoints_per_step), dtype=torch.float32, device=self.device
         )
         self.reward_spec = Unbounded(shape=(batch_size, 1), dtype=torch.float32, device=self.device)
         self._set_seed(seed)
@@ -115,9 +130,14 @@ class CalligraphyEnv(EnvBase):
         self._noise_rng = torch.Generator(device=self.device).manual_seed(seed + 1)
         return seed
 
-    def write(self, action: torch.Tensor, check: bool = True):
+    def write(self, action: torch.Tensor, check: bool = True, n_waypoints: int | None = None):
         """The robot writes ``action`` with this env's servo noise stream (``RobotWriter.write``)."""
-        return self.writer.write(action, generator=self._noise_rng, check=check)
+        return self.writer.write(action, generator=self._noise_rng, check=check, n_waypoints=n_waypoints)
+
+    def final_score(self, target: torch.Tensor, canvas: torch.Tensor, label: torch.Tensor) -> torch.Tensor:
+        """The score of a finished stroke (step K): with one sub-action, the single-step reward of writing
+        ``canvas`` for ``target`` (what the paper's actor-critic update pays, inside its CUDA graph)."""
+        return self.score_fn(target, canvas, self._last_step.expand(len(target), 1), label).float()
 
     def rng_state(self) -> dict:
         """Every random state the env draws from: state sampling, the servo noise, the camera's sensor
@@ -153,12 +173,16 @@ class CalligraphyEnv(EnvBase):
         else:
             idx = torch.randint(len(self._images), (b,), generator=self._rng).to(self.device)
             obs, label = self._images[idx], self._labels[idx]
+        blank, step = torch.zeros_like(obs), torch.zeros(b, 1, dtype=torch.int64, device=self.device)
         return TensorDict(
             {
                 "observation": obs,
                 "label": label,
-                "written": torch.zeros_like(obs),  # a clean board
+                "written": blank,  # a clean board
                 "unreachable": torch.zeros(b, 1, dtype=torch.bool, device=self.device),
+                "step": step,
+                "waypoints": torch.zeros(b, self.writer.config.n_waypoints, 3, device=self.device),
+                "score": self.score_fn(obs, blank, step, label).float(),
             },
             batch_size=self.batch_size,
             device=self.device,
@@ -173,18 +197,39 @@ class CalligraphyEnv(EnvBase):
             if key not in tensordict.keys():
                 raise ValueError(
                     f"step needs {key!r} in the tensordict: td = env.reset(); td['action'] = actions "
-                    f"({self.batch_size[0]}, {self.writer.config.action_size}) in [0, 1]; env.step(td)"
+                    f"({self.batch_size[0]}, {self.action_spec.shape[-1]}) in [0, 1]; env.step(td)"
                 )
-        written = self.write(tensordict.get("action").to(self.device))
-        obs = tensordict.get("observation")
-        done = torch.ones(self.batch_size[0], 1, dtype=torch.bool, device=self.device)
+        b, m = self.batch_size[0], self.waypoints_per_step
+        action = tensordict.get("action").to(self.device)
+        check_action(action, m)
+        step = tensordict.get("step", None)
+        t = 0 if step is None else int(step.max())  # the batch's episodes run in lockstep
+        if t >= self.sub_actions:
+            raise ValueError(f"the episode ended after {self.sub_actions} steps: reset the env before stepping again")
+        waypoints = tensordict.get("waypoints", None)
+        waypoints = torch.zeros(b, m * self.sub_actions, 3, device=self.device) if waypoints is None else waypoints
+        waypoints = waypoints.clone()
+        waypoints[:, t * m : (t + 1) * m] = action.reshape(b, m, 3)
+        given = (t + 1) * m
+        written = self.write(waypoints[:, :given].reshape(b, 3 * given), n_waypoints=given)
+        obs, label = tensordict.get("observation"), tensordict.get("label")
+        step = torch.full((b, 1), t + 1, dtype=torch.int64, device=self.device)
+        score = self.score_fn(obs, written.image, step, label).float()
+        previous = tensordict.get("score", torch.zeros_like(score))
+        unreachable = written.flagged[:, None] | tensordict.get(
+            "unreachable", torch.zeros_like(written.flagged[:, None])
+        )
+        done = torch.full((b, 1), t + 1 == self.sub_actions, dtype=torch.bool, device=self.device)
         return TensorDict(
             {
                 "observation": obs,
-                "label": tensordict.get("label"),
+                "label": label,
                 "written": written.image,
-                "unreachable": written.flagged[:, None],
-                "reward": self.reward_fn(obs, written.image).float(),
+                "unreachable": unreachable,
+                "step": step,
+                "waypoints": waypoints,
+                "score": score,
+                "reward": timed_reward(self.reward_timing, score, previous, t + 1 == self.sub_actions),
                 "done": done,
                 "terminated": done.clone(),
             },

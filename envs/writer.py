@@ -54,11 +54,20 @@ class RobotWriter:
         self.arm = Arm(c.geometry, c.board, c.servo, c.on_unreachable)
         self.camera = Camera(c.camera, seed=seed) if c.path == "camera" else None
 
-    def tip_path(self, action: torch.Tensor, generator: torch.Generator | None = None, check: bool = True):
+    def tip_path(
+        self,
+        action: torch.Tensor,
+        generator: torch.Generator | None = None,
+        check: bool = True,
+        n_waypoints: int | None = None,
+    ):
         c = self.config
+        n = c.n_waypoints if n_waypoints is None else int(n_waypoints)
         if check:
-            check_action(action, c.n_waypoints)
-        waypoints = action.reshape(action.shape[0], c.n_waypoints, 3)
+            check_action(action, n)
+        waypoints = action.reshape(action.shape[0], n, 3)
+        if n == 1:  # a single waypoint is a dab: the brush set down and lifted at one place
+            waypoints = waypoints.expand(-1, 2, -1)
         dense = dense_path(waypoints, c.samples_per_segment, c.interpolation)
         return self.arm.tip_path(dense, generator, samples_per_waypoint=c.samples_per_segment, check=check)
 
@@ -68,8 +77,15 @@ class RobotWriter:
         the host) or with servo noise (its random stream would be frozen into the graph)."""
         return self.camera is None and self.config.servo.noise_deg == 0
 
-    def write(self, action: torch.Tensor, generator: torch.Generator | None = None, check: bool = True) -> Written:
-        """(B, 3 * n_waypoints) actions in [0, 1] -> the written images.
+    def write(
+        self,
+        action: torch.Tensor,
+        generator: torch.Generator | None = None,
+        check: bool = True,
+        n_waypoints: int | None = None,
+    ) -> Written:
+        """(B, 3 * n_waypoints) actions in [0, 1] -> the written images.  ``n_waypoints``: how many waypoints
+        the action holds, when not the config's (the first waypoints of a stroke written in sub-actions).
 
         Differentiable: with ``action.requires_grad`` the soft ink (``Written.ink``) carries the exact
         gradient through the spline, the inverse kinematics, the Warp forward kinematics and the Warp
@@ -79,7 +95,7 @@ class RobotWriter:
         values back from the GPU): for a caller that checks ``action`` and ``flagged`` itself, as the
         CUDA-graph training step does, and replays through ``write(action)`` to get the error."""
         c = self.config
-        tip, flagged = self.tip_path(action, generator, check)
+        tip, flagged = self.tip_path(action, generator, check, n_waypoints)
         render = RENDERERS[c.renderer]
         if self.camera is None:
             if c.binarize:  # the binary image from the renderer's own pass (1 where ink >= 0.5)

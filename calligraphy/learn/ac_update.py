@@ -101,7 +101,7 @@ class ActorCriticUpdate:
         t = self.t
         if t.uses_discriminator:
             return t.nets["discriminator"](pair(state, written) if t.paired else written, labels)
-        return t.env.reward_fn(state, written).float()
+        return t.env.final_score(state, written, labels)
 
     def step(self, name: str, out: TensorDict) -> None:
         """Backward and the optimiser step of ``name``; the gradients go back to None (TorchRL's pattern)."""
