@@ -2,6 +2,7 @@
 defaults:
   - data: default
   - robot: default
+  - env: single_step    # single_step | dense_fidelity | terminal | subaction_gan: sub-actions and the env's reward (conf/env/)
   - model: paper
   - algorithm: paper
   - learner: paper      # paper | stable | stable_adversarial | class_aware: settings beyond the paper that make it learn (conf/learner/)

@@ -13,7 +13,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from calligraphy.config.schema import SCHEMAS
+from calligraphy.config.schema import SCHEMAS, STOCK_ALGORITHMS
 
 # the largest settings a run may ask for: far above any real run, low enough that a typo (an extra
 # zero or three) is refused before it allocates gigabytes
@@ -57,6 +57,49 @@ def check_schema(cfg) -> None:
             raise ConfigError(f"{group}.{key}: {what}" if key else f"{group}: {what}") from None
 
 
+ENV_REWARDS = ("iou", "cosine", "discriminator")
+TIMINGS = ("terminal", "dense", "per_step")
+
+
+def check_env(cfg) -> None:
+    """``env``: K a divisor of the stroke's waypoints; a reward and its timing for TorchRL's algorithms, none
+    for the paper's learners (they write in one step and take algorithm.actor_critic.reward)."""
+    n, name = cfg.robot.n_waypoints, cfg.algorithm.name
+    _int(cfg, "env.sub_actions", 1, n)
+    k, reward = cfg.env.sub_actions, cfg.env.reward
+    if n % k:
+        divisors = [d for d in range(1, n + 1) if n % d == 0]
+        raise ConfigError(
+            f"env.sub_actions={k} must divide robot.n_waypoints={n} (every step adds as many): one of {divisors}"
+        )
+    if cfg.env.timing not in TIMINGS:
+        raise ConfigError(f"env.timing must be one of {TIMINGS}, got {cfg.env.timing!r}")
+    if name not in STOCK_ALGORITHMS:
+        if k != 1 or reward is not None or cfg.env.timing != "terminal":
+            raise ConfigError(
+                f"algorithm={name} writes a stroke in one step with algorithm.actor_critic.reward: env.sub_actions, "
+                f"env.reward and env.timing are for algorithm={'|'.join(STOCK_ALGORITHMS)} (keep env=single_step)"
+            )
+        return
+    if reward not in ENV_REWARDS:
+        raise ConfigError(
+            f"algorithm={name} needs env.reward, one of {ENV_REWARDS} (e.g. env=dense_fidelity or env=subaction_gan), got {reward!r}"
+        )
+    for other in STOCK_ALGORITHMS:
+        if other != name and OmegaConf.select(cfg, f"algorithm.stock.{other}") is not None:
+            raise ConfigError(f"algorithm.stock.{other} is set but algorithm={name} would ignore it")
+    s = "algorithm.stock."
+    for key, low in (("episodes_per_batch", 1), ("buffer_size", 1), ("init_random_frames", 0), ("updates_per_step", 0)):
+        _int(cfg, s + key, low)
+    _int(cfg, s + "sample_size", 1, MAX_BATCH)
+    _int(cfg, s + "hidden", 1, 65536)
+    _int(cfg, s + "discriminator_steps", 0)
+    if cfg.algorithm.stock.partial_strokes not in ("oracle", "fit"):
+        raise ConfigError(
+            f"algorithm.stock.partial_strokes must be oracle or fit, got {cfg.algorithm.stock.partial_strokes!r}"
+        )
+
+
 def check_config(cfg, schema: bool = True) -> None:
     """Raise ConfigError for the first value a run cannot use.  ``schema=False`` (a resumed run's own
     config, which may hold keys of the code of its time) skips ``check_schema``."""
@@ -77,6 +120,7 @@ def check_config(cfg, schema: bool = True) -> None:
     _int(cfg, "run.images_every", 0)
     _int(cfg, "eval.samples_per_class", 1, MAX_SAMPLES_PER_CLASS)
     _int(cfg, "robot.resolution", 8, MAX_RESOLUTION)
+    check_env(cfg)
     folder = cfg.data.folder
     if folder:
         if not Path(str(folder)).is_dir():

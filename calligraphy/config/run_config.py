@@ -46,7 +46,7 @@ def default_config(algorithm: str = "paper"):
     top = OmegaConf.load(conf / "config.yaml")
     for key in ("defaults", "hydra"):
         top.pop(key, None)
-    parts = {"data": "default", "robot": "default", "model": "paper", "algorithm": algorithm}
+    parts = {"data": "default", "robot": "default", "env": "single_step", "model": "paper", "algorithm": algorithm}
     return OmegaConf.merge(top, {name: group(name, option) for name, option in parts.items()})
 
 

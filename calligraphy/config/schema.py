@@ -98,6 +98,58 @@ class ChaoConfig:
     d_steps: int = MISSING
 
 
+# TorchRL's own algorithms on the sub-action env (calligraphy/learners/stock.py)
+STOCK_ALGORITHMS = ("ddpg", "td3", "sac", "ppo")
+
+
+@dataclass
+class SACSettings:
+    alpha_init: float = MISSING
+    target_entropy: Any = MISSING  # "auto" (minus the action's size) or a number
+
+
+@dataclass
+class TD3Settings:
+    policy_noise: float = MISSING
+    noise_clip: float = MISSING
+    policy_delay: int = MISSING
+    exploration_sigma: float = MISSING
+
+
+@dataclass
+class DDPGSettings:
+    exploration_sigma: float = MISSING
+
+
+@dataclass
+class PPOSettings:
+    clip_epsilon: float = MISSING
+    epochs: int = MISSING
+    gae_lambda: float = MISSING
+    entropy_coeff: float = MISSING
+    critic_coeff: float = MISSING
+
+
+@dataclass
+class StockConfig:
+    """The settings TorchRL's algorithms share (conf/algorithm/stock.yaml) and each one's own section."""
+
+    episodes_per_batch: int = MISSING
+    buffer_size: int = MISSING
+    init_random_frames: int = MISSING
+    updates_per_step: int = MISSING
+    sample_size: int = MISSING
+    gamma: float = MISSING
+    tau: float = MISSING
+    hidden: int = MISSING
+    discriminator_steps: int = MISSING
+    partial_strokes: str = MISSING
+    sac: Optional[SACSettings] = None
+    td3: Optional[TD3Settings] = None
+    ddpg: Optional[DDPGSettings] = None
+    ppo: Optional[PPOSettings] = None
+
+
 @dataclass
 class AlgorithmConfig:
     name: str = MISSING
@@ -117,6 +169,7 @@ class AlgorithmConfig:
     pathwise: Optional[PathwiseConfig] = None  # algorithm=pathwise
     chao: Optional[ChaoConfig] = None  # algorithm=chao_gan
     fit: Optional[FitConfig] = None  # algorithm=supervised: the targets' fit (python -m calligraphy.fit's settings)
+    stock: Optional[StockConfig] = None  # algorithm=ddpg|td3|sac|ppo: TorchRL's algorithms on the sub-action env
 
 
 @dataclass
@@ -152,7 +205,22 @@ class DataConfig:
     folder: Optional[str] = MISSING
 
 
-SCHEMAS = {"algorithm": AlgorithmConfig, "model": ModelConfig, "robot": WriterConfig, "data": DataConfig}
+@dataclass
+class EnvConfig:
+    """The env a stroke is written in (envs.CalligraphyEnv): K sub-actions, the reward and its timing."""
+
+    sub_actions: int = MISSING
+    reward: Optional[str] = MISSING
+    timing: str = MISSING
+
+
+SCHEMAS = {
+    "algorithm": AlgorithmConfig,
+    "model": ModelConfig,
+    "robot": WriterConfig,
+    "data": DataConfig,
+    "env": EnvConfig,
+}
 
 
 def register() -> None:

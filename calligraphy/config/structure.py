@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from calligraphy.config.schema import STOCK_ALGORITHMS
 from calligraphy.config.values import plain
 
 
@@ -18,4 +19,10 @@ def structure_of(cfg) -> dict:
         # the pathwise learner's reward may pair D's input too (only its runs carry the key, so the
         # fingerprints of every other run stay as they were)
         **({"pathwise_reward": c["algorithm"]["pathwise"]["reward"]} if c["algorithm"]["name"] == "pathwise" else {}),
+        # a stock algorithm's networks read K steps, and its reward may be a discriminator (only its runs carry the key)
+        **(
+            {"env": {k: c["env"][k] for k in ("sub_actions", "reward")}}
+            if c["algorithm"]["name"] in STOCK_ALGORITHMS
+            else {}
+        ),
     }

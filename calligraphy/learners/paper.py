@@ -89,7 +89,21 @@ def warm_start_actor(actor: torch.nn.Module, run_dir, device) -> None:
     actor.load_state_dict({k: v.to(device) for k, v in theirs.items()})
 
 
-class Trainer:
+class WritingLearner:
+    """What every learner's trained actor does: ``nets["actor"]`` (images, labels) -> the whole stroke's
+    actions, and its env's robot writing them (the evaluation, the image grids and policy.pt use these)."""
+
+    @torch.no_grad()
+    def policy(self, images: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+        """The trained actor, without exploration: images (N, 1, H, W) -> actions (N, 3i)."""
+        return self.nets["actor"](images.to(self.device), labels.to(self.device))
+
+    @torch.no_grad()
+    def write(self, actions: torch.Tensor) -> torch.Tensor:
+        return self.env.writer.write(actions).image
+
+
+class Trainer(WritingLearner):
     def __init__(self, cfg, device: torch.device | None = None):
         self.cfg = cfg
         a = cfg.algorithm
@@ -173,15 +187,6 @@ class Trainer:
         }
 
     # ---- what the trained actor does --------------------------------------------------------------
-    @torch.no_grad()
-    def policy(self, images: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
-        """The trained actor, without exploration: images (N, 1, H, W) -> actions (N, 3i)."""
-        return self.nets["actor"](images.to(self.device), labels.to(self.device))
-
-    @torch.no_grad()
-    def write(self, actions: torch.Tensor) -> torch.Tensor:
-        return self.env.writer.write(actions).image
-
     @torch.no_grad()
     def score(self, images: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
         return self.nets["discriminator"](images, labels)

@@ -5,8 +5,16 @@ from __future__ import annotations
 from calligraphy.learners.chao import ChaoGANTrainer
 from calligraphy.learners.paper import Trainer
 from calligraphy.learners.pathwise import PathwiseTrainer, SupervisedTrainer
+from calligraphy.learners.stock import StockTrainer
 
-TRAINERS = {"paper": Trainer, "chao_gan": ChaoGANTrainer, "pathwise": PathwiseTrainer, "supervised": SupervisedTrainer}
+TRAINERS = {
+    "paper": Trainer,
+    "chao_gan": ChaoGANTrainer,
+    "pathwise": PathwiseTrainer,
+    "supervised": SupervisedTrainer,
+    # TorchRL's own algorithms on the sub-action env
+    **dict.fromkeys(("ddpg", "td3", "sac", "ppo"), StockTrainer),
+}
 
 
 def make_trainer(cfg) -> Trainer:

@@ -10,6 +10,7 @@ import torch
 
 from calligraphy.config.values import plain
 from calligraphy.nets.models import Actor, CategoricalWaypointPolicy, Critic, Discriminator, Generator, StructuredCritic
+from calligraphy.nets.subaction import StrokeActor, SubActionEncoder, SubActionPolicy, SubActionValue
 
 
 def _common(m: dict, n_classes: int) -> dict:
@@ -57,3 +58,25 @@ def make_chao_networks(
         resolution, n_waypoints, tuple(c["bins"]), tuple(m["discriminator_channels"]), m["actor_hidden"], **common
     )
     return {"discriminator": discriminator, "actor": policy}
+
+
+def make_stock_networks(cfg, n_classes: int, writer) -> dict[str, torch.nn.Module]:
+    """TorchRL's algorithms on the sub-action env (``algorithm=ddpg|td3|sac|ppo``): the policy, its critic (a
+    Q-value, or PPO's state value), each on an encoder of its own, and the policy as the project's actor
+    (``StrokeActor``: the whole stroke's waypoints, written in ``env.sub_actions`` steps by ``writer``)."""
+    m, k, n = plain(cfg.model), int(cfg.env.sub_actions), int(cfg.robot.n_waypoints)
+    hidden, action_dim = int(cfg.algorithm.stock.hidden), 3 * n // k
+    common = _common(m, n_classes)
+
+    def encoder():
+        channels = tuple(m["discriminator_channels"])
+        return SubActionEncoder(cfg.robot.resolution, k, n, channels=channels, hidden=hidden, **common)
+
+    name = cfg.algorithm.name
+    policy = SubActionPolicy(encoder(), action_dim, stochastic=name in ("sac", "ppo"))
+    nets = {"policy": policy, "actor": StrokeActor(policy, writer, k)}
+    if name == "ppo":
+        nets["value"] = SubActionValue(encoder(), 0, hidden, common["slope"])
+    else:
+        nets["qvalue"] = SubActionValue(encoder(), action_dim, hidden, common["slope"])
+    return nets

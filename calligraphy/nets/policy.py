@@ -16,12 +16,14 @@ import torch
 from omegaconf import OmegaConf
 
 from calligraphy.config.run_config import load_config
+from calligraphy.config.schema import STOCK_ALGORITHMS
 from calligraphy.config.structure import structure_of
-from calligraphy.config.values import make_device
+from calligraphy.config.values import make_device, make_writer_config
 from calligraphy.core.checkpoint import CHECKPOINT, CheckpointError, fingerprint, load_checkpoint, save_atomic
 from calligraphy.core.run_files import CONFIG, POLICY, RunFolderError, check_run_folder
 from calligraphy.data.records import resolve_classes
-from calligraphy.nets.build import make_chao_networks, make_networks
+from calligraphy.nets.build import make_chao_networks, make_networks, make_stock_networks
+from envs import RobotWriter
 
 
 def make_actor(cfg, n_classes: int, paired: bool) -> torch.nn.Module:
@@ -30,6 +32,8 @@ def make_actor(cfg, n_classes: int, paired: bool) -> torch.nn.Module:
         return make_chao_networks(
             cfg.model, cfg.algorithm.chao, n_classes, cfg.robot.n_waypoints, cfg.robot.resolution
         )["actor"]
+    if cfg.algorithm.name in STOCK_ALGORITHMS:  # a sub-action policy, writing its K steps with the run's robot
+        return make_stock_networks(cfg, n_classes, RobotWriter(make_writer_config(cfg.robot)))["actor"]
     action_dim = 3 * int(cfg.robot.n_waypoints)
     return make_networks(cfg.model, n_classes, action_dim, cfg.robot.resolution, paired=paired)["actor"]
 
