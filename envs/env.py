@@ -91,12 +91,15 @@ class CalligraphyEnv(EnvBase):
                 f"so that every step adds as many: one of {[k for k in range(1, n + 1) if n % k == 0]}"
             )
         self.sub_actions, self.waypoints_per_step = sub_actions, n // sub_actions
-        self._last_step = torch.full(
-            (1, 1), sub_actions, dtype=torch.int64, device=device
-        )  # made once: no copy in a graph
+        # the last step's index, made once: no host-to-device copy inside a CUDA graph (final_score)
+        self._last_step = torch.full((1, 1), sub_actions, dtype=torch.int64, device=device)
         self._images = self.source.images.to(self.device)
         self._labels = self.source.labels.to(self.device)
-        n_classes = len(self.source.class_names)
+        self._make_specs(batch_size, len(self.source.class_names))
+        self._set_seed(seed)
+
+    def _make_specs(self, batch_size: int, n_classes: int) -> None:
+        cfg, n = self.writer.config, self.writer.config.n_waypoints
         shape = (batch_size, 1, cfg.resolution, cfg.resolution)
         image_spec = Bounded(0.0, 1.0, shape=shape, dtype=torch.float32, device=self.device)
         self.observation_spec = Composite(
@@ -106,7 +109,7 @@ class CalligraphyEnv(EnvBase):
             # a target was out of reach and clamped (robot.on_unreachable=clamp)
             unreachable=Binary(n=1, shape=(batch_size, 1), dtype=torch.bool, device=self.device),
             # steps taken (0 on the clean board), and the waypoints given so far (zeros after them)
-            step=Bounded(0, sub_actions, shape=(batch_size, 1), dtype=torch.int64, device=self.device),
+            step=Bounded(0, self.sub_actions, shape=(batch_size, 1), dtype=torch.int64, device=self.device),
             waypoints=Bounded(0.0, 1.0, shape=(batch_size, n, 3), dtype=torch.float32, device=self.device),
             # the canvas's score (what the dense reward's next change starts from)
             score=Unbounded(shape=(batch_size, 1), dtype=torch.float32, device=self.device),
@@ -117,7 +120,6 @@ class CalligraphyEnv(EnvBase):
             0.0, 1.0, shape=(batch_size, 3 * self.waypoints_per_step), dtype=torch.float32, device=self.device
         )
         self.reward_spec = Unbounded(shape=(batch_size, 1), dtype=torch.float32, device=self.device)
-        self._set_seed(seed)
 
     @property
     def class_names(self) -> tuple[str, ...]:

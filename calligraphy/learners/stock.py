@@ -137,6 +137,7 @@ class StockTrainer(WritingLearner):
             total_frames=-1,
             init_random_frames=max(random_frames - self.frames, 0),
             device=self.device,
+            auto_register_policy_transforms=False,  # no policy here needs an env transform (InitTracker: OU noise)
         )
         self._batches = iter(self.collector)
         if not self.agent.on_policy:

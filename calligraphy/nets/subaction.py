@@ -20,6 +20,9 @@ from calligraphy.nets.models import ConvTrunk, _embedding, _with_label
 from envs import RobotWriter
 
 OBSERVATION_KEYS = ["observation", "written", "step", "waypoints", "label"]
+# a fresh stochastic policy's spread before the tanh: softplus(-1.5) = 0.2, about a tenth of the box on either
+# side of its centre (softplus(0) = 0.69 spreads its first strokes over the whole box, far from any target)
+SCALE_BIAS = -1.5
 
 
 class SubActionEncoder(nn.Module):
@@ -50,13 +53,17 @@ class SubActionPolicy(nn.Module):
         super().__init__()
         self.encoder, self.action_dim, self.stochastic = encoder, int(action_dim), bool(stochastic)
         self.head = nn.Linear(encoder.out_features, (2 if stochastic else 1) * self.action_dim)
+        # the DDPG paper's final-layer init: a fresh policy writes near the middle of the box, off the sigmoid's
+        # flat ends, whatever it is shown
+        nn.init.uniform_(self.head.weight, -3e-3, 3e-3)
+        nn.init.zeros_(self.head.bias)
 
     def forward(self, target, canvas, step, waypoints, label):
         out = self.head(self.encoder(target, canvas, step, waypoints, label))
         if not self.stochastic:
             return torch.sigmoid(out)
         loc, scale = out.chunk(2, dim=-1)
-        return loc, nn.functional.softplus(scale) + 1e-4
+        return loc, nn.functional.softplus(scale + SCALE_BIAS) + 1e-4
 
     def deterministic(self, target, canvas, step, waypoints, label) -> torch.Tensor:
         """The action without exploration: a stochastic policy's TanhNormal median, (tanh(loc) + 1) / 2."""

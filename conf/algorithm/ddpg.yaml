@@ -4,6 +4,8 @@ defaults:
   - _self_
 
 name: ddpg
+actor_lr: 0.0001           # reading: the DDPG paper's actor rate, below the critic's (lr): at the critic's rate the actor
+                           # outruns its critic and a tiny run's strokes collapse (tests/test_stock.py)
 stock:
   sac: null
   ddpg:

@@ -24,7 +24,8 @@ stock:
   partial_strokes: oracle  # D's real partial strokes: oracle (the medians' waypoints, free) or fit (the fitted waypoints
                            # of the training split, python -m calligraphy.fit: closer to the data, cached after one fit)
   sac:
-    alpha_init: 0.2        # reading: SAC's usual starting temperature (learned from here)
+    alpha_init: 0.01       # reading: the starting temperature (learned from here); SAC's usual 0.2 over 18 action
+                           # numbers outweighs an IoU reward of a few tenths, and the policy stays near uniform
     target_entropy: auto   # minus the action's size
 exploration:
   type: none               # each algorithm explores its own way (SAC and PPO by sampling, TD3 and DDPG by Gaussian noise)
