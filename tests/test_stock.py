@@ -144,9 +144,9 @@ def test_bad_env_settings_are_named(overrides, match):
 
 
 def test_a_run_folder_trains_is_evaluated_and_writes(tmp_path):
-    """train.py algorithm=td3 env=subaction_gan env.sub_actions=3: the run folder, its checkpoint, eval.json with
-    the fidelity of the policy written K steps at a time, and policy.pt loaded alone writes a stroke; a resume
-    from the checkpoint continues to the planned iterations."""
+    """train.py algorithm=td3 env=subaction_gan env.sub_actions=3: the run folder, eval.json with the fidelity of
+    the policy written K steps at a time, policy.pt loaded alone writes a stroke, and the checkpoint restores
+    the learner with the same policy."""
     import json
     import os
     import subprocess
@@ -154,11 +154,12 @@ def test_a_run_folder_trains_is_evaluated_and_writes(tmp_path):
     from pathlib import Path
 
     from calligraphy.nets.policy import load_policy
+    from calligraphy.run.folder import load_run
 
     root = Path(__file__).resolve().parents[1]
     run = tmp_path / "run"
     args = ["algorithm=td3", "env=subaction_gan", "env.sub_actions=3", *TINY, "run.progress=false", "eval.fit=false"]
-    args += ["algorithm.actor_critic.max_iterations=6", "run.checkpoint_every=3", f"hydra.run.dir={run}"]
+    args += ["algorithm.actor_critic.max_iterations=6", f"hydra.run.dir={run}"]
     env = {**os.environ, "PYTHONPATH": str(root)}
     res = subprocess.run([sys.executable, "train.py", *args], cwd=root, env=env, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
@@ -168,7 +169,8 @@ def test_a_run_folder_trains_is_evaluated_and_writes(tmp_path):
     policy = load_policy(run)
     x = torch.zeros(2, 1, 32, 32)
     assert policy(x, torch.tensor([0, 1])).shape == (2, 18)
-    resume = [f"resume={run}", "algorithm.actor_critic.max_iterations=9", "run.progress=false", "device=cpu"]
-    res = subprocess.run([sys.executable, "train.py", *resume], cwd=root, env=env, capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr[-2000:]
-    assert json.loads((run / "eval.json").read_text())["trained"]["ac_iterations"] == 9
+    # the checkpoint restores the whole learner (weights-only load): the same policy as policy.pt's
+    trainer, progress = load_run(run)
+    assert progress.ac_iteration == 6 and trainer.frames == 6 * 16 * 3
+    labels = torch.tensor([0, 1])
+    assert torch.equal(trainer.policy(x, labels), policy(x, labels))

@@ -29,6 +29,10 @@ FEW = [
 # every experiment the project ships; a missing or an unlisted conf/experiment/*.yaml fails the glob test
 EXPERIMENTS = {
     "paper",
+    "subaction_sac_fidelity",
+    "subaction_td3_fidelity",
+    "subaction_sac_gan",
+    "subaction_td3_gan",
     "smoke",
     "ablation_nonoise",
     "ablation_cosine_ddpg",

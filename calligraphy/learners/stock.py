@@ -190,9 +190,8 @@ class StockTrainer(WritingLearner):
         self.replay.extend(batch.reshape(-1))
         if self.frames < self.stock["init_random_frames"]:
             return {}
-        totals: dict[str, float] = {}
-        n = self.k * self.stock["episodes_per_batch"] * self.stock["updates_per_step"]
-        for _ in range(n):
+        totals: dict[str, list[float]] = {}
+        for _ in range(self.k * self.stock["episodes_per_batch"] * self.stock["updates_per_step"]):
             out = self.agent.loss(self.replay.sample().to(self.device))
             self.updates += 1
             groups = [g for g in self.agent.groups if self.updates % self.agent.delays.get(g, 1) == 0]
@@ -201,8 +200,8 @@ class StockTrainer(WritingLearner):
                 self.agent.updater.step()
             for g in groups:
                 for term in self.agent.groups[g][1]:
-                    totals[term] = totals.get(term, 0.0) + float(out[term].detach()) / n
-        return totals
+                    totals.setdefault(term, []).append(float(out[term].detach()))
+        return {term: sum(v) / len(v) for term, v in totals.items()}
 
     def ppo_update(self, batch, progress: RunProgress) -> dict[str, float]:
         with torch.no_grad():
