@@ -5,10 +5,10 @@
 # Outputs: waypoints.json, preview.png and the formats asked for in one out folder (calligraphy/writing/stroke.py);
 # writing.gif (calligraphy/writing/stroke.py, character_writer.py); a character image adds written.png.
 checkpoint: null         # the writer of method=policy (and refine's start): a shipped writer's name (best,
-                         # calligraphy/pretrained/), a folder with model.safetensors + config.json, or a run
-                         # folder of train.py (config.yaml + checkpoint.pt) or its checkpoint.pt; null: method=policy
-                         # writes with the shipped DEFAULT_WRITER (calligraphy/nets/writers.py), refine starts from
-                         # the registered medians
+                         # best_all_types: calligraphy/pretrained/), a folder with model.safetensors + config.json, or
+                         # a run folder of train.py (config.yaml + checkpoint.pt) or its checkpoint.pt; null: method=policy
+                         # writes a stroke image with the shipped best, characters with best_all_types (DEFAULT_WRITER,
+                         # DEFAULT_CHARACTER_WRITER in calligraphy/nets/writers.py); refine starts from the registered medians
 image: ???               # the stroke image (png, jpg, ...): preprocessed as a user data folder's images are
 stroke: null             # the class, letter (j) or Chinese name (横); needed when the model writes several classes
 out: null                # the out folder; null: <image folder>/<image stem>_write/ for a stroke, ./<character>_write/

@@ -22,14 +22,15 @@ from calligraphy.nets.pretrained import (
     save_pretrained,
     shipped_writers,
 )
-from calligraphy.nets.writers import DEFAULT_WRITER
+from calligraphy.nets.writers import DEFAULT_CHARACTER_WRITER, DEFAULT_WRITER
 from calligraphy.writing.from_config import writer_of
 
 SHIPPED = shipped_writers()
 
 
-def test_the_default_writer_ships():
-    assert DEFAULT_WRITER in SHIPPED and "best" in SHIPPED
+def test_the_default_writers_ship():
+    assert {DEFAULT_WRITER, DEFAULT_CHARACTER_WRITER, "best"} <= set(SHIPPED)
+    assert set(load_policy(DEFAULT_CHARACTER_WRITER).classes) >= set(load_policy(DEFAULT_WRITER).classes)
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
@@ -80,8 +81,9 @@ def test_eval_writer_command_prints_the_subset_fidelity(capsys):
 
 
 def test_write_config_without_checkpoint_takes_the_shipped_writer():
-    cfg = OmegaConf.create({"checkpoint": None, "method": "policy"})
+    cfg = OmegaConf.create({"checkpoint": None, "method": "policy", "character": None, "text": None, "strokes": None})
     assert writer_of(cfg) == DEFAULT_WRITER
+    assert writer_of(OmegaConf.merge(cfg, {"character": "永"})) == DEFAULT_CHARACTER_WRITER  # every stroke type
     assert writer_of(OmegaConf.merge(cfg, {"method": "refine"})) is None  # refine starts from the medians
     assert writer_of(OmegaConf.merge(cfg, {"checkpoint": "runs/mine"})) == "runs/mine"
 

@@ -12,8 +12,11 @@ from calligraphy.core.run_files import RunFolderError
 from calligraphy.nets.policy import Policy, load_run_policy
 from calligraphy.nets.pretrained import is_pretrained_folder, load_pretrained, shipped_writers
 
-# load_policy() with no name, write.py method=policy without checkpoint=: the best recipe, the paper's six classes
+# load_policy() with no name, and write.py's stroke image without checkpoint=: the best recipe on the paper's six
+# classes, which writes them better than the all-types writer does (RESULTS.md, "The shipped writers")
 DEFAULT_WRITER = "best"
+# write.py's characters (character=, text=, strokes=) without checkpoint=: a character needs every stroke type
+DEFAULT_CHARACTER_WRITER = "best_all_types"
 
 
 def writer_folder(writer: str | Path) -> tuple[Path, bool]:

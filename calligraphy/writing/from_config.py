@@ -8,7 +8,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from calligraphy.config.export import ExportConfig
-from calligraphy.nets.writers import DEFAULT_WRITER
+from calligraphy.nets.writers import DEFAULT_CHARACTER_WRITER, DEFAULT_WRITER
 from calligraphy.writing.character_writer import write_text
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.limits import WriteLimits
@@ -35,11 +35,12 @@ def given(cfg: DictConfig, key: str):
 
 def writer_of(cfg: DictConfig):
     """The writer ``checkpoint=`` names; where it names none and the method writes with a trained
-    writer (policy), the shipped default (``DEFAULT_WRITER``)."""
+    writer (policy), the shipped default: ``DEFAULT_CHARACTER_WRITER`` (every stroke type) for
+    characters, ``DEFAULT_WRITER`` for a stroke image."""
     checkpoint = given(cfg, "checkpoint")
     method = STROKE_METHODS.get(cfg.method)
     if checkpoint is None and method is not None and method.needs_run:
-        return DEFAULT_WRITER
+        return DEFAULT_CHARACTER_WRITER if writes_characters(cfg) else DEFAULT_WRITER
     return checkpoint
 
 
