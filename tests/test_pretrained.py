@@ -5,12 +5,15 @@ import json
 import shutil
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 import torch
 from omegaconf import OmegaConf
 
 from calligraphy import load_policy
 from calligraphy.core.run_files import RunFolderError
+from calligraphy.data.records import load_records
 from calligraphy.eval.writer import main as eval_writer
 from calligraphy.eval.writer import writer_fidelity
 from calligraphy.nets.policy import load_run_policy
@@ -24,6 +27,7 @@ from calligraphy.nets.pretrained import (
 )
 from calligraphy.nets.writers import DEFAULT_CHARACTER_WRITER, DEFAULT_WRITER
 from calligraphy.writing.from_config import writer_of
+from calligraphy.writing.stroke import write_stroke
 
 SHIPPED = shipped_writers()
 
@@ -99,3 +103,17 @@ def readme_row(name: str, card: dict) -> str:
 def test_readme_states_each_writers_card(name):
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     assert readme_row(name, read_card(SHIPPED[name])) in readme
+
+
+def test_a_stroke_written_by_the_shipped_writer_reads_no_data_set(tmp_path):
+    """The shipped writer is its weights and config: writing a stroke image with it loads no stroke records."""
+    image = tmp_path / "stroke.png"
+    canvas = np.full((200, 200), 255, np.uint8)
+    cv2.line(canvas, (40, 110), (165, 92), 0, 16)
+    cv2.imwrite(str(image), canvas)
+    load_records.cache_clear()
+    result = write_stroke(DEFAULT_WRITER, image, stroke="j", out_dir=tmp_path / "o")
+    assert load_records.cache_info().currsize == 0  # never called
+    assert (
+        result["iou"] > 0.8 and json.loads((tmp_path / "o" / "waypoints.json").read_text())["run"]["writer"] == "best"
+    )
