@@ -1,12 +1,21 @@
 import os
-from pathlib import Path
-
-import pytest
-import torch
 
 if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
-    # the suite runs on every core (pyproject: -n auto); one worker's torch should not take them all too
-    torch.set_num_threads(max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"])))
+    # the suite runs on every core (pyproject: -n auto): each worker, and every process it starts, gets its
+    # share of them. Set before numpy and torch load, since OpenMP and OpenBLAS size their pools once; an
+    # OpenBLAS pool of every core in each worker spins for its share of the CPU (a 2,048-d sqrtm: 23 s of
+    # CPU on one thread, 48 s on two)
+    SHARE = str(max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"])))
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, SHARE)
+
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
+    torch.set_num_threads(int(SHARE))
 
 ROOT = Path(__file__).resolve().parents[1]
 # the smallest run that is still a real run folder of train.py: tests that need a checkpoint, not skill
