@@ -1,4 +1,8 @@
+import logging
 import os
+import runpy
+import sys
+from types import SimpleNamespace
 
 if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
     # the suite runs on every core (pyproject: -n auto): each worker, and every process it starts, gets its
@@ -55,3 +59,34 @@ def tiny_run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("run")
     train(cfg, folder)
     return folder
+
+
+@pytest.fixture
+def script(monkeypatch, capsys):
+    """``script("train.py", *args)``: a top-level script run in this process as ``python <script> args``
+    runs it (``__main__``, sys.argv, its exit code, stdout and stderr), for the tests about what the script
+    does. A new interpreter would import torch, TorchRL and Warp again (7.5 s of CPU); the tests about the
+    process itself (signals, the lock, launchers, the modules loaded, peak memory) start real ones."""
+
+    def run(name: str, *args: str, cwd: Path | None = None) -> SimpleNamespace:
+        capsys.readouterr()  # what the test printed before is not the script's
+        root = logging.getLogger()
+        handlers, level = root.handlers[:], root.level  # Hydra's logging config adds a handler to the root
+        code = 0
+        with monkeypatch.context() as m:
+            m.setattr(sys, "argv", [str(ROOT / name), *args])
+            if cwd is not None:
+                m.chdir(cwd)
+            try:
+                runpy.run_path(str(ROOT / name), run_name="__main__")
+            except SystemExit as e:
+                code = 0 if e.code is None else e.code if isinstance(e.code, int) else 1
+                if isinstance(e.code, str):
+                    print(e.code, file=sys.stderr)
+            finally:
+                root.handlers[:] = handlers
+                root.setLevel(level)
+        out, err = capsys.readouterr()
+        return SimpleNamespace(returncode=code, stdout=out, stderr=err)
+
+    return run

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-import subprocess
+import runpy
 import sys
 from pathlib import Path
 
@@ -74,16 +74,13 @@ def test_default_stats_six_by_600():
     assert stats["total"] == 3600
 
 
-def test_stats_cli_json():
-    out = subprocess.run(
-        [sys.executable, "-m", "calligraphy.data", "stats", "--json", "--classes", "j,撇", "--seed", "1"],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        check=True,
-        env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"},
-    ).stdout
-    stats = json.loads(out)
+def test_stats_cli_json(monkeypatch, capsys):
+    # python -m calligraphy.data, run in this process (a new one would import torch again: 3 s of CPU)
+    monkeypatch.setattr(sys, "argv", ["calligraphy.data", "stats", "--json", "--classes", "j,撇", "--seed", "1"])
+    with pytest.raises(SystemExit) as done:
+        runpy.run_module("calligraphy.data", run_name="__main__", alter_sys=True)
+    assert done.value.code == 0
+    stats = json.loads(capsys.readouterr().out)
     assert [(r["letter"], r["name"], r["total"]) for r in stats["classes"]] == [("j", "横", 600), ("s", "撇", 600)]
 
 

@@ -264,13 +264,15 @@ def test_submitit_local_runs_the_smoke_sweep(tmp_path):
     assert list((tmp_path / ".submitit").glob("*/*_log.out"))  # the job ran through submitit
 
 
-def test_every_experiment_runs_at_the_smoke_budget(tmp_path):
+def test_every_experiment_runs_at_the_smoke_budget(tmp_path, script):
     shipped = {p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")}
     assert shipped == EXPERIMENTS, (
         f"missing: {sorted(EXPERIMENTS - shipped)}, unlisted: {sorted(shipped - EXPERIMENTS)}"
     )
-    # this test is about every experiment composing, building and training to a finished run folder
-    multirun("-m", "+experiment=glob(*)", "budget=smoke", *FEW, f"hydra.sweep.dir={tmp_path}")
+    # this test is about every experiment composing, building and training to a finished run folder, through
+    # Hydra's basic launcher, which runs the jobs one after the other in its own process: this one
+    res = script("train.py", "-m", "+experiment=glob(*)", "budget=smoke", *FEW, *FAST, f"hydra.sweep.dir={tmp_path}")
+    assert res.returncode == 0, res.stderr[-3000:]
     folders = run_folders(tmp_path)
     assert sorted(folders) == list(range(len(shipped)))
     assert {experiment_and_seed(d)[0] for d in folders.values()} == shipped

@@ -3,9 +3,6 @@ run folders: tests/test_runfolder.py)."""
 
 import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -110,15 +107,8 @@ def test_nan_loss_stops_with_a_checkpoint(tmp_path, monkeypatch):
     assert all(torch.isfinite(v).all() for v in state["models"]["critic"].values())
 
 
-def run_train(*args, timeout=120):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, "train.py", *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout
-    )
-
-
-def test_smoke_experiment_end_to_end(tmp_path, capsys):
-    res = run_train("+experiment=smoke", "run.progress=false", f"hydra.run.dir={tmp_path}/run")
+def test_smoke_experiment_end_to_end(tmp_path, capsys, script):
+    res = script("train.py", "+experiment=smoke", "run.progress=false", f"hydra.run.dir={tmp_path}/run")
     assert res.returncode == 0, res.stderr[-2000:]
     run = tmp_path / "run"
     summary = json.loads((run / "summary.json").read_text())
@@ -144,10 +134,10 @@ def test_smoke_experiment_end_to_end(tmp_path, capsys):
     assert again["fidelity_end"] == out["fidelity_end"]  # kept from the first evaluation
 
 
-def test_hydra_names_bad_overrides():
-    res = run_train("+experiment=no_such_experiment")
+def test_hydra_names_bad_overrides(script):
+    res = script("train.py", "+experiment=no_such_experiment")
     assert res.returncode != 0 and "no_such_experiment" in res.stderr
-    res = run_train("+experiment=smoke", "algorithm.no_such_key=1")
+    res = script("train.py", "+experiment=smoke", "algorithm.no_such_key=1")
     assert res.returncode != 0 and "no_such_key" in res.stderr
 
 

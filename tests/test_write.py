@@ -4,7 +4,6 @@ and a clear error with nothing written for every input it cannot use."""
 import csv
 import json
 import math
-import os
 import shutil
 import struct
 import subprocess
@@ -250,26 +249,20 @@ def test_bad_stroke_class_is_a_clear_error(run, stroke_png, tmp_path, stroke, me
 
 
 # ---- the command line ------------------------------------------------------------------------------
-def run_write(*args, cwd):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, str(ROOT / "write.py"), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120
-    )
-
-
-def test_cli_writes_the_outputs_and_reports_errors(run, stroke_png, tmp_path):
+def test_cli_writes_the_outputs_and_reports_errors(run, stroke_png, tmp_path, script):
     cwd = tmp_path / "cwd"
     cwd.mkdir()
-    res = run_write(f"checkpoint={run / CHECKPOINT}", f"image={stroke_png}", "stroke=j", "device=cpu", cwd=cwd)
+    args = (f"checkpoint={run / CHECKPOINT}", f"image={stroke_png}", "stroke=j", "device=cpu")
+    res = script("write.py", *args, cwd=cwd)
     assert res.returncode == 0, res.stderr[-2000:]
     out = stroke_png.parent / "stroke_write"  # the default: next to the image
     assert json.loads(res.stdout)["out_dir"] == str(out)
     assert sorted(p.name for p in out.iterdir()) == sorted(OUTPUTS)
     assert not list(cwd.iterdir())  # no Hydra output folder or log file
-    res = run_write(f"checkpoint={run}", f"image={tmp_path / 'nope.png'}", f"out={tmp_path / 'bad'}", cwd=cwd)
+    res = script("write.py", f"checkpoint={run}", f"image={tmp_path / 'nope.png'}", f"out={tmp_path / 'bad'}", cwd=cwd)
     assert res.returncode == 1 and "error: image not found" in res.stderr
     assert nothing_written(tmp_path / "bad")
-    res = run_write(f"image={stroke_png}", cwd=cwd)
+    res = script("write.py", f"image={stroke_png}", cwd=cwd)
     assert res.returncode == 1 and "error: give checkpoint=..." in res.stderr
 
 
