@@ -17,8 +17,6 @@ from typing import Mapping, Sequence
 
 import torch
 from torch import nn
-from torchmetrics.image.fid import FrechetInceptionDistance
-from torchmetrics.image.kid import KernelInceptionDistance
 
 __all__ = ["Precomputed", "compare", "compute_features", "fid_from_features", "kid_from_features", "precision_recall"]
 
@@ -51,6 +49,8 @@ def fid_from_features(real: torch.Tensor, fake: torch.Tensor) -> float | None:
         return None
     if min(len(real), len(fake)) <= real.shape[1]:
         return _fid_low_rank(real.double(), fake.double())
+    from torchmetrics.image.fid import FrechetInceptionDistance  # noqa: PLC0415 (torchmetrics loads scipy.signal, matplotlib and torch's compiler: 1.9 s of train.py's 6 s start on the 2-core CPU, for metrics a run computes only at its end)
+
     metric = FrechetInceptionDistance(feature=Precomputed(real.shape[1]))
     metric.set_dtype(torch.float64)  # covariance sums and the eigenvalues in float64
     metric.update(real.double(), real=True)
@@ -80,6 +80,8 @@ def kid_from_features(
     size = min(len(real), len(fake), KID_MAX_SUBSET)
     if size < 2:
         return None, None
+    from torchmetrics.image.kid import KernelInceptionDistance  # noqa: PLC0415 (torchmetrics: as in fid_from_features)
+
     with warnings.catch_warnings():  # "will save all extracted features in buffer": features are small here
         warnings.filterwarnings("ignore", message=".*Kernel Inception Distance.*", category=UserWarning)
         metric = KernelInceptionDistance(feature=Precomputed(real.shape[1]), subsets=subsets, subset_size=size)
