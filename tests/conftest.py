@@ -2,7 +2,10 @@ import logging
 import os
 import runpy
 import sys
+from pathlib import Path
 from types import SimpleNamespace
+
+import pytest
 
 if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
     # the suite runs on every core (pyproject: -n auto): each worker, and every process it starts, gets its
@@ -11,15 +14,7 @@ if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
     # CPU on one thread, 48 s on two)
     SHARE = str(max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"])))
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, SHARE)
-
-from pathlib import Path  # noqa: E402
-
-import pytest  # noqa: E402
-import torch  # noqa: E402
-
-if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
-    torch.set_num_threads(int(SHARE))
+        os.environ[var] = SHARE
 
 ROOT = Path(__file__).resolve().parents[1]
 # the smallest run that is still a real run folder of train.py: tests that need a checkpoint, not skill
@@ -36,14 +31,13 @@ TINY = [
     "algorithm.stop.min_iterations=1000",
 ]
 
-DEVICES = [
-    "cpu",
-    pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")),
-]
 
-
-@pytest.fixture(params=DEVICES)
+@pytest.fixture(params=["cpu", "cuda"])
 def device(request):
+    import torch  # here, not above: the controller of an xdist run needs no torch (1.8 s before the workers start)
+
+    if request.param == "cuda" and not torch.cuda.is_available():
+        pytest.skip("no CUDA device")
     return request.param
 
 
