@@ -203,7 +203,6 @@ def test_sigint_checkpoints_and_an_unfinished_run_is_stated_everywhere(finished,
 
 # ---- case 8: bad input at every entry point, one line, nothing written --------------------------------
 def test_bad_input_is_one_error_line_and_writes_nothing(finished, tmp_path, capsys):
-    from calligraphy.data.__main__ import main as data_main
     from calligraphy.eval.__main__ import main as eval_main
 
     def eval_error(path, match):
@@ -253,8 +252,12 @@ def test_bad_input_is_one_error_line_and_writes_nothing(finished, tmp_path, caps
     for name in ("config.yaml", CHECKPOINT):
         os.utime(run / name, ns=(before[name][0], before[name][0]))
     assert snapshot(run) == before and not (tmp_path / "new").exists()
+
+
+def test_bad_input_to_the_env_and_the_data_cli_is_one_error_line(capsys):
     # the env: no action, rand_step, batch_size=0, CUDA without CUDA
     from calligraphy.data import StrokeDataset
+    from calligraphy.data.__main__ import main as data_main
     from envs import CalligraphyEnv
 
     source = StrokeDataset(split="train", max_per_class=10).as_source()
