@@ -1,12 +1,20 @@
+import logging
 import os
+import runpy
+import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
-import torch
 
 if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
-    # the suite runs on every core (pyproject: -n auto); one worker's torch should not take them all too
-    torch.set_num_threads(max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"])))
+    # the suite runs on every core (pyproject: -n auto): each worker, and every process it starts, gets its
+    # share of them. Set before numpy and torch load, since OpenMP and OpenBLAS size their pools once; an
+    # OpenBLAS pool of every core in each worker spins for its share of the CPU (a 2,048-d sqrtm: 23 s of
+    # CPU on one thread, 48 s on two)
+    SHARE = str(max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"])))
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = SHARE
 
 ROOT = Path(__file__).resolve().parents[1]
 # the smallest run that is still a real run folder of train.py: tests that need a checkpoint, not skill
@@ -23,14 +31,13 @@ TINY = [
     "algorithm.stop.min_iterations=1000",
 ]
 
-DEVICES = [
-    "cpu",
-    pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")),
-]
 
-
-@pytest.fixture(params=DEVICES)
+@pytest.fixture(params=["cpu", "cuda"])
 def device(request):
+    import torch  # here, not above: the controller of an xdist run needs no torch (1.8 s before the workers start)
+
+    if request.param == "cuda" and not torch.cuda.is_available():
+        pytest.skip("no CUDA device")
     return request.param
 
 
@@ -70,3 +77,34 @@ def tiny_run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("run")
     train(cfg, folder)
     return folder
+
+
+@pytest.fixture
+def script(monkeypatch, capsys):
+    """``script("train.py", *args)``: a top-level script run in this process as ``python <script> args``
+    runs it (``__main__``, sys.argv, its exit code, stdout and stderr), for the tests about what the script
+    does. A new interpreter would import torch, TorchRL and Warp again (7.5 s of CPU); the tests about the
+    process itself (signals, the lock, launchers, the modules loaded, peak memory) start real ones."""
+
+    def run(name: str, *args: str, cwd: Path | None = None) -> SimpleNamespace:
+        capsys.readouterr()  # what the test printed before is not the script's
+        root = logging.getLogger()
+        handlers, level = root.handlers[:], root.level  # Hydra's logging config adds a handler to the root
+        code = 0
+        with monkeypatch.context() as m:
+            m.setattr(sys, "argv", [str(ROOT / name), *args])
+            if cwd is not None:
+                m.chdir(cwd)
+            try:
+                runpy.run_path(str(ROOT / name), run_name="__main__")
+            except SystemExit as e:
+                code = 0 if e.code is None else e.code if isinstance(e.code, int) else 1
+                if isinstance(e.code, str):
+                    print(e.code, file=sys.stderr)
+            finally:
+                root.handlers[:] = handlers
+                root.setLevel(level)
+        out, err = capsys.readouterr()
+        return SimpleNamespace(returncode=code, stdout=out, stderr=err)
+
+    return run
