@@ -57,18 +57,13 @@ def _folder(a) -> dict:
     return {"run_dir": str(a.run_dir), "folder": str(a.folder), "fidelity": rows}
 
 
+SUBCOMMANDS = {"characters": characters, "images": images, "writer": writer}
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["characters"]:
-        return characters(argv[1:])
-    if argv[:1] == ["images"]:
-        return images(argv[1:])
-    if argv[:1] == ["writer"]:
-        try:
-            return writer(argv[1:])
-        except RunFolderError as e:
-            print(f"error: {e}", file=sys.stderr)
-            return 1
+    if argv[:1] and argv[0] in SUBCOMMANDS:
+        return SUBCOMMANDS[argv[0]](argv[1:])
     p = argparse.ArgumentParser(prog="python -m calligraphy.eval", description=__doc__)
     p.add_argument("run_dir")
     p.add_argument("--inception", action="store_true", help="add the TF-FID Inception-v3 FID (slow on a CPU)")

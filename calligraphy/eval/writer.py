@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 import numpy as np
 
@@ -57,8 +58,11 @@ def main(argv) -> int:
     a = p.parse_args(argv)
     if a.per_class is not None and a.per_class < 1:
         p.error(f"--per-class must be a positive integer, got {a.per_class}")
-    policy = load_policy(a.writer, a.device)
-    rows = writer_fidelity(policy, a.per_class)
+    try:
+        rows = writer_fidelity(load_policy(a.writer, a.device), a.per_class)
+    except RunFolderError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     out = {"writer": a.writer, "per_class": a.per_class, "fidelity": rows, "fidelity_iou": rows["all"]["iou"]}
     print(
         json.dumps(out, ensure_ascii=False)

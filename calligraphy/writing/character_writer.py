@@ -124,6 +124,18 @@ def _source(character, strokes, invert):
         raise WriteError(str(e)) from None
 
 
+def written_summary(strokes, reference, stroke_ious, written, traj, plan, seed: int) -> dict:
+    """waypoints.json's "written": the character's IoU (in union) and its strokes' in order, and what was clamped."""
+    return {
+        "iou": round(iou(strokes.amax(0), reference.amax(0)), 4),
+        "stroke_iou_in_order": round(float(np.mean(stroke_ious)), 4),
+        "resolution": int(reference.shape[-1]),
+        "clamped": bool(written.flagged.any()) or traj.clamped_samples > 0,
+        "flagged_strokes": [i + 1 for i in range(len(strokes)) if plan.notes[i]],
+        "seed": seed,
+    }
+
+
 def compose_character(
     source,
     name: str,
@@ -161,14 +173,7 @@ def compose_character(
         "method": method,
         "strokes": stroke_records(source.types, plan, stroke_ious, stroke_spans(traj), waypoints, paper),
         "frames": {**FRAMES, "normalized": FRAMES["normalized"] + "; the writing area is the character's box"},
-        "written": {
-            "iou": round(iou(strokes.amax(0), reference.amax(0)), 4),
-            "stroke_iou_in_order": round(float(np.mean(stroke_ious)), 4),
-            "resolution": paper.resolution,
-            "clamped": bool(written.flagged.any()) or traj.clamped_samples > 0,
-            "flagged_strokes": [i + 1 for i in range(len(strokes)) if plan.notes[i]],
-            "seed": seed,
-        },
+        "written": written_summary(strokes, reference, stroke_ious, written, traj, plan, seed),
         "trajectory": trajectory_record(traj, law, travel, paper, "csv" in exports.formats),
         "run": run_info,
         "preview": f"{PREVIEW}: reference | written, strokes numbered in order",

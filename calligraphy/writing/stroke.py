@@ -91,35 +91,22 @@ def write_stroke(
     control_rate_hz, speed_m_s, duration_s = check_settings(control_rate_hz, speed_m_s, duration_s, profile, invert)
     gif_fps = check_number("gif_fps", gif_fps)
     gray = read_stroke_image(image_path, limits)  # before the (slower) run: a typo in the path fails at once
-    if method == "policy":
-        source = functools.partial(policy_source, limits=limits)
-    else:
-        source = functools.partial(fit_source, fit_config=fit_config)
-    actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = source(
-        run_dir, gray, image_path, stroke, invert, device
-    )
+    actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = stroke_source(
+        method, fit_config, limits
+    )(run_dir, gray, image_path, stroke, invert, device)
     written = robot_writes(actions, writer_cfg, seed)
     written_img = written.image[0, 0].float().cpu().numpy()
     waypoints = actions[0].double().cpu().numpy().reshape(writer_cfg.n_waypoints, 3)
-    traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile, limits.max_samples)
     law = TimeLaw(control_rate_hz, speed_m_s, duration_s, profile, limits.max_samples)
+    traj = joint_trajectory(waypoints, writer_cfg, control_rate_hz, speed_m_s, duration_s, profile, limits.max_samples)
     frames = writing_frames(traj, writer_cfg, fps=gif_fps)  # writing.gif's, and writing.mp4's where asked
-    exported, warnings = export_files(
-        exports, ExportSource(traj, writer_cfg, (letter,), image_path.stem, law, frames, gif_fps)
+    source = ExportSource(traj, writer_cfg, (letter,), image_path.stem, law, frames, gif_fps)
+    exported, warnings = export_files(exports, source)
+    image = image_record(image_path, ink_dark, writer_cfg.resolution, data_norm)
+    images = (target, written_img, written)
+    record = stroke_record(
+        method, (letter, label), waypoints, writer_cfg, seed, images, traj, law, exports, run_record, image, gif_fps
     )
-    record = {
-        "class": class_record(letter, label),
-        "waypoints": waypoint_records(waypoints, writer_cfg),
-        "frames": FRAMES,
-        "written": written_record(target, written_img, bool(written.flagged.any()), traj, writer_cfg, seed),
-        "trajectory": trajectory_record(traj, control_rate_hz, profile, writer_cfg, "csv" in exports.formats),
-        "image": image_record(image_path, ink_dark, writer_cfg.resolution, data_norm),
-        "method": method,
-        "run": run_record,
-        "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",
-        "animation": f"{ANIMATION}: the brush along the trajectory, {gif_fps:g} frames per second of arm time",
-        "exports": export_record(exports.formats),
-    }
     files = {
         WAYPOINTS: json.dumps(record, indent=1, ensure_ascii=False).encode(),
         **exported,  # joints.csv where it was, by default
@@ -128,6 +115,34 @@ def write_stroke(
     }
     publish(out_dir, files)
     return summary(out_dir, list(files), record, run_record.get("warning"), warnings)
+
+
+def stroke_record(
+    method, stroke_class, waypoints, writer_cfg, seed, images, traj, law, exports, run_record, image, fps
+):
+    """A stroke's waypoints.json: ``stroke_class`` (letter, label), ``images`` (the target, the written
+    image, the robot's ``Written``), ``image`` the input image's record, ``fps`` the animation's."""
+    target, written_img, written = images
+    return {
+        "class": class_record(*stroke_class),
+        "waypoints": waypoint_records(waypoints, writer_cfg),
+        "frames": FRAMES,
+        "written": written_record(target, written_img, bool(written.flagged.any()), traj, writer_cfg, seed),
+        "trajectory": trajectory_record(traj, law.control_rate_hz, law.profile, writer_cfg, "csv" in exports.formats),
+        "image": image,
+        "method": method,
+        "run": run_record,
+        "preview": f"{PREVIEW}: original | preprocessed target | written (x{PREVIEW_SCALE})",
+        "animation": f"{ANIMATION}: the brush along the trajectory, {fps:g} frames per second of arm time",
+        "exports": export_record(exports.formats),
+    }
+
+
+def stroke_source(method: str, fit_config, limits: WriteLimits):
+    """Where the waypoints come from: the writer's policy, or the fit to the image itself."""
+    if method == "policy":
+        return functools.partial(policy_source, limits=limits)
+    return functools.partial(fit_source, fit_config=fit_config)
 
 
 def stroke_request(method: str, formats, export: ExportConfig | None) -> Exports:
