@@ -21,7 +21,8 @@ SETTINGS = ["logger=none", "run.progress=false", "algorithm.actor_critic.discrim
 
 
 def _phases(trainer, progress: RunProgress) -> dict:
-    """The phases this learner has: a GAN pre-training iteration only where it pre-trains a GAN."""
+    """phase -> (one iteration, the key of its note in ``graph_notes()``): a GAN pre-training iteration
+    only where the learner pre-trains a GAN."""
 
     def gan_iteration():
         trainer.gan_iteration_step(progress)
@@ -31,10 +32,9 @@ def _phases(trainer, progress: RunProgress) -> dict:
         trainer.ac_iteration_step(progress)
         progress.ac_done()
 
-    notes = trainer.graph_notes()
-    phases = {"actor_critic": (ac_iteration, notes["cuda_graph"])}
-    if notes.get("gan_cuda_graph") is not None:
-        phases = {"gan": (gan_iteration, notes["gan_cuda_graph"]), **phases}
+    phases = {"actor_critic": (ac_iteration, "cuda_graph")}
+    if trainer.graph_notes().get("gan_cuda_graph") is not None:
+        phases = {"gan": (gan_iteration, "gan_cuda_graph"), **phases}
     return phases
 
 
@@ -46,11 +46,11 @@ def _bench_one(args, experiment: str | None, graphs: str) -> None:
     )
     trainer = make_trainer(cfg)
     progress = RunProgress()
-    for phase, (fn, _) in _phases(trainer, progress).items():
+    for phase, (fn, note_key) in _phases(trainer, progress).items():
         if phase == "actor_critic":
             progress.start_actor_critic(trainer.nets["actor"].state_dict())
         times = times_ms(fn, device, args.iterations, warmup=args.warmup)
-        note = _phases(trainer, progress)[phase][1]  # after the run: a refused capture says so here
+        note = trainer.graph_notes()[note_key]  # read after the run: a refused capture says so here
         row = {
             "bench": "iteration",
             "experiment": experiment or "paper",

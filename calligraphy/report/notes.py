@@ -24,6 +24,8 @@ import re
 from dataclasses import replace
 from pathlib import Path
 
+from calligraphy.core.run_files import RunFolderError
+from calligraphy.nets.pretrained import read_card
 from calligraphy.report.document import Cell, Para, Table
 from calligraphy.report.runs import ReportError
 from calligraphy.report.tables import metric_table
@@ -99,11 +101,11 @@ def _writers_table(args: str, base: Path) -> Table:
     rows = []
     for path in sorted((base / args.strip()).glob("*/config.json")):
         try:
-            card = json.loads(path.read_text(encoding="utf-8"))["card"]
+            card = read_card(path.parent)
             row = [card["name"], " ".join(card["fidelity_per_class"]), f"`{card['command']}`", card["commit"]]
             row += [card["trained_on"], f"{card['training_wall_s']:,.0f}", str(card["test_strokes"])]
             rows.append([Cell(c) for c in row + [f"{card['fidelity_iou']:.4f}"]])
-        except (OSError, ValueError, KeyError, TypeError) as e:
+        except (RunFolderError, KeyError, TypeError) as e:
             raise ReportError(f"notes: writer card {path}: {type(e).__name__}: {e}") from None
     if not rows:
         raise ReportError(f"notes: no writer cards under {base / args.strip()}")
