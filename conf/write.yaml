@@ -31,8 +31,11 @@ strokes: null            # a folder of one character's stroke images the data la
 method: policy           # the stroke method: policy (the run's actor, needs checkpoint) | fit (waypoints fitted to
                          # each stroke's image by gradient descent through the differentiable writer, calligraphy.fit;
                          # no run) | oracle (the data's medians and widths, no run; characters only) | refine
-                         # (the run's actor, or without a run the registered medians of an image, then 30 steps
+                         # (the run's actor, or without a run the registered medians of an image, then 60 steps
                          # of that descent); calligraphy/writing/stroke_methods.py registers them
+waypoints: null          # waypoints a stroke for the methods without a run (fit, oracle, refine from an image's
+                         # medians); null: RUNLESS_WAYPOINTS (12, calligraphy/writing/stroke_methods.py: a font's
+                         # strokes need more than the paper's 6); a run's actor writes its own robot.n_waypoints
 fallback: oracle         # method=policy, a stroke type the run was not trained on: oracle writes it (and says so
                          # in waypoints.json), error stops
 resolution: 128          # the character box in pixels for the written image, its IoU and preview.png

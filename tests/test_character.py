@@ -411,7 +411,7 @@ def test_a_runs_character_scores_come_with_the_oracle_ceiling_and_a_gallery(tiny
     out, scores = _evaluate("policy", tiny_run, "test", 2, (64,), "cpu", "oracle", 1024)
     assert list(out["ceilings"]) == ["oracle"] and set(scores) == {"policy", "oracle"}
     assert out["ceilings"]["oracle"]["iou_64"] == pytest.approx(
-        evaluate_characters("oracle", n=2, resolutions=(64,))["overall"]["iou_64"]
+        evaluate_characters("oracle", n=2, resolutions=(64,), waypoints=out["waypoints"])["overall"]["iou_64"]
     )
     gallery = cv2.imdecode(np.frombuffer(gallery_png(scores, 64), np.uint8), cv2.IMREAD_GRAYSCALE)
     assert gallery.shape == (

@@ -15,6 +15,7 @@ from calligraphy.eval.images import chamfer, evaluate_images
 from calligraphy.writing.character import CharacterError, character_strokes
 from calligraphy.writing.character_image import WORK, box_point, character_box, image_strokes, iou, resample_box
 from calligraphy.writing.character_writer import write_text
+from calligraphy.writing.stroke_methods import RUNLESS_WAYPOINTS
 
 # a similarity of a data glyph into a photo-sized frame: 4 degrees, 1.1 x, shifted
 ANGLE, SCALE, SHIFT, FRAME = np.deg2rad(4.0), 1.1, (40.0, 70.0), (400, 400)
@@ -174,6 +175,45 @@ def test_the_image_evaluation_scores_each_method_on_the_same_cuts(capsys):
     assert all(0 <= r["chamfer"] < 0.05 for r in oracle + refine)
     assert eval_main(["images", str(FONTS / "noto_serif_sc"), "--method", "nope", "--limit", "1"]) == 1
     assert "error: " in capsys.readouterr().err
+
+
+def test_a_shipped_writer_sees_the_strokes_at_its_own_size_whatever_the_scores_are_taken_at():
+    # the actor takes 32 px crops; the scores are taken at 128 px (a writer fed the score's size failed)
+    out = evaluate_images(FONTS / "noto_sans_sc", methods=("policy",), run_dir="best_all_types", limit=2)
+    assert out["resolution"] == 128 and out["waypoints"] == 6
+    assert all(r["iou"] > 0.5 for r in out["methods"]["policy"]["images"])
+    with pytest.raises(ValueError, match="--waypoints sets the methods without a run"):
+        evaluate_images(FONTS / "noto_sans_sc", methods=("policy",), run_dir="best_all_types", limit=1, waypoints=8)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (
+            ["character=丁", "waypoints=8"],
+            "waypoints=8 sets the methods without a run",
+        ),  # method=policy: a shipped writer
+        (
+            ["character=丁", "method=refine", "checkpoint=best", "waypoints=8"],
+            "a trained writer's actor writes its own",
+        ),
+        (["character=丁", "method=fit", "waypoints=1"], "waypoints must be an integer >= 2"),
+        (["character=丁", "method=oracle", "waypoints=65"], "over the limit limits.max_waypoints=64"),
+    ],
+)
+def test_waypoints_are_a_setting_of_the_methods_without_a_run(tmp_path, monkeypatch, capsys, args, message):
+    out = tmp_path / "out"
+    code, _, err = write_py(monkeypatch, capsys, *args, f"out={out}")
+    assert code == 1 and message in err and err.count("\n") == 1 and err.startswith("error: "), err
+    assert not out.exists()
+
+
+def test_a_character_without_a_run_is_written_with_the_runless_waypoints(tmp_path):
+    (six,) = write_text("丁", method="oracle", out_dir=tmp_path / "six", waypoints=6, resolution=64, gif_fps=2)
+    (default,) = write_text("丁", method="oracle", out_dir=tmp_path / "twelve", resolution=64, gif_fps=2)
+    record = json.loads((tmp_path / "twelve" / "waypoints.json").read_text())
+    assert {len(s["waypoints"]) for s in record["strokes"]} == {RUNLESS_WAYPOINTS}
+    assert default["iou"] > six["iou"] - 0.02  # the registered medians at 12 points write at least as well
 
 
 def test_chamfer_is_zero_for_the_same_ink_and_grows_with_a_shift():

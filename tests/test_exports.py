@@ -79,7 +79,11 @@ def written_strokes(record) -> np.ndarray:
     """(K, RES, RES) bool: what the simulated robot writes for waypoints.json's waypoints."""
     wps = torch.from_numpy(stroke_waypoints(record)).float()
     k, n = wps.shape[:2]
-    image = RobotWriter(WriterConfig(resolution=RES), seed=0).write(wps.reshape(k, 3 * n), torch.Generator()).image
+    image = (
+        RobotWriter(WriterConfig(n_waypoints=n, resolution=RES), seed=0)
+        .write(wps.reshape(k, 3 * n), torch.Generator())
+        .image
+    )
     return image[:, 0].numpy() >= 0.5
 
 

@@ -12,6 +12,7 @@ from calligraphy.fit import FitConfig, fit_strokes
 from calligraphy.fit.__main__ import main as fit_main
 from calligraphy.fit.skeleton import initial_waypoints, longest_path, thin
 from calligraphy.writing.stroke import write_stroke
+from calligraphy.writing.stroke_methods import RUNLESS_WAYPOINTS
 
 
 def _line_image(size=32, width=5, a=(6, 8), b=(25, 22)):
@@ -92,7 +93,7 @@ def test_fit_image_writes_what_write_py_writes(tmp_path, capsys):
     assert fit_main(["--image", str(image), "--steps", "30"]) == 0
     summary = json.loads(capsys.readouterr().out)
     record = json.loads((tmp_path / "stroke_write" / "waypoints.json").read_text())
-    assert record["method"] == "fit" and len(record["waypoints"]) == 6
+    assert record["method"] == "fit" and len(record["waypoints"]) == RUNLESS_WAYPOINTS
     assert summary["iou"] > 0.8 and summary["iou"] == record["written"]["iou"]
     assert (tmp_path / "stroke_write" / "joints.csv").read_text().startswith("t_s,j1_rad")
     with pytest.raises(Exception, match="no checkpoint"):

@@ -31,10 +31,16 @@ from calligraphy.config.values import make_writer_config
 from calligraphy.core.images import grid_image
 from calligraphy.data import STROKE_TYPES, load_records
 from calligraphy.data.dataset import SPLITS, character_split
-from calligraphy.writing.character import DataStrokes
+from calligraphy.writing.character import CharacterError, DataStrokes
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.sources import load_run
-from calligraphy.writing.stroke_methods import FALLBACKS, STROKE_METHODS, MethodContext, make_stroke_method
+from calligraphy.writing.stroke_methods import (
+    FALLBACKS,
+    STROKE_METHODS,
+    MethodContext,
+    make_stroke_method,
+    runless_writer,
+)
 from envs import RobotWriter, WriterConfig
 
 __all__ = ["evaluate_characters", "gallery_png", "split_characters"]
@@ -103,13 +109,19 @@ def _check_methods(method: str, ceilings) -> None:
             )
 
 
-def _run_setup(method: str, run_dir, device: str):
+def _run_setup(method: str, run_dir, device: str, waypoints: int | None = None):
     """(test_fraction, seed, run_info, policy, writer): the run's own split and robot, or the
-    defaults (no run: the data set's default split, the default writer)."""
+    defaults (no run: the data set's default split, the default writer with ``waypoints`` a stroke,
+    None: write.py's ``RUNLESS_WAYPOINTS``)."""
     if run_dir is None:
         if STROKE_METHODS[method].needs_run:
             raise ValueError(f"method={method} needs a run folder")
-        return 0.2, 0, None, None, WriterConfig()
+        try:
+            return 0.2, 0, None, None, runless_writer(waypoints)
+        except CharacterError as e:
+            raise ValueError(str(e)) from None
+    if waypoints is not None:
+        raise ValueError("--waypoints sets the methods without a run: the run's actor (and its ceilings) write its N")
     policy, run_info = load_run(run_dir, device)
     test_fraction, seed = float(policy.cfg.data.test_fraction), int(policy.cfg.data.seed)
     return test_fraction, seed, run_info, policy, make_writer_config(policy.cfg.robot)
@@ -152,9 +164,9 @@ def _per_type(types: np.ndarray, by: np.ndarray, main: dict, resolutions) -> dic
     return per_type
 
 
-def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, ceilings=("oracle",)):
+def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, ceilings=("oracle",), waypoints=None):
     _check_methods(method, ceilings)
-    test_fraction, seed, run_info, policy, writer = _run_setup(method, run_dir, device)
+    test_fraction, seed, run_info, policy, writer = _run_setup(method, run_dir, device, waypoints)
     chars = split_characters(split, n, test_fraction, seed)
     strokes, counts = _character_strokes(chars)
     ctx = MethodContext(writer, policy, fallback, device=str(policy.device) if policy is not None else device)
@@ -179,6 +191,7 @@ def _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, c
         "characters": _character_rows(chars, counts, types, by, main, resolutions),
         "frame": "char_box: the writing area is the character's box",
         "brush": {"r_min": writer.brush.r_min, "r_max": writer.brush.r_max},
+        "waypoints": writer.n_waypoints,
     }
     return out, scores
 
@@ -193,10 +206,11 @@ def evaluate_characters(
     fallback: str = "oracle",
     batch: int = 1024,
     ceilings=("oracle",),
+    waypoints: int | None = None,
 ) -> dict:
     """The character scores of ``method``, with those of the ``ceilings`` methods (no run: oracle, fit)
-    on the same characters beside them."""
-    return _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, tuple(ceilings))[0]
+    on the same characters beside them; without a run, ``waypoints`` a stroke (None: write.py's)."""
+    return _evaluate(method, run_dir, split, n, resolutions, device, fallback, batch, tuple(ceilings), waypoints)[0]
 
 
 def _column(item) -> int:
@@ -240,6 +254,9 @@ def main(argv=None) -> None:
     p.add_argument(
         "--ceilings", default="oracle", help="comma list of methods that need no run (oracle, fit) scored beside it"
     )
+    p.add_argument(
+        "--waypoints", type=int, default=None, help="a stroke's waypoints without a run (default: write.py's, 12)"
+    )
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     method = a.method or ("policy" if a.run_dir else "oracle")
@@ -252,7 +269,7 @@ def main(argv=None) -> None:
     try:
         ceilings = tuple(c for c in a.ceilings.split(",") if c)
         out, scores = _evaluate(
-            method, a.run_dir, a.split, a.n or None, RESOLUTIONS, a.device, a.fallback, 1024, ceilings
+            method, a.run_dir, a.split, a.n or None, RESOLUTIONS, a.device, a.fallback, 1024, ceilings, a.waypoints
         )
         if a.gallery:
             columns = " | ".join(["reference", *(m for m, _ in sorted(scores.items(), key=_column))])

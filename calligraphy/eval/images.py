@@ -43,7 +43,7 @@ from calligraphy.nets.writers import load_policy
 from calligraphy.writing.character import CharacterError, character_strokes
 from calligraphy.writing.character_image import ImageStrokes, image_strokes, iou
 from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
-from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
+from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method, runless_writer
 from calligraphy.writing.unknown_character import unknown_strokes
 from envs import RobotWriter, WriterConfig
 
@@ -159,12 +159,22 @@ SCORES = ("iou", "chamfer", "stroke_iou", "seconds")
 
 
 def evaluate_images(
-    folder, methods=("oracle",), run_dir=None, resolution: int = RESOLUTION, limit=None, device="cpu", unknown=False
+    folder,
+    methods=("oracle",),
+    run_dir=None,
+    resolution: int = RESOLUTION,
+    limit=None,
+    device="cpu",
+    unknown=False,
+    waypoints: int | None = None,
 ) -> dict:
-    """Every character image of ``folder`` cut once and written by each of ``methods``."""
+    """Every character image of ``folder`` cut once and written by each of ``methods``; without a run,
+    ``waypoints`` a stroke (None: ``RUNLESS_WAYPOINTS``), as write.py writes them."""
     files = character_images(folder)[:limit]
+    if run_dir is not None and waypoints is not None:
+        raise ValueError("--waypoints sets the methods without a run: a run's actor writes its own robot.n_waypoints")
     policy = load_policy(run_dir, device) if run_dir is not None else None
-    writer = make_writer_config(policy.cfg.robot) if policy is not None else WriterConfig()
+    writer = make_writer_config(policy.cfg.robot) if policy is not None else runless_writer(waypoints)
     writer = replace(writer, resolution=int(resolution), on_unreachable="clamp")
     ctx = MethodContext(writer, policy, "oracle", device=str(device))
     planners = {m: make_stroke_method(m, ctx) for m in methods}  # every method checked before any work
@@ -175,6 +185,7 @@ def evaluate_images(
         "run": None if run_dir is None else str(run_dir),
         "n": len(cuts),
         "resolution": resolution,
+        "waypoints": writer.n_waypoints,
         "methods": {m: method_scores(cuts, cut_seconds, planner, writer) for m, planner in planners.items()},
     }
 
@@ -187,11 +198,16 @@ def main(argv=None) -> int:
     p.add_argument("--resolution", type=int, default=RESOLUTION)
     p.add_argument("--limit", type=int, default=None, help="the first N images only")
     p.add_argument("--device", default="cpu")
+    p.add_argument(
+        "--waypoints", type=int, default=None, help="a stroke's waypoints without --run (default: write.py's)"
+    )
     p.add_argument("--unknown", action="store_true", help="read each image's character (not told it): the unknown path")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     try:
-        out = evaluate_images(a.folder, a.method.split(","), a.run, a.resolution, a.limit, a.device, a.unknown)
+        out = evaluate_images(
+            a.folder, a.method.split(","), a.run, a.resolution, a.limit, a.device, a.unknown, a.waypoints
+        )
     except (ValueError, CharacterError, RunFolderError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1

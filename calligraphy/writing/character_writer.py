@@ -52,7 +52,7 @@ from calligraphy.writing.outputs import (
     waypoint_records,
 )
 from calligraphy.writing.sources import load_run
-from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
+from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method, runless_writer
 from calligraphy.writing.unknown_character import UNREAD, check_ink, unknown_strokes
 from envs import RobotWriter, UnreachableWaypointError, WriterConfig
 from envs.trajectory import TimeLaw, Travel, character_trajectory
@@ -281,16 +281,25 @@ def character_summary(record: dict, plan) -> dict:
     }
 
 
-def _context(method, checkpoint, device, fallback, limits: WriteLimits = DEFAULT_LIMITS):
+def _context(method, checkpoint, device, fallback, limits: WriteLimits = DEFAULT_LIMITS, waypoints=None):
+    """The method's context: the default robot writing ``waypoints`` a stroke without a run, the run's robot with one."""
     if method not in STROKE_METHODS:
         raise WriteError(f"unknown method {method!r}; expected one of {', '.join(STROKE_METHODS)}")
     if checkpoint is None:
         try:
             dev = str(make_device(device))
+            writer = runless_writer(waypoints)
         except (ValueError, RuntimeError) as e:
             raise WriteError(f"device: {e}") from None
-        return MethodContext(WriterConfig(), None, fallback, device=dev), None
-
+        except CharacterError as e:
+            raise WriteError(str(e)) from None
+        check_count("waypoints", writer.n_waypoints, "max_waypoints", limits)
+        return MethodContext(writer, None, fallback, device=dev), None
+    if waypoints is not None:
+        raise WriteError(
+            f"waypoints={waypoints} sets the methods without a run (fit, oracle, refine from an image): "
+            "a run's actor writes its own robot.n_waypoints; leave waypoints= out with checkpoint="
+        )
     policy, run_info = load_run(checkpoint, device, limits)
     cfg = policy.cfg
     return MethodContext(make_writer_config(cfg.robot), policy, fallback, device=str(policy.device)), run_info
@@ -342,6 +351,7 @@ def write_text(
     formats="csv",
     export: ExportConfig | None = None,
     limits: WriteLimits = DEFAULT_LIMITS,
+    waypoints: int | None = None,
 ) -> list[dict]:
     """Write each character of ``text`` (or the folder or SVG file ``strokes``; or the one character of
     ``text`` as ``image`` shows it; or each of ``text`` as ``font`` draws it) into its own out folder.
@@ -351,7 +361,8 @@ def write_text(
     in any of them writes nothing.  ``formats``: the trajectory's files, as ``format=`` takes them
     (``"csv,svg,gcode,ros2,mp4"``; ``calligraphy.writing.exports``), with ``export``'s settings (None: the
     defaults).  Returns one summary per character.  Anything asked beyond ``limits``
-    (calligraphy/writing/limits.py) is a WriteError naming the bound.
+    (calligraphy/writing/limits.py) is a WriteError naming the bound.  ``waypoints``: a stroke's waypoints for
+    the methods without a run (None: ``RUNLESS_WAYPOINTS``); with ``checkpoint`` the run's, and giving it is an error.
     """
     exports = Exports.asked(formats, export)
     law = time_law(control_rate_hz, speed_m_s, duration_s, profile, invert, limits.max_samples)
@@ -359,7 +370,7 @@ def write_text(
     gif_fps = check_outputs(resolution, gif_fps, limits)
     # every character checked before the run loads
     sources = character_sources(text, strokes, invert, image, font, font_index, limits)
-    ctx, run_info = _context(method, checkpoint, device, fallback, limits)
+    ctx, run_info = _context(method, checkpoint, device, fallback, limits, waypoints)
     paper = replace(ctx.writer, resolution=int(resolution))
     composed = [
         compose_character(src, name, method, ctx, paper, law, travel, run_info, gif_fps, seed, exports, limits)

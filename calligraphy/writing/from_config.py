@@ -82,7 +82,8 @@ def write_limits(cfg: DictConfig) -> WriteLimits:
 
 def shared_settings(cfg: DictConfig) -> dict:
     """The settings a stroke and a character take alike: the method, the out folder, the time law,
-    the device, the ink's polarity, the seed, the export formats, the limits and the animation's frame rate."""
+    the device, the ink's polarity, the seed, the export formats, the limits, the animation's frame rate and
+    the waypoints of a method without a run."""
     return {
         "limits": write_limits(cfg),
         "method": cfg.method,
@@ -97,6 +98,7 @@ def shared_settings(cfg: DictConfig) -> dict:
         "formats": cfg.format,
         "export": export_settings(cfg),
         "gif_fps": cfg.gif_fps,
+        "waypoints": cfg.waypoints,
     }
 
 

@@ -36,9 +36,21 @@ def export_refusal(cfg: DictConfig) -> str | None:
     return None
 
 
+def waypoints_refusal(cfg: DictConfig) -> str | None:
+    """``waypoints=`` where a trained actor writes (a run's or a shipped writer's N is its own), or None."""
+    if cfg.get("waypoints") is None:
+        return None
+    if cfg.checkpoint is not None or cfg.method == "policy":
+        return (
+            f"waypoints={cfg.waypoints} sets the methods without a run (fit, oracle, refine from an image): "
+            "a trained writer's actor writes its own robot.n_waypoints; leave waypoints= out"
+        )
+    return None
+
+
 def refusal(cfg: DictConfig) -> str | None:
     """What makes the arguments unusable, found without loading torch (so a typo answers at once), or None."""
-    problem = export_refusal(cfg)
+    problem = export_refusal(cfg) or waypoints_refusal(cfg)
     if problem is not None:
         return problem
     modes = [k for k in CHARACTER_MODE if cfg[k] is not None]

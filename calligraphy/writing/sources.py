@@ -20,10 +20,11 @@ from calligraphy.fit import FitConfig, fit_strokes
 from calligraphy.nets.policy import load_run_policy
 from calligraphy.nets.pretrained import load_pretrained, read_card
 from calligraphy.nets.writers import writer_folder
+from calligraphy.writing.character import CharacterError
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.image_input import preprocess_stroke
-from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits, check_writer
-from envs import WriterConfig
+from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits, check_count, check_writer
+from calligraphy.writing.stroke_methods import runless_writer
 from envs.writer import check_action
 
 
@@ -115,15 +116,22 @@ def policy_source(run_dir, gray, image_path, stroke, invert, device, limits: Wri
     return actions, writer_cfg, target, ink_dark, label, letter, record, cfg.data.normalisation
 
 
-def fit_source(run_dir, gray, image_path, stroke, invert, device, fit_config=None):
-    """Waypoints fitted to the image itself (no run): the default robot and data preprocessing."""
+def fit_source(
+    run_dir, gray, image_path, stroke, invert, device, fit_config=None, waypoints=None, limits=DEFAULT_LIMITS
+):
+    """Waypoints fitted to the image itself (no run): the default robot writing ``waypoints`` a stroke
+    (``runless_writer``) and the data's preprocessing."""
     if run_dir is not None:
         raise WriteError("method=fit uses no checkpoint: leave checkpoint= out (or use method=policy)")
     try:
         dev = make_device(device)
     except (ValueError, RuntimeError) as e:
         raise WriteError(f"device: {e}") from None
-    writer_cfg = WriterConfig()
+    try:
+        writer_cfg = runless_writer(waypoints)
+    except CharacterError as e:
+        raise WriteError(str(e)) from None
+    check_count("waypoints", writer_cfg.n_waypoints, "max_waypoints", limits)
     target, ink_dark = preprocess_stroke(
         gray, "crop", CROP_MARGIN, writer_cfg.resolution, invert, where=f"image {image_path}"
     )

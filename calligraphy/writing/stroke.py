@@ -74,12 +74,14 @@ def write_stroke(
     export: ExportConfig | None = None,
     limits: WriteLimits = DEFAULT_LIMITS,
     gif_fps: float = 20.0,
+    waypoints: int | None = None,
 ) -> dict:
     """Write the stroke in ``image_path`` with the run in ``run_dir``; returns a summary (paths, class, IoU).
 
     ``method="fit"`` needs no run: the waypoints are fitted to the image by gradient descent through
     the differentiable writer (``calligraphy.fit``) with the default robot and data settings
-    (``fit_config``: a ``calligraphy.fit.FitConfig``, default its defaults).  ``out_dir`` defaults to
+    (``fit_config``: a ``calligraphy.fit.FitConfig``, default its defaults), ``waypoints`` a stroke (None:
+    ``calligraphy.writing.stroke_methods.RUNLESS_WAYPOINTS``).  ``out_dir`` defaults to
     ``<image folder>/<image stem>_write/`` (files of an earlier write there are replaced).  ``formats``:
     the trajectory's files as ``format=`` takes them (``"csv,svg,gcode,ros2"``, ``calligraphy.writing.exports``),
     with ``export``'s settings (None: the defaults).  Any input it cannot use, or that asks for more than
@@ -92,7 +94,7 @@ def write_stroke(
     gif_fps = check_number("gif_fps", gif_fps)
     gray = read_stroke_image(image_path, limits)  # before the (slower) run: a typo in the path fails at once
     actions, writer_cfg, target, ink_dark, label, letter, run_record, data_norm = stroke_source(
-        method, fit_config, limits
+        method, fit_config, limits, waypoints
     )(run_dir, gray, image_path, stroke, invert, device)
     written = robot_writes(actions, writer_cfg, seed)
     written_img = written.image[0, 0].float().cpu().numpy()
@@ -138,11 +140,14 @@ def stroke_record(
     }
 
 
-def stroke_source(method: str, fit_config, limits: WriteLimits):
-    """Where the waypoints come from: the writer's policy, or the fit to the image itself."""
+def stroke_source(method: str, fit_config, limits: WriteLimits, waypoints: int | None = None):
+    """Where the waypoints come from: the writer's policy, or the fit to the image itself (``waypoints``
+    a stroke, None: ``RUNLESS_WAYPOINTS``)."""
     if method == "policy":
+        if waypoints is not None:
+            raise WriteError(f"waypoints={waypoints} sets method=fit: a run's actor writes its own robot.n_waypoints")
         return functools.partial(policy_source, limits=limits)
-    return functools.partial(fit_source, fit_config=fit_config)
+    return functools.partial(fit_source, fit_config=fit_config, waypoints=waypoints, limits=limits)
 
 
 def stroke_request(method: str, formats, export: ExportConfig | None) -> Exports:

@@ -27,11 +27,21 @@ __all__ = [
     "OracleMethod",
     "Plan",
     "PolicyMethod",
+    "RUNLESS_WAYPOINTS",
     "make_stroke_method",
+    "runless_writer",
     "resolve_press",
 ]
 
 FALLBACKS = ("oracle", "error")
+
+# Waypoints per stroke for the methods that need no run (fit, oracle, refine from an image's medians):
+# a trained actor writes its robot's N (the paper's 6), but a fitted stroke may take more, and a font's
+# strokes need them: on the first 50 characters of Noto Serif CJK SC at 128 px, refine from the registered
+# medians gives character IoU 0.858 with 6 waypoints (30 steps) and 0.899 with 12 (60 steps), 0.5 and
+# 1.0 s a character on the 2-core CPU (docs: RESULTS.md, "Whole characters of fonts").  write.py's
+# ``waypoints=`` and eval's ``--waypoints`` take another.
+RUNLESS_WAYPOINTS = 12
 
 
 @dataclass
@@ -119,12 +129,13 @@ class PolicyMethod:
 
     def images(self, strokes) -> tuple[torch.Tensor, torch.Tensor]:
         """The strokes as the actor was trained to see them, and the map of that frame to the character box."""
-        data = self.ctx.policy.cfg.data
-        if data.normalisation == "char_box":  # trained in the character box: nothing to map
-            return strokes.reference(self.ctx.writer.resolution)[:, None], torch.tensor(
-                [[1.0, 0.0, 0.0]]
-            ).double().repeat(len(strokes.types), 1)
-        return strokes.crop(self.ctx.writer.resolution, float(data.margin))
+        cfg = self.ctx.policy.cfg
+        seen = int(cfg.robot.resolution)  # the actor's input size: the writing may be scored at another
+        if cfg.data.normalisation == "char_box":  # trained in the character box: nothing to map
+            return strokes.reference(seen)[:, None], torch.tensor([[1.0, 0.0, 0.0]]).double().repeat(
+                len(strokes.types), 1
+            )
+        return strokes.crop(seen, float(cfg.data.margin))
 
     def plan(self, strokes) -> Plan:
         policy, writer = self.ctx.policy, self.ctx.writer
@@ -205,7 +216,8 @@ class RefineMethod:
 
     name = "refine"
     needs_run = False
-    steps = 30  # Adam steps: a few tens move a trained actor's stroke onto its target
+    steps = 60  # Adam steps: a few tens move a trained actor's stroke onto its target; 12 waypoints from the
+    # registered medians need 60 (0.891 at 40, 0.899 at 60 on the Noto Serif set above)
     margin = CROP_MARGIN
     resolution = FitMethod.resolution
 
@@ -246,6 +258,14 @@ STROKE_METHODS = {
     "fit": FitMethod,
     "refine": RefineMethod,
 }
+
+
+def runless_writer(waypoints: int | None = None) -> WriterConfig:
+    """The default robot, writing ``waypoints`` a stroke (None: ``RUNLESS_WAYPOINTS``), for a method without a run."""
+    n = RUNLESS_WAYPOINTS if waypoints is None else waypoints
+    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
+        raise CharacterError(f"waypoints must be an integer >= 2 (a spline needs two points), got {waypoints!r}")
+    return replace(WriterConfig(), n_waypoints=n)
 
 
 def make_stroke_method(name: str, ctx: MethodContext):
