@@ -11,7 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["binarize", "fit_to_square", "resize_binary", "preprocess_image", "to_gray_uint8"]
+__all__ = ["binarize", "fit_to_square", "flatten_paper", "resize_binary", "preprocess_image", "to_gray_uint8"]
 
 
 def to_gray_uint8(image: np.ndarray) -> np.ndarray:
@@ -27,6 +27,37 @@ def to_gray_uint8(image: np.ndarray) -> np.ndarray:
     if image.dtype != np.uint8:
         image = np.clip(np.asarray(image, dtype=np.float64) * 255.0 + 0.5, 0, 255).astype(np.uint8)
     return image
+
+
+PAPER_WINDOW = 0.3  # of the shorter side: the paper's level is read over windows this wide, wider than any
+# stroke (a stroke is at most 24% of its character's box thick, calligraphy/writing/skeleton_graph.py)
+PAPER_SIZE = 256  # px of the longer side at which the paper's level is estimated: light varies slowly
+PAPER_FLOOR = 0.3  # the light on the paper falls to at most this share of its brightest: darker is ink (a blot
+# wider than the window would otherwise be taken for paper in shadow)
+
+
+def flatten_paper(gray: np.ndarray, ink_is_dark: bool = True) -> np.ndarray:
+    """A uint8 image with the paper's level divided out: uneven light, a shadow, a grey or yellowed sheet.
+
+    The paper's level at each pixel is the image closed (dark ink) or opened (light ink) over windows of
+    ``PAPER_WINDOW`` of the shorter side, which removes every stroke and keeps the light; it is estimated
+    on a copy of ``PAPER_SIZE`` px and resized back, and kept above ``PAPER_FLOOR`` of its brightest.  The image divided by it has paper at 255 (dark ink)
+    and ink at its contrast to the paper around it, so one global threshold (Otsu's) then separates
+    them under any light.  An image on clean white paper comes back as it was."""
+    g = to_gray_uint8(gray)
+    g = g if ink_is_dark else 255 - g
+    h, w = g.shape
+    f = min(1.0, PAPER_SIZE / max(h, w))
+    small = cv2.resize(g, (max(1, round(w * f)), max(1, round(h * f))), interpolation=cv2.INTER_AREA) if f < 1 else g
+    k = max(3, int(PAPER_WINDOW * min(small.shape)) | 1)
+    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
+    paper = cv2.morphologyEx(small, cv2.MORPH_CLOSE, kernel)
+    paper = cv2.blur(paper, (k, k)) if k < min(small.shape) else paper  # the closing's blocks smoothed
+    paper = cv2.resize(paper, (w, h), interpolation=cv2.INTER_LINEAR) if f < 1 else paper
+    paper = np.maximum(paper.astype(np.float32), PAPER_FLOOR * float(np.percentile(paper, 99)))
+    flat = g.astype(np.float32) * 255.0 / np.maximum(paper, g.astype(np.float32)).clip(1.0)
+    out = np.clip(flat + 0.5, 0, 255).astype(np.uint8)
+    return out if ink_is_dark else 255 - out
 
 
 def binarize(gray: np.ndarray, ink_is_dark: bool = True, threshold: int | None = None) -> np.ndarray:

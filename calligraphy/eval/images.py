@@ -41,8 +41,8 @@ from calligraphy.core.run_files import RunFolderError
 from calligraphy.core.stats import mean_ci
 from calligraphy.nets.writers import load_policy
 from calligraphy.writing.character import CharacterError, character_strokes
-from calligraphy.writing.character_image import ImageStrokes, image_strokes, iou
-from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
+from calligraphy.writing.character_image import ImageStrokes, character_ink_is_dark, image_strokes, iou
+from calligraphy.writing.image_input import read_stroke_image
 from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method, runless_writer
 from calligraphy.writing.unknown_character import unknown_strokes
 from envs import RobotWriter, WriterConfig
@@ -64,10 +64,10 @@ def cut_image(path: Path, unknown: bool = False):
     start = time.perf_counter()
     gray = read_stroke_image(path)
     if unknown:
-        found = unknown_strokes(gray, detect_ink_is_dark(gray), source=path)
+        found = unknown_strokes(gray, character_ink_is_dark(gray), source=path)
         strokes = replace(found.strokes, found=found.record())
     else:
-        strokes = image_strokes(gray, path.stem, detect_ink_is_dark(gray), source=path)
+        strokes = image_strokes(gray, path.stem, character_ink_is_dark(gray), source=path)
     return strokes, time.perf_counter() - start
 
 

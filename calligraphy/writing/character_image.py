@@ -4,17 +4,20 @@ The data know each character's decomposition: its strokes in writing order, thei
 outlines (``calligraphy.writing.character.DataStrokes``).  ``image_strokes(image, "永")`` registers that
 decomposition to the image and cuts the image's ink into those strokes:
 
-1. **The ink.** The image is binarised (Otsu; dark ink on light paper or the reverse, found as for a
-   stroke image), specks are dropped, and a square box around the ink becomes the character box
-   (``Registration.box``): the glyph's bounding box sits in it where the data's glyph sits in its own.
+1. **The ink.** The paper's light is divided out (``envs.preprocess.flatten_paper``: a photo's uneven
+   light, a shadow, a grey sheet), the image binarised (Otsu; dark ink on light paper or the reverse,
+   the way that leaves the border paper), specks are dropped, and a square box around the ink becomes
+   the character box (``Registration.box``): the glyph's bounding box sits in it where the data's
+   glyph sits in its own.
 2. **A global affine**, the data's glyph onto the image's ink: the two bounding boxes first, then
-   OpenCV's ECC (``cv2.findTransformECC``) on blurred masks, coarse to fine.
+   OpenCV's ECC (``cv2.findTransformECC``) on blurred masks, coarse to fine; the estimate with the best
+   overlap is kept (``global_affine``).
 3. **Each stroke on its own**: an affine of its own from the global one, by ECC in a window around
    the stroke, kept where it explains more of the image's ink than the global one and stays close to it
    (a font's strokes differ in place and length from the data's, not in topology).
 4. **Each pixel to the strokes that explain it**: an ink pixel inside a registered stroke's outline
    belongs to that stroke (at a crossing, to both, as the data's outlines overlap there), any other ink
-   pixel to the nearest registered stroke.
+   pixel to the nearest registered stroke; a stroke left without ink takes the ink nearest its outline.
 
 The result is a ``FolderStrokes`` of the image's own ink per stroke, so every stroke method writes it
 (``policy``, ``fit``), plus the registered medians: the ``oracle`` method writes the data's medians as
@@ -33,6 +36,7 @@ import torch
 
 from calligraphy.data.raster import half_widths_at, resample_polyline
 from calligraphy.writing.character import CharacterError, DataStrokes, FolderStrokes, character_strokes
+from envs.preprocess import flatten_paper
 
 WORK = 256  # the registration's square, px: a stroke of the data is 8-40 px wide at this size
 MIN_SPECK_FRACTION = 2e-4  # ink components smaller than this share of the image are dust, not ink
@@ -43,6 +47,7 @@ STROKE_SCALE = 0.5  # a stroke's own affine is found at half the resolution: 4 t
 # how far a stroke's own affine may move its points from the global one (share of the box) before it
 # is taken for a jump onto a neighbour and the global affine kept
 MAX_STROKE_SHIFT = 0.08
+OWN_REACH = 4.0  # px at WORK: how far past the nearest ink a stroke that took none reaches for its own
 ECC_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-5)
 
 
@@ -96,14 +101,30 @@ class ImageStrokes(FolderStrokes):
 
 # ---- the ink -------------------------------------------------------------------------------------------
 def character_ink(gray: np.ndarray, ink_is_dark: bool) -> np.ndarray:
-    """(H, W) uint8 image -> {0, 1} ink: Otsu's binarisation without the specks (dust, JPEG noise)."""
-    blurred = cv2.GaussianBlur(gray, (3, 3), 0)  # JPEG blocks and sensor noise would speckle the threshold
+    """(H, W) uint8 image -> {0, 1} ink: the paper's light divided out (``flatten_paper``: a photo's uneven
+    light or shadow, a grey sheet), Otsu's binarisation, and the specks (dust, JPEG noise) dropped."""
+    flat = flatten_paper(gray, ink_is_dark)
+    blurred = cv2.GaussianBlur(flat, (3, 3), 0)  # JPEG blocks and sensor noise would speckle the threshold
     flag = cv2.THRESH_BINARY_INV if ink_is_dark else cv2.THRESH_BINARY
     _, ink = cv2.threshold(blurred, 0, 1, flag | cv2.THRESH_OTSU)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(ink, connectivity=8)
     keep = stats[:, cv2.CC_STAT_AREA] >= max(4, MIN_SPECK_FRACTION * ink.size)
     keep[0] = False  # the background
     return keep[labels].astype(np.uint8)
+
+
+def ring(mask: np.ndarray) -> np.ndarray:
+    """The pixels of an image's border, all four edges."""
+    return np.concatenate([mask[0], mask[-1], mask[:, 0], mask[:, -1]])
+
+
+def character_ink_is_dark(gray: np.ndarray) -> bool:
+    """Dark ink on light paper, or the reverse, for a character's image: binarised both ways
+    (``character_ink``), the right way leaves the border paper.  The border's level alone cannot tell
+    under a photo's light (a vignette or a shadow makes the paper at the edges darker than the ink's
+    threshold); a tie goes to the way with less ink, a character being mostly paper."""
+    dark, light = character_ink(gray, True), character_ink(gray, False)
+    return (ring(dark).mean(), dark.mean()) <= (ring(light).mean(), light.mean())
 
 
 def bbox(mask: np.ndarray) -> tuple[float, float, float, float]:
@@ -232,10 +253,25 @@ def segment(ink: np.ndarray, placed: list[np.ndarray]) -> np.ndarray:
     out = np.zeros(inside.shape, np.uint8)
     for k in range(len(placed)):
         out[k] = (ink > 0) & (inside[k] | (unclaimed & (nearest == k)))
+        if not out[k].any() and ink.any():
+            # registered off the ink (a font's dot or short stroke stands elsewhere than the data's) and
+            # nobody's nearest: the ink closest to its outline, within OWN_REACH px further, is its own too
+            reach = dist[k][ink > 0].min() + OWN_REACH
+            out[k] = (ink > 0) & (dist[k] <= reach)
     return out
 
 
 # ---- the whole ------------------------------------------------------------------------------------------
+def global_affine(fixed: np.ndarray, glyph: np.ndarray) -> np.ndarray:
+    """The data's glyph onto the image's ink: ECC from the bounding boxes' affine, coarse to fine, and the
+    fine passes alone from the same start; the estimate whose glyph overlaps the ink best is kept (the
+    boxes' own included).  ECC's full affine can slide into a squeezed glyph on a part of the ink (a
+    口 at the left of 呷 or 喔 pulls the whole glyph onto it), which the overlap tells at once."""
+    start = bbox_affine(glyph, fixed)
+    coarse = ecc(fixed, glyph, start, BLURS[:2], f=0.25)  # the coarse passes on few pixels
+    candidates = [start, ecc(fixed, glyph, coarse, BLURS[2:]), ecc(fixed, glyph, start, BLURS[2:])]
+    return max(candidates, key=lambda a: iou(warp(glyph, a), fixed))
+
 def register_glyph(ink: np.ndarray, strokes: DataStrokes) -> tuple[Registration, list[np.ndarray], np.ndarray]:
     """(the registration, each stroke's outline in the image's box, the image's ink in its box)."""
     masks = strokes.reference(WORK).numpy()
@@ -245,8 +281,7 @@ def register_glyph(ink: np.ndarray, strokes: DataStrokes) -> tuple[Registration,
     fixed = (resample_box(ink, box) >= 0.5).astype(np.float32)
     if not fixed.any():
         raise CharacterError("the image's ink vanished in its character box (a single dot?)")
-    a = ecc(fixed, glyph, bbox_affine(glyph, fixed), BLURS[:2], f=0.25)  # the coarse passes on few pixels
-    a = ecc(fixed, glyph, a, BLURS[2:])
+    a = global_affine(fixed, glyph)
     at_global = [warp(m, a) for m in masks]
     own = [
         register_stroke(fixed, m, med, a, np.maximum.reduce([p for j, p in enumerate(at_global) if j != k] or [0 * m]))

@@ -34,12 +34,18 @@ from calligraphy.config.values import make_device, make_writer_config
 from calligraphy.data import STROKE_TYPES
 from calligraphy.writing.animation import frame_windows, gif_bytes, writing_frames
 from calligraphy.writing.character import CharacterError, character_strokes, user_strokes
-from calligraphy.writing.character_image import ImageStrokes, character_ink, image_strokes, in_image_frame
+from calligraphy.writing.character_image import (
+    ImageStrokes,
+    character_ink,
+    character_ink_is_dark,
+    image_strokes,
+    in_image_frame,
+)
 from calligraphy.writing.errors import WriteError, as_write_error, check_number, check_settings
 from calligraphy.writing.exports.formats import Exports, export_files, export_record
 from calligraphy.writing.exports.source import ExportSource
 from calligraphy.writing.font_glyph import FontError, render_glyph
-from calligraphy.writing.image_input import detect_ink_is_dark, read_stroke_image
+from calligraphy.writing.image_input import read_stroke_image
 from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits, check_count, check_strokes_input
 from calligraphy.writing.outputs import (
     ANIMATION,
@@ -427,7 +433,7 @@ def find_sources(text: str | None, strokes, invert, image, font, font_index: int
 def image_source(image, char: str, invert, limits: WriteLimits = DEFAULT_LIMITS) -> ImageStrokes:
     """A character's image, cut into the data's strokes of ``char``."""
     gray = read_stroke_image(image, limits)
-    dark = detect_ink_is_dark(gray) if invert == "auto" else not invert
+    dark = character_ink_is_dark(gray) if invert == "auto" else not invert
     try:
         check_ink(character_ink(gray, dark), Path(image))
         return image_strokes(gray, char, dark, source=Path(image))
@@ -439,7 +445,7 @@ def unknown_source(image, invert, limits: WriteLimits = DEFAULT_LIMITS) -> tuple
     """A character's image the user does not name: read among the data's, else split by its skeleton;
     named by the character read, or by the image's stem on the skeleton path."""
     gray = read_stroke_image(image, limits)
-    dark = detect_ink_is_dark(gray) if invert == "auto" else not invert
+    dark = character_ink_is_dark(gray) if invert == "auto" else not invert
     try:
         found = unknown_strokes(gray, dark, source=Path(image))
     except CharacterError as e:
