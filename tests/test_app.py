@@ -1,20 +1,28 @@
-"""The page's writes without a browser (calligraphy.app.request, .settings): write.py's config and
-refusals, a folder per request, the page's command line.  The page in Chromium: tests/test_page.py."""
+"""The page's writes without a browser (calligraphy.app.request, .settings, .worker): write.py's config
+and refusals, a folder per request, the time limit, the page's command line.  The page in Chromium:
+tests/test_page.py."""
 
 import json
+import os
+import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
 
+from calligraphy.app import worker
 from calligraphy.app.request import Requests
 from calligraphy.app.settings import BUILT_IN, write_config
 from calligraphy.config.compose import compose_config
+from calligraphy.writing.errors import WriteError
 from calligraphy.writing.refusal import refusal
 
 ROOT = Path(__file__).resolve().parents[1]
+GLYPH = ROOT / "tests/data/font_characters/noto_sans_sc/丁.png"
+pytestmark = pytest.mark.xdist_group("app")  # one worker, one fork server of the writes (3 s of imports) for all
 
 
 @pytest.fixture
@@ -82,6 +90,60 @@ def test_a_text_s_files_are_named_for_their_character(requests):
     assert len(outcome.previews) == len(outcome.animations) == 2
 
 
+def test_a_write_past_the_time_limit_is_stopped_in_one_line_and_leaves_no_folder(requests, tmp_path):
+    """method=fit on a character image takes seconds (15 s on the 2-core CPU): at 0.5 s it is stopped,
+    its folder goes, and the next request, at the default limit, writes as ever."""
+    hasty = Requests(requests.base, tmp_path, time_limit_s=0.5)
+    start = time.monotonic()
+    outcome = hasty.write(image=GLYPH, character="丁", method="fit")
+    assert outcome.error == "error: the write took longer than the page's limit of 0.5 s (--time-limit)"
+    assert time.monotonic() - start < 10  # the fork server's first imports (not counted) and the 0.5 s
+    assert not outcome.files and not outcome.results and not any(tmp_path.iterdir())
+    outcome = requests.write(character="丁", method="oracle")
+    assert outcome.error is None and [r["character"] for r in outcome.results] == ["丁"]
+    assert len(list(tmp_path.iterdir())) == 1 and outcome.previews
+
+
+def sleeps_with_a_child(pid_file: str) -> None:
+    """In the worker: start a process of its own (as writing.mp4 starts ffmpeg), say both pids, sleep."""
+    child = subprocess.Popen(["sleep", "60"])
+    Path(pid_file).write_text(f"{os.getpid()} {child.pid}")
+    time.sleep(60)
+
+
+def gone(pid: int) -> bool:
+    """No such process, or only its exit status left (a zombie nobody has reaped yet)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+def test_a_call_past_its_deadline_is_killed_with_what_it_started(tmp_path):
+    pid_file = tmp_path / "pids"
+    with pytest.raises(worker.TimeLimitExceeded):
+        worker.call(1.0, sleeps_with_a_child, str(pid_file))
+    pids = [int(p) for p in pid_file.read_text().split()]
+    deadline = time.monotonic() + 5
+    while not all(map(gone, pids)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert all(map(gone, pids)), pids
+
+
+def refuses(message: str):
+    raise WriteError(message)
+
+
+def test_a_worker_s_exception_and_its_death_reach_the_caller():
+    assert worker.call(30, len, "永字八法") == 4
+    with pytest.raises(WriteError) as raised:
+        worker.call(30, refuses, "no such stroke")
+    assert str(raised.value) == "no such stroke"  # the page's line, as if raised here
+    assert "in the worker process" in raised.value.__notes__[0]  # the worker's traceback, for a log
+    with pytest.raises(worker.WorkerDied, match="exit code -9"):
+        worker.call(30, os.kill, 0, signal.SIGKILL)  # pid 0: the worker's group, itself
+
+
 @pytest.mark.parametrize(
     "args, message",
     [
@@ -89,6 +151,7 @@ def test_a_text_s_files_are_named_for_their_character(requests):
         (["nosuch=1"], "error: Could not override 'nosuch'. (the keys and values are conf/write.yaml's)"),
         (["--run", "/nowhere"], "error: /nowhere does not exist (expected a run folder of train.py)"),
         (["--port", "0"], "error: --port must be 1..65535, got 0"),
+        (["--time-limit", "inf"], "error: --time-limit must be a number of seconds > 0, got inf"),
     ],
 )
 def test_the_page_s_command_line_refuses_in_one_line(args, message):

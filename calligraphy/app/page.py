@@ -77,7 +77,7 @@ def build_page(requests: Requests, runs: list[str]) -> gr.Blocks:
     with gr.Blocks(title=TITLE, analytics_enabled=False, delete_cache=keep) as page:
         gr.Markdown(
             f"# {TITLE}\nThe simulated 4-DOF arm writes what you give it (write.py's settings: conf/write.yaml). "
-            f"Writing on **{device_name(base.device)}**."
+            f"Writing on **{device_name(base.device)}**; a write is stopped after {requests.time_limit_s:g} s."
         )
         with gr.Row():
             with gr.Column(scale=1):

@@ -1,7 +1,8 @@
 """One write asked for on the page, done as write.py does it: write.py's config (conf/write.yaml,
 composed once by Hydra) with the page's inputs set on a copy, write.py's refusal, then
 ``calligraphy.writing.from_config.write``; into a fresh out folder of its own, so that requests
-running side by side never share a file.  Nothing here knows of gradio."""
+running side by side never share a file; in a worker process killed at the page's time limit
+(``calligraphy.app.worker``).  Nothing here knows of gradio."""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from calligraphy.app.settings import BUILT_IN, PAGE_KEYS
+from calligraphy.app import worker
+from calligraphy.app.settings import BUILT_IN, DEFAULT_TIME_LIMIT_S, PAGE_KEYS, TIME_LIMIT_FLAG, check_time_limit
 from calligraphy.writing.errors import WriteError
 from calligraphy.writing.from_config import warning_line, write
 from calligraphy.writing.outputs import ANIMATION, PREVIEW
@@ -50,10 +52,15 @@ class Outcome:
 
 
 class Requests:
-    """The page's writes: ``base`` is write.py's composed config, ``root`` the folder every request's own folder goes in."""
+    """The page's writes: ``base`` is write.py's composed config, ``root`` the folder every request's own
+    folder goes in, ``time_limit_s`` the wall time each may take."""
 
-    def __init__(self, base: DictConfig, root: Path):
+    def __init__(self, base: DictConfig, root: Path, time_limit_s: float = DEFAULT_TIME_LIMIT_S):
         self.base, self.root = base, Path(root)
+        self.time_limit_s = check_time_limit(time_limit_s)
+        # the command line has started it already; for any other caller its imports run from here, not
+        # in the first request's time
+        worker.start_server()
 
     def config(self, out: Path, **values) -> DictConfig:
         """A copy of the base config with the page's values (PAGE_KEYS; None leaves a key as write.yaml has it)."""
@@ -69,18 +76,30 @@ class Requests:
 
     def write(self, writer: str | None = None, **values) -> Outcome:
         """Write what ``values`` ask (write.yaml's keys) with ``writer`` (BUILT_IN or None: no checkpoint;
-        else a run folder), in a folder of its own."""
+        else a run folder), in a folder of its own; a refusal, or a write stopped, leaves no folder."""
         self.prune()
         folder = Path(tempfile.mkdtemp(prefix="write-", dir=self.root))
         checkpoint = None if writer in (None, "", BUILT_IN) else writer
         cfg = self.config(folder / "out", checkpoint=checkpoint, **values)
         problem = refusal(cfg)
-        if problem is not None:
-            return Outcome(error=f"error: {problem}")
-        try:
-            result = write(cfg)
-        except WriteError as e:
-            return Outcome(error=f"error: {e}")
+        if problem is None:
+            try:
+                result = worker.call(self.time_limit_s, write, cfg)
+            except WriteError as e:
+                problem = str(e)
+            except worker.TimeLimitExceeded:
+                problem = f"the write took longer than the page's limit of {self.time_limit_s:g} s ({TIME_LIMIT_FLAG})"
+            except worker.WorkerDied as e:
+                problem = f"the write stopped: {e}"
+            else:
+                return self.written(cfg, result, folder)
+        # what a write stopped part way had written is no request's: its folder goes with the error line
+        shutil.rmtree(folder, ignore_errors=True)
+        return Outcome(error=f"error: {problem}")
+
+    @staticmethod
+    def written(cfg: DictConfig, result: list[dict] | dict, folder: Path) -> Outcome:
+        """The outcome of a write that ended: its summaries, the run's warning, its files named for download."""
         results = result if isinstance(result, list) else [result]
         files = download_names(folder / "out")
         return Outcome(method=cfg.method, warning=warning_line(result), results=results, files=files)
