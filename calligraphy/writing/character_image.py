@@ -272,6 +272,7 @@ def global_affine(fixed: np.ndarray, glyph: np.ndarray) -> np.ndarray:
     candidates = [start, ecc(fixed, glyph, coarse, BLURS[2:]), ecc(fixed, glyph, start, BLURS[2:])]
     return max(candidates, key=lambda a: iou(warp(glyph, a), fixed))
 
+
 def register_glyph(ink: np.ndarray, strokes: DataStrokes) -> tuple[Registration, list[np.ndarray], np.ndarray]:
     """(the registration, each stroke's outline in the image's box, the image's ink in its box)."""
     masks = strokes.reference(WORK).numpy()
