@@ -13,9 +13,19 @@ from calligraphy.eval.__main__ import main as eval_main
 from calligraphy.eval.characters import split_characters
 from calligraphy.eval.images import chamfer, evaluate_images
 from calligraphy.writing.character import CharacterError, character_strokes
-from calligraphy.writing.character_image import WORK, box_point, character_box, image_strokes, iou, resample_box
+from calligraphy.writing.character_image import (
+    WORK,
+    box_point,
+    character_box,
+    character_ink,
+    character_ink_is_dark,
+    image_strokes,
+    iou,
+    resample_box,
+)
 from calligraphy.writing.character_writer import write_text
 from calligraphy.writing.stroke_methods import RUNLESS_WAYPOINTS
+from envs.preprocess import flatten_paper
 
 # a similarity of a data glyph into a photo-sized frame: 4 degrees, 1.1 x, shifted
 ANGLE, SCALE, SHIFT, FRAME = np.deg2rad(4.0), 1.1, (40.0, 70.0), (400, 400)
@@ -214,6 +224,28 @@ def test_a_character_without_a_run_is_written_with_the_runless_waypoints(tmp_pat
     record = json.loads((tmp_path / "twelve" / "waypoints.json").read_text())
     assert {len(s["waypoints"]) for s in record["strokes"]} == {RUNLESS_WAYPOINTS}
     assert default["iou"] > six["iou"] - 0.02  # the registered medians at 12 points write at least as well
+
+
+PHOTOS = ROOT / "tests" / "data" / "photo_characters"  # tests/data/make_photo_characters.py
+
+
+def test_photo_like_characters_are_written_close_to_their_true_ink():
+    # a scan, a grey sheet, a tilted photo under uneven light and a shadow (each in both fonts)
+    out = evaluate_images(PHOTOS, methods=("refine",))
+    rows = out["methods"]["refine"]["images"]
+    assert len(rows) == 6 and all(r["iou_truth"] > 0.82 for r in rows), rows
+    assert out["methods"]["refine"]["iou_truth"]["mean"] > 0.88
+
+
+def test_the_paper_s_light_is_divided_out_and_clean_paper_is_left_as_it_was():
+    glyph = cv2.imread(str(FONTS / "noto_serif_sc" / "丁.png"), cv2.IMREAD_GRAYSCALE)
+    assert np.array_equal(flatten_paper(glyph, True), glyph)  # white paper: nothing to divide out
+    photo = cv2.imread(str(PHOTOS / "国.jpg"), cv2.IMREAD_GRAYSCALE)  # a shadow and a 45% light fall
+    truth = cv2.imread(str(PHOTOS / "truth" / "国.png"), cv2.IMREAD_GRAYSCALE) > 127
+    assert character_ink_is_dark(photo) and not character_ink_is_dark(255 - photo)
+    otsu = cv2.threshold(photo, 0, 1, cv2.THRESH_BINARY_INV | cv2.THRESH_OTSU)[1] > 0
+    ink = character_ink(photo, True) > 0
+    assert iou(ink, truth) > 0.85 > iou(otsu, truth) + 0.2  # the shadow is paper, not ink
 
 
 def test_chamfer_is_zero_for_the_same_ink_and_grows_with_a_shift():

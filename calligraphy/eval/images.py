@@ -39,9 +39,10 @@ from calligraphy.config.values import make_writer_config
 from calligraphy.core.image_file import IMAGE_SUFFIXES
 from calligraphy.core.run_files import RunFolderError
 from calligraphy.core.stats import mean_ci
+from calligraphy.eval.image_gallery import gallery_png
 from calligraphy.nets.writers import load_policy
 from calligraphy.writing.character import CharacterError, character_strokes
-from calligraphy.writing.character_image import ImageStrokes, character_ink_is_dark, image_strokes, iou
+from calligraphy.writing.character_image import ImageStrokes, character_ink_is_dark, image_strokes, in_image_frame, iou
 from calligraphy.writing.image_input import read_stroke_image
 from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method, runless_writer
 from calligraphy.writing.unknown_character import unknown_strokes
@@ -114,12 +115,18 @@ def plan_together(cuts: list, method):
     return list(waypoints.split([len(c.types) for c in cuts]))
 
 
-def score(strokes, waypoints: torch.Tensor, writer: WriterConfig) -> dict:
-    """One character's written strokes against its image's ink, in the image's character box."""
+def written_strokes(waypoints: torch.Tensor, writer: WriterConfig) -> np.ndarray:
+    """(K, R, R) {0, 1}: each stroke as the robot writes it in the character box."""
     k, n = waypoints.shape[:2]
     written = RobotWriter(writer, seed=0).write(waypoints.reshape(k, 3 * n), check=False).image[:, 0]
-    written = (written.cpu().numpy() >= 0.5).astype(np.uint8)
+    return (written.cpu().numpy() >= 0.5).astype(np.uint8)
+
+
+def score(strokes, written: np.ndarray, writer: WriterConfig) -> dict:
+    """One character's written strokes (``written_strokes``) against its image's ink, in the image's character box."""
+    k = len(written)
     target = (strokes.reference(writer.resolution).numpy() >= 0.5).astype(np.uint8)
+    truth = truth_of(strokes)
     return {
         "character": strokes.char,
         "strokes": k,
@@ -127,7 +134,23 @@ def score(strokes, waypoints: torch.Tensor, writer: WriterConfig) -> dict:
         "chamfer": round(chamfer(written.max(0), target.max(0)), 5),
         "stroke_iou": round(float(np.mean([iou(w, t) for w, t in zip(written, target)])), 4),
         "registration_iou": round(strokes.registration.iou, 4),
+        **({} if truth is None else {"iou_truth": round(iou(in_image_frame(written.max(0), strokes) < 128, truth), 4)}),
     }
+
+
+def truth_of(strokes) -> np.ndarray | None:
+    """The image's true ink where its folder has it (``truth/<character>.png``, 255 ink, in the image's
+    frame: a photo-like fixture's glyph before light and noise), else None."""
+    path = Path(strokes.folder)
+    truth = path.parent / "truth" / f"{path.stem}.png"
+    if not truth.is_file():
+        return None
+    mask = cv2.imread(str(truth), cv2.IMREAD_GRAYSCALE)
+    if mask is None or mask.shape != tuple(strokes.image_shape):
+        raise ValueError(
+            f"{truth} is not a mask of {path.name}'s size {strokes.image_shape[1]}x{strokes.image_shape[0]}"
+        )
+    return mask > 127
 
 
 def character_images(folder) -> list[Path]:
@@ -147,12 +170,15 @@ def method_scores(cuts, cut_seconds, planner, writer: WriterConfig) -> dict:
     start = time.perf_counter()
     plans = plan_together(list(cuts), planner)
     plan_seconds = (time.perf_counter() - start) / len(cuts)  # the batch's time, shared
-    rows = []
+    rows, unions = [], []
     for strokes, waypoints, cut_s in zip(cuts, plans, cut_seconds):
         start = time.perf_counter()
-        row = score(strokes, waypoints, writer)
+        written = written_strokes(waypoints, writer)
+        row = score(strokes, written, writer)
         rows.append({**row, "seconds": round(cut_s + plan_seconds + time.perf_counter() - start, 3)})
-    return {**{key: mean_ci([r[key] for r in rows]) for key in SCORES}, "images": rows}
+        unions.append(written.max(0))
+    keys = SCORES + (("iou_truth",) if all("iou_truth" in r for r in rows) else ())
+    return {**{key: mean_ci([r[key] for r in rows]) for key in keys}, "images": rows}, unions
 
 
 SCORES = ("iou", "chamfer", "stroke_iou", "seconds")
@@ -167,9 +193,11 @@ def evaluate_images(
     device="cpu",
     unknown=False,
     waypoints: int | None = None,
+    gallery: str | Path | None = None,
 ) -> dict:
     """Every character image of ``folder`` cut once and written by each of ``methods``; without a run,
-    ``waypoints`` a stroke (None: ``RUNLESS_WAYPOINTS``), as write.py writes them."""
+    ``waypoints`` a stroke (None: ``RUNLESS_WAYPOINTS``), as write.py writes them; ``gallery``: a PNG of
+    each input beside each method's writing (``calligraphy.eval.image_gallery``)."""
     files = character_images(folder)[:limit]
     if run_dir is not None and waypoints is not None:
         raise ValueError("--waypoints sets the methods without a run: a run's actor writes its own robot.n_waypoints")
@@ -179,6 +207,9 @@ def evaluate_images(
     ctx = MethodContext(writer, policy, "oracle", device=str(device))
     planners = {m: make_stroke_method(m, ctx) for m in methods}  # every method checked before any work
     cuts, cut_seconds = zip(*(cut_image(p, unknown) for p in files))
+    scored = {m: method_scores(cuts, cut_seconds, planner, writer) for m, planner in planners.items()}
+    if gallery is not None:
+        Path(gallery).write_bytes(gallery_png(files, list(cuts), {m: unions for m, (_, unions) in scored.items()}))
     return {
         "folder": str(folder),
         **({"unknown": reading_scores(files, cuts)} if unknown else {}),
@@ -186,7 +217,8 @@ def evaluate_images(
         "n": len(cuts),
         "resolution": resolution,
         "waypoints": writer.n_waypoints,
-        "methods": {m: method_scores(cuts, cut_seconds, planner, writer) for m, planner in planners.items()},
+        "methods": {m: scores for m, (scores, _) in scored.items()},
+        **({"gallery": {"file": str(gallery), "columns": " | ".join(["input", *methods])}} if gallery else {}),
     }
 
 
@@ -202,13 +234,14 @@ def main(argv=None) -> int:
         "--waypoints", type=int, default=None, help="a stroke's waypoints without --run (default: write.py's)"
     )
     p.add_argument("--unknown", action="store_true", help="read each image's character (not told it): the unknown path")
+    p.add_argument("--gallery", default=None, help="write a PNG: per image its input | each method's writing")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     try:
         out = evaluate_images(
-            a.folder, a.method.split(","), a.run, a.resolution, a.limit, a.device, a.unknown, a.waypoints
+            a.folder, a.method.split(","), a.run, a.resolution, a.limit, a.device, a.unknown, a.waypoints, a.gallery
         )
-    except (ValueError, CharacterError, RunFolderError) as e:
+    except (ValueError, OSError, CharacterError, RunFolderError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     if a.json:
@@ -221,6 +254,10 @@ def main(argv=None) -> int:
                 f"stroke-count ratio {u['stroke_count_ratio']['mean']:.3f}"
             )
         for method, scores in out["methods"].items():
-            cells = [f"{k} {scores[k]['mean']:.4g} ± {scores[k]['half_width']:.2g}" for k in SCORES]
+            cells = [
+                f"{k} {scores[k]['mean']:.4g} ± {scores[k]['half_width']:.2g}"
+                for k in SCORES + ("iou_truth",)
+                if k in scores
+            ]
             print(f"{method}: " + ", ".join(cells) + f" (95% intervals, {out['n']} characters)")
     return 0

@@ -5,9 +5,9 @@ glyph's true ink in the same frame beside each.
     apt-get install fonts-noto-cjk      # Debian's package: Noto Serif CJK and Noto Sans CJK (SIL OFL 1.1)
     python tests/data/make_photo_characters.py
 
-writes tests/data/photo_characters/<condition>/<character>.jpg, its truth/<character>.png (the glyph's ink
-through the same geometry, before any light or noise: what a written character is scored against) and
-conditions.json (each condition's settings, the fonts and the seed).  These are synthetic: no photograph
+writes tests/data/photo_characters/<character>.jpg, its truth/<character>.png (the glyph's ink through the
+same geometry, before any light or noise: what a written character is scored against) and conditions.json
+(each character's font and condition, each condition's settings, the seed).  These are synthetic: no photograph
 whose licence allows committing it was at hand, so the conditions a photograph brings are made here, each
 a number in CONDITIONS, and a real photograph is one ``python write.py image=... character=...`` away.
 """
@@ -25,9 +25,15 @@ OUT = Path(__file__).resolve().parent / "photo_characters"
 SEED = 0
 GLYPH_PX = 300  # the character box's side on the page, px: a phone photo of one character on an A5 sheet
 FRAME = (640, 480)  # (width, height) of each picture, px
-FONTS = {  # character: (font file, face, family) -- one per font, characters of the data's test split and 永
-    "永": ("/usr/share/fonts/opentype/noto/NotoSerifCJK-Regular.ttc", 2, "Noto Serif CJK SC"),
-    "保": ("/usr/share/fonts/opentype/noto/NotoSansCJK-Regular.ttc", 2, "Noto Sans CJK SC"),
+SERIF = ("/usr/share/fonts/opentype/noto/NotoSerifCJK-Regular.ttc", 2, "Noto Serif CJK SC")
+SANS = ("/usr/share/fonts/opentype/noto/NotoSansCJK-Regular.ttc", 2, "Noto Sans CJK SC")
+FIXTURES = {  # character: (its font, how it is taken): each condition once in each font
+    "永": (SERIF, "scan"),
+    "保": (SANS, "scan"),
+    "水": (SERIF, "grey_paper"),
+    "家": (SANS, "grey_paper"),
+    "国": (SERIF, "photo_uneven_light"),
+    "明": (SANS, "photo_uneven_light"),
 }
 
 
@@ -106,23 +112,24 @@ def picture(glyph: np.ndarray, cond: Condition, rng: np.random.Generator) -> tup
 
 def main() -> None:
     rng = np.random.default_rng(SEED)
-    for name, cond in CONDITIONS.items():
-        folder = OUT / name
-        (folder / "truth").mkdir(parents=True, exist_ok=True)
-        for char, (font, face, _) in FONTS.items():
-            jpeg, truth = picture(render_glyph(char, font, face, GLYPH_PX), cond, rng)
-            (folder / f"{char}.jpg").write_bytes(jpeg.tobytes())
-            cv2.imwrite(str(folder / "truth" / f"{char}.png"), truth)
+    (OUT / "truth").mkdir(parents=True, exist_ok=True)
+    for char, ((font, face, _), condition) in FIXTURES.items():
+        jpeg, truth = picture(render_glyph(char, font, face, GLYPH_PX), CONDITIONS[condition], rng)
+        (OUT / f"{char}.jpg").write_bytes(jpeg.tobytes())
+        cv2.imwrite(str(OUT / "truth" / f"{char}.png"), truth)
     listing = {
+        "fixtures": {
+            c: {"family": family, "file": Path(f).name, "face": i, "condition": cond}
+            for c, ((f, i, family), cond) in FIXTURES.items()
+        },
         "conditions": {k: asdict(v) for k, v in CONDITIONS.items()},
-        "fonts": {c: {"family": family, "file": Path(f).name, "face": i} for c, (f, i, family) in FONTS.items()},
         "glyph_px": GLYPH_PX,
         "frame": FRAME,
         "seed": SEED,
         "made_by": "tests/data/make_photo_characters.py (synthetic: a font's glyph taken through these conditions)",
     }
     (OUT / "conditions.json").write_text(json.dumps(listing, indent=1, ensure_ascii=False) + "\n")
-    print(f"{len(FONTS)} characters x {len(CONDITIONS)} conditions -> {OUT}")
+    print(f"{len(FIXTURES)} characters in {len(CONDITIONS)} conditions -> {OUT}")
 
 
 if __name__ == "__main__":
