@@ -1,8 +1,6 @@
 """A character image the user does not name: recognised among the data's, else split by its skeleton."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
@@ -86,28 +84,18 @@ def test_bad_unknown_images_are_refused(gray, message):
     [(side_by_side("丁", "下", "丈"), "shows 3 characters"), (np.full((64, 64), 250, np.uint8), "no ink")],
     ids=["several", "no-ink"],
 )
-def test_write_py_refuses_in_one_error_line_and_writes_nothing(tmp_path, gray, message):
+def test_write_py_refuses_in_one_error_line_and_writes_nothing(tmp_path, script, gray, message):
     cv2.imwrite(str(tmp_path / "in.png"), gray)
     out = tmp_path / "out"
-    proc = subprocess.run(
-        [sys.executable, str(ROOT / "write.py"), f"image={tmp_path / 'in.png'}", f"out={out}"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
+    proc = script("write.py", f"image={tmp_path / 'in.png'}", f"out={out}")
     lines = [line for line in proc.stderr.splitlines() if not line.startswith("Warp")]
     assert proc.returncode == 1 and len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
     assert not out.exists()
 
 
-def test_write_py_reads_an_unnamed_glyph_and_says_how(tmp_path):
+def test_write_py_reads_an_unnamed_glyph_and_says_how(tmp_path, script):
     out = tmp_path / "out"
-    proc = subprocess.run(
-        [sys.executable, str(ROOT / "write.py"), f"image={FONTS / 'noto_sans_sc' / '丁.png'}", f"out={out}"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
+    proc = script("write.py", f"image={FONTS / 'noto_sans_sc' / '丁.png'}", f"out={out}")
     assert proc.returncode == 0, proc.stderr
     said = json.loads(proc.stdout)["recognition"]
     assert said["path"] == "recognised" and said["read"]["character"] == "丁" and said["strokes_found"] == 2

@@ -1,6 +1,8 @@
 """The differentiable writer: the Warp kernels' adjoints against finite differences (float64) and
 against torch autograd of the plain-torch twin; CUDA against CPU; the forward ink unchanged."""
 
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -86,6 +88,28 @@ def test_image_stays_binary_and_straight_through_carries_the_ink_gradient():
     assert g_ink.abs().max() > 0 and torch.allclose(g_ink, g_st)
 
 
+# The CPU's gradient of a fixed batch, kept as a fixture: the CUDA test compares against it without
+# compiling the CPU kernels (a GPU machine may have no warp-clang), and the CPU test keeps it true.
+CPU_GRADIENT = Path(__file__).resolve().parent / "data" / "writer_gradient_cpu.pt"
+
+
+def fixed_batch_gradient(device: str) -> torch.Tensor:
+    """d(sum of the soft ink weighted by fixed weights) / d(actions) for 256 fixed strokes, on ``device``."""
+    actions = 0.05 + 0.9 * torch.rand(256, 18, generator=torch.Generator().manual_seed(7))
+    weights = torch.rand(256, 1, 32, 32, generator=torch.Generator().manual_seed(8))
+    a = actions.to(device).requires_grad_()
+    ink = RobotWriter(WriterConfig()).write(a).ink
+    (g,) = torch.autograd.grad((ink * weights.to(device)).sum(), a)
+    return g.cpu()
+
+
+def test_cpu_gradient_of_the_fixed_batch_is_its_fixture():
+    # made by: torch.save(fixed_batch_gradient("cpu"), CPU_GRADIENT)
+    now, kept = fixed_batch_gradient("cpu"), torch.load(CPU_GRADIENT, weights_only=True)
+    # another CPU's vector units may round a few operations differently: far below the CUDA test's 1e-4
+    assert (now - kept).abs().max() <= 1e-6 * kept.abs().max()
+
+
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
 def test_cuda_gradient_equals_cpu():
     """Same float32 kernels on both devices: gradients agree to 1e-4 of their scale (CUDA's fused
@@ -93,16 +117,9 @@ def test_cuda_gradient_equals_cpu():
     at a tie between two capsules' distances, the other device's rounding can pick the other capsule,
     whose gradient differs.  Measured on an H100 (torch 2.11, warp 1.19): 99.83% of the 4,608 numbers
     within 1e-4 of the scale."""
-    actions = 0.05 + 0.9 * torch.rand(256, 18, generator=torch.Generator().manual_seed(7))
-    weights = torch.rand(256, 1, 32, 32, generator=torch.Generator().manual_seed(8))
-    grads = []
-    for device in ("cpu", "cuda"):
-        a = actions.to(device).requires_grad_()
-        ink = RobotWriter(WriterConfig()).write(a).ink
-        (g,) = torch.autograd.grad((ink * weights.to(device)).sum(), a)
-        grads.append(g.cpu())
-    scale = grads[0].abs().max()
+    cpu, cuda = torch.load(CPU_GRADIENT, weights_only=True), fixed_batch_gradient("cuda")
+    scale = cpu.abs().max()
     assert scale > 0
     # a pixel at a capsule tie may pick the other capsule on the other device: compare all but a few numbers
-    close = (grads[0] - grads[1]).abs() <= 1e-4 * scale
-    assert close.float().mean() > 0.995, (close.float().mean(), (grads[0] - grads[1]).abs().max())
+    close = (cpu - cuda).abs() <= 1e-4 * scale
+    assert close.float().mean() > 0.995, (close.float().mean(), (cpu - cuda).abs().max())

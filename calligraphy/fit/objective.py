@@ -38,14 +38,21 @@ def fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, chamfer_w: fl
     return loss
 
 
-def skeleton_points(skeletons: torch.Tensor, size: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """(B, H, W) bool -> padded (B, P, 2) pixel centres in image units and their (B, P) mask."""
+def skeleton_points(skeletons: torch.Tensor, size: int, points: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, H, W) bool -> padded (B, P, 2) pixel centres in image units and their (B, P) mask.
+
+    P is the batch's largest skeleton, or ``points`` where given: a fixed width, as a CUDA graph
+    replays one shape for every batch; a skeleton longer than that keeps ``points`` of its pixels evenly
+    spaced along their order (the cover term is a mean over them)."""
     counts = skeletons.flatten(1).sum(1)
-    p = max(int(counts.max()) if len(counts) else 1, 1)
+    p = points if points is not None else max(int(counts.max()) if len(counts) else 1, 1)
     pts = torch.zeros(len(skeletons), p, 2)
     mask = torch.zeros(len(skeletons), p, dtype=torch.bool)
     for i, s in enumerate(skeletons):
         ys, xs = s.nonzero(as_tuple=True)
+        if len(xs) > p:
+            keep = torch.linspace(0, len(xs) - 1, p).round().long()
+            ys, xs = ys[keep], xs[keep]
         pts[i, : len(xs)] = torch.stack([xs, ys], -1).float().add(0.5) / size
         mask[i, : len(xs)] = True
     return pts, mask

@@ -49,9 +49,14 @@ from losses import BehaviourCloningLoss, PathwiseLoss
 REWARDS = ("discriminator", "pair", "fidelity")
 
 
-def stroke_targets(images: torch.Tensor, device) -> dict[str, torch.Tensor]:
-    """What the fidelity reward needs of target images (N, 1, H, W): their distance transforms and skeletons."""
-    pts, mask = skeleton_points(thin(images[:, 0].cpu()), images.shape[-1])
+SKELETON_HEADROOM = 2  # a varied stroke's skeleton may be this many times the data's longest (scale <= 1.1,
+# rotation, a self-written stroke) before its points are thinned to the fixed width a CUDA graph replays
+
+
+def stroke_targets(images: torch.Tensor, device, points: int | None = None) -> dict[str, torch.Tensor]:
+    """What the fidelity reward needs of target images (N, 1, H, W): their distance transforms and
+    skeletons (``points`` columns wide where given, else the longest's: ``skeleton_points``)."""
+    pts, mask = skeleton_points(thin(images[:, 0].cpu()), images.shape[-1], points)
     return {
         "target_distance": distance_to_ink(images).to(device),
         "skeleton_points": pts.to(device),
@@ -269,7 +274,9 @@ class PathwiseTrainer(Trainer):
         if k:  # the label of a self-written stroke is that of the data stroke it replaces (a random class)
             margin = float(self.cfg.data.margin)
             images = torch.cat([self_written_states(self.env.writer, k, margin, s.rng, self.device), images[k:]])
-        return {**d, "observation": images, **stroke_targets(images, self.device)}, labels
+        # one width for every batch's skeletons (a captured update replays one shape): the data's longest, with headroom
+        width = SKELETON_HEADROOM * self.target_parts["skeleton_points"].shape[1]
+        return {**d, "observation": images, **stroke_targets(images, self.device, width)}, labels
 
     def states_of(self, td: TensorDict) -> TensorDict:
         """The batch of states (and the fidelity reward's targets) ``state_draws`` drew, on the device."""
