@@ -39,20 +39,23 @@ def fidelity_loss(ink, tip, target, distance, skel_pts, skel_mask, chamfer_w: fl
 
 
 def skeleton_points(skeletons: torch.Tensor, size: int, points: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-    """(B, H, W) bool -> padded (B, P, 2) pixel centres in image units and their (B, P) mask.
+    """(B, H, W) bool -> padded (B, P, 2) pixel centres in image units and their (B, P) mask, on the
+    skeletons' device, each skeleton's pixels in row-major order.
 
     P is the batch's largest skeleton, or ``points`` where given: a fixed width, as a CUDA graph
     replays one shape for every batch; a skeleton longer than that keeps ``points`` of its pixels evenly
     spaced along their order (the cover term is a mean over them)."""
-    counts = skeletons.flatten(1).sum(1)
-    p = points if points is not None else max(int(counts.max()) if len(counts) else 1, 1)
-    pts = torch.zeros(len(skeletons), p, 2)
-    mask = torch.zeros(len(skeletons), p, dtype=torch.bool)
-    for i, s in enumerate(skeletons):
-        ys, xs = s.nonzero(as_tuple=True)
-        if len(xs) > p:
-            keep = torch.linspace(0, len(xs) - 1, p).round().long()
-            ys, xs = ys[keep], xs[keep]
-        pts[i, : len(xs)] = torch.stack([xs, ys], -1).float().add(0.5) / size
-        mask[i, : len(xs)] = True
-    return pts, mask
+    b, w = len(skeletons), skeletons.shape[-1]
+    flat = skeletons.flatten(1).bool()
+    counts = flat.sum(1)
+    p = points if points is not None else max(int(counts.max()) if b else 1, 1)
+    pixels = flat.nonzero()[:, 1]  # every skeleton's pixels, batch after batch, row-major within each
+    first = torch.cumsum(counts, 0) - counts
+    slot = torch.arange(p, device=flat.device)[None, :].expand(b, p)
+    long = counts[:, None] > p  # thinned evenly: slot j takes pixel round(j (n - 1) / (p - 1))
+    spread = torch.round(slot * (counts[:, None] - 1).clamp_min(0) / max(p - 1, 1)).long()
+    rank = torch.where(long, spread, slot)
+    mask = slot < counts[:, None]
+    at = pixels[(first[:, None] + rank).clamp(max=max(len(pixels) - 1, 0))] if len(pixels) else rank
+    pts = torch.stack([at % w, at // w], -1).float().add(0.5) / size
+    return pts * mask[..., None], mask

@@ -56,7 +56,8 @@ SKELETON_HEADROOM = 2  # a varied stroke's skeleton may be this many times the d
 def stroke_targets(images: torch.Tensor, device, points: int | None = None) -> dict[str, torch.Tensor]:
     """What the fidelity reward needs of target images (N, 1, H, W): their distance transforms and
     skeletons (``points`` columns wide where given, else the longest's: ``skeleton_points``)."""
-    pts, mask = skeleton_points(thin(images[:, 0].cpu()), images.shape[-1], points)
+    # thinned where the strokes are (a GPU's batch stays there: Zhang-Suen is a few tensor passes a stroke's width)
+    pts, mask = skeleton_points(thin(images[:, 0]), images.shape[-1], points)
     return {
         "target_distance": distance_to_ink(images).to(device),
         "skeleton_points": pts.to(device),

@@ -162,6 +162,10 @@ class CategoricalWaypointPolicy(nn.Module):
         self.fc1 = nn.Linear(in_dim, hidden)
         self.fc2 = nn.Linear(hidden, n_waypoints * sum(self.bins))
         self.act = nn.LeakyReLU(slope)
+        # each action coordinate's bin count, on the module's device: a tensor made from a list inside
+        # a CUDA graph's capture would be a copy from the host, which capture refuses (not in the state dict)
+        counts = torch.tensor(self.coordinate_bins, dtype=torch.float32)
+        self.register_buffer("bin_counts", counts, persistent=False)
 
     @property
     def outputs_per_waypoint(self) -> int:
@@ -181,8 +185,7 @@ class CategoricalWaypointPolicy(nn.Module):
 
     def to_action(self, index: torch.Tensor) -> torch.Tensor:
         """Bin indices (N, 3i) -> action numbers in [0, 1] at the bins' centres."""
-        n = torch.tensor(self.coordinate_bins, device=index.device, dtype=torch.float32)
-        return (index.float() + 0.5) / n
+        return (index.float() + 0.5) / self.bin_counts
 
     def forward(self, image: torch.Tensor, label: torch.Tensor | None = None) -> torch.Tensor:
         index = torch.stack([c.argmax(-1) for c in self.split(self.logits(image, label))], dim=-1)
