@@ -42,8 +42,10 @@ class FitResult:
 def hard_iou(written: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """(B, ...) binary images -> (B,) IoU (1 for two empty images)."""
     w, t = written.flatten(1) > 0.5, target.flatten(1) > 0.5
-    inter, union = (w & t).sum(1).float(), (w | t).sum(1).float()
-    return torch.where(union > 0, inter / union.clamp_min(1), torch.ones_like(union))
+    # |w| + |t| - |w & t|, counted by count_nonzero: torch's sum of a bool tensor widens it to int64 first (15x slower)
+    inter = (w & t).count_nonzero(1)
+    union = (w.count_nonzero(1) + t.count_nonzero(1) - inter).float()
+    return torch.where(union > 0, inter.float() / union.clamp_min(1), torch.ones_like(union))
 
 
 def _starts(images: torch.Tensor, writer: WriterConfig, scales) -> tuple[torch.Tensor, torch.Tensor]:
@@ -62,6 +64,15 @@ class _Objective:
     def __init__(self, writer: WriterConfig, targets, dist, skel_pts, skel_mask):
         self.writer, self.robot = writer, RobotWriter(replace(writer, on_unreachable="clamp"))
         self.targets, self.dist, self.skel_pts, self.skel_mask = targets, dist, skel_pts, skel_mask
+        self.target_ink = targets.flatten(1) > 0.5  # the hard IoU of every step against these, computed once
+        self.target_px = self.target_ink.count_nonzero(1)
+
+    def hard_iou(self, hard: torch.Tensor) -> torch.Tensor:
+        """(B, 1, H, W) bool written ink -> (B,) IoU with the targets (``hard_iou``'s, fewer passes)."""
+        w = hard.flatten(1)
+        inter = (w & self.target_ink).count_nonzero(1)
+        union = (w.count_nonzero(1) + self.target_px - inter).float()
+        return torch.where(union > 0, inter.float() / union.clamp_min(1), torch.ones_like(union))
 
     def __call__(self, actions: torch.Tensor, edge_px: float, chamfer_w: float):
         c = self.writer
@@ -83,7 +94,7 @@ def _descend(objective: _Objective, start: torch.Tensor, cfg: FitConfig) -> tupl
     best = start.clone()
     with torch.no_grad():
         _, hard = objective(start, objective.writer.brush.edge_px, 0.0)
-        best_iou = hard_iou(hard, objective.targets)
+        best_iou = objective.hard_iou(hard)
     final_edge = objective.writer.brush.edge_px
     for step in range(cfg.steps):
         frac = step / max(cfg.steps - 1, 1)
@@ -92,7 +103,7 @@ def _descend(objective: _Objective, start: torch.Tensor, cfg: FitConfig) -> tupl
         actions = torch.sigmoid(theta)
         loss, hard = objective(actions, edge, w)
         with torch.no_grad():  # the hard ink of these actions: keep each row's best
-            score = hard_iou(hard, objective.targets)
+            score = objective.hard_iou(hard)
             better = score > best_iou
             best[better], best_iou[better] = actions.detach()[better], score[better]
         opt.zero_grad(set_to_none=True)
@@ -101,7 +112,7 @@ def _descend(objective: _Objective, start: torch.Tensor, cfg: FitConfig) -> tupl
     with torch.no_grad():
         actions = torch.sigmoid(theta)
         _, hard = objective(actions, final_edge, 0.0)
-        score = hard_iou(hard, objective.targets)
+        score = objective.hard_iou(hard)
         better = score > best_iou
         best[better], best_iou[better] = actions[better], score[better]
     return best, best_iou
