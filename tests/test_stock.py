@@ -19,7 +19,6 @@ TINY = [
     "device=cpu",
     "logger=none",
     "algorithm.batch_size=16",
-    "algorithm.stock.init_random_frames=0",
     "algorithm.stock.sample_size=32",
     "algorithm.stock.hidden=32",
     "model.discriminator_channels=[4,8]",
@@ -28,8 +27,15 @@ TINY = [
 ]
 
 
+OFF_POLICY_TINY = ["algorithm.stock.off_policy.init_random_frames=0"]  # SAC, TD3, DDPG; PPO keeps no replay
+
+
 def tiny(algorithm, *overrides, env="dense_fidelity", k=3):
-    cfg = compose_config([f"algorithm={algorithm}", f"env={env}", f"env.sub_actions={k}", *TINY, *overrides])
+    off_policy = OFF_POLICY_TINY if algorithm != "ppo" else []
+    overrides = [o for o in overrides if algorithm != "ppo" or ".off_policy." not in o]
+    cfg = compose_config(
+        [f"algorithm={algorithm}", f"env={env}", f"env.sub_actions={k}", *TINY, *off_policy, *overrides]
+    )
     check_config(cfg)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # TorchRL's notes on the collector's future defaults
@@ -96,8 +102,8 @@ def test_the_policy_trained_is_the_projects_actor(algorithm):
 LEARNS = [
     "data.classes=[s]",
     "data.max_per_class=3",
-    "algorithm.stock.updates_per_step=4",
-    "algorithm.stock.init_random_frames=160",
+    "algorithm.stock.off_policy.updates_per_step=4",
+    "algorithm.stock.off_policy.init_random_frames=160",
     "algorithm.lr=0.001",
 ]
 
@@ -136,6 +142,10 @@ def test_a_tiny_run_learns(algorithm):
         (["algorithm=sac"], "algorithm=sac needs env.reward"),
         (["algorithm=sac", "env=dense_fidelity", "env.sub_actions=4"], "must divide robot.n_waypoints=6"),
         (["algorithm=ppo", "env=terminal", "algorithm.stock.partial_strokes=fitted"], "oracle or fit"),
+        (
+            ["algorithm=ppo", "env=terminal", "algorithm.stock.off_policy.buffer_size=100"],
+            "algorithm.stock.off_policy.buffer_size is set but algorithm=ppo would ignore it",
+        ),
     ],
 )
 def test_bad_env_settings_are_named(overrides, match):

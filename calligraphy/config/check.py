@@ -89,8 +89,19 @@ def check_env(cfg) -> None:
         if other != name and OmegaConf.select(cfg, f"algorithm.stock.{other}") is not None:
             raise ConfigError(f"algorithm.stock.{other} is set but algorithm={name} would ignore it")
     s = "algorithm.stock."
-    for key, low in (("episodes_per_batch", 1), ("buffer_size", 1), ("init_random_frames", 0), ("updates_per_step", 0)):
-        _int(cfg, s + key, low)
+    _int(cfg, s + "episodes_per_batch", 1)
+    off_policy = cfg.algorithm.stock.off_policy
+    if name == "ppo":
+        given = [key for key, value in off_policy.items() if value is not None]
+        if given:
+            raise ConfigError(
+                f"algorithm.stock.off_policy.{given[0]} is set but algorithm=ppo would ignore it "
+                "(PPO keeps no replay buffer or target networks)"
+            )
+    else:
+        for key, low in (("buffer_size", 1), ("init_random_frames", 0), ("updates_per_step", 0)):
+            _int(cfg, s + "off_policy." + key, low)
+        _positive(cfg, s + "off_policy.tau")
     _int(cfg, s + "sample_size", 1, MAX_BATCH)
     _int(cfg, s + "hidden", 1, 65536)
     _int(cfg, s + "discriminator_steps", 0)

@@ -132,17 +132,25 @@ class PPOSettings:
 
 
 @dataclass
+class OffPolicySettings:
+    """What the off-policy algorithms (SAC, TD3, DDPG) share and PPO has none of: each null under algorithm=ppo
+    (the keys stay, so that one given there is named by the check rather than lost in Hydra's merge)."""
+
+    buffer_size: Optional[int] = MISSING
+    init_random_frames: Optional[int] = MISSING
+    updates_per_step: Optional[int] = MISSING
+    tau: Optional[float] = MISSING
+
+
+@dataclass
 class StockConfig:
-    """The settings TorchRL's algorithms share (conf/algorithm/stock.yaml) and each one's own section."""
+    """The settings TorchRL's algorithms share (conf/algorithm/sac.yaml) and each one's own section."""
 
     episodes_per_batch: int = MISSING
-    buffer_size: int = MISSING
-    init_random_frames: int = MISSING
-    updates_per_step: int = MISSING
     sample_size: int = MISSING
     gamma: float = MISSING
-    tau: float = MISSING
     hidden: int = MISSING
+    off_policy: OffPolicySettings = field(default_factory=OffPolicySettings)
     discriminator_steps: int = MISSING
     partial_strokes: str = MISSING
     sac: Optional[SACSettings] = None

@@ -129,7 +129,7 @@ class StockTrainer(WritingLearner):
         """The collector and the replay buffer, made on the first iteration (after a checkpoint, if any, is loaded,
         so the collector's first reset draws from the restored generators)."""
         s = self.stock
-        random_frames = 0 if self.agent.on_policy else s["init_random_frames"]
+        random_frames = 0 if self.agent.on_policy else s["off_policy"]["init_random_frames"]
         self.collector = Collector(
             self.env,
             self.agent.explore,
@@ -141,7 +141,7 @@ class StockTrainer(WritingLearner):
         )
         self._batches = iter(self.collector)
         if not self.agent.on_policy:
-            storage = LazyTensorStorage(s["buffer_size"], device=self.device)
+            storage = LazyTensorStorage(s["off_policy"]["buffer_size"], device=self.device)
             self.replay = TensorDictReplayBuffer(storage=storage, batch_size=s["sample_size"])
 
     def graph_notes(self) -> dict[str, str | None]:
@@ -188,10 +188,11 @@ class StockTrainer(WritingLearner):
 
     def off_policy_update(self, batch, progress: RunProgress) -> dict[str, float]:
         self.replay.extend(batch.reshape(-1))
-        if self.frames < self.stock["init_random_frames"]:
+        off = self.stock["off_policy"]
+        if self.frames < off["init_random_frames"]:
             return {}
         totals: dict[str, list[float]] = {}
-        for _ in range(self.k * self.stock["episodes_per_batch"] * self.stock["updates_per_step"]):
+        for _ in range(self.k * self.stock["episodes_per_batch"] * off["updates_per_step"]):
             out = self.agent.loss(self.replay.sample().to(self.device))
             self.updates += 1
             groups = [g for g in self.agent.groups if self.updates % self.agent.delays.get(g, 1) == 0]

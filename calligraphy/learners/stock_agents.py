@@ -80,7 +80,7 @@ def make_sac(nets: dict, action_spec, s: dict, device) -> Agent:
         "qvalue": (_params(loss.qvalue_network_params), ("loss_qvalue",)),
         "alpha": ([loss.log_alpha], ("loss_alpha",)),
     }
-    return Agent(loss, actor, groups, SoftUpdate(loss, tau=float(s["tau"])))
+    return Agent(loss, actor, groups, SoftUpdate(loss, tau=float(s["off_policy"]["tau"])))
 
 
 def _deterministic(nets: dict) -> TensorDictModule:
@@ -106,7 +106,7 @@ def make_td3(nets: dict, action_spec, s: dict, device) -> Agent:
     }
     explore = gaussian_exploration(actor, action_spec, float(td3["exploration_sigma"]), 1, device)
     delay = int(td3["policy_delay"])
-    return Agent(loss, explore, groups, SoftUpdate(loss, tau=float(s["tau"])), delays={"actor": delay})
+    return Agent(loss, explore, groups, SoftUpdate(loss, tau=float(s["off_policy"]["tau"])), delays={"actor": delay})
 
 
 def make_ddpg(nets: dict, action_spec, s: dict, device) -> Agent:
@@ -118,7 +118,7 @@ def make_ddpg(nets: dict, action_spec, s: dict, device) -> Agent:
         "qvalue": (_params(loss.value_network_params), ("loss_value",)),
     }
     explore = gaussian_exploration(actor, action_spec, float(s["ddpg"]["exploration_sigma"]), 1, device)
-    return Agent(loss, explore, groups, SoftUpdate(loss, tau=float(s["tau"])))
+    return Agent(loss, explore, groups, SoftUpdate(loss, tau=float(s["off_policy"]["tau"])))
 
 
 def make_ppo(nets: dict, action_spec, s: dict, device) -> Agent:

@@ -13,12 +13,13 @@ actor_critic:
   max_iterations: 5000     # collections (the paper's 5,000 iterations of a 64-stroke batch: 320,000 strokes)
 stock:
   episodes_per_batch: 1    # each collection writes every stroke of the env's batch once: batch_size x K frames
-  buffer_size: 20000       # frames kept (about 17 kB each at 32 x 32: 330 MB)
-  init_random_frames: 2048 # frames of uniformly random actions before the first update
-  updates_per_step: 1      # gradient updates per env step of batch_size strokes (K per collection)
   sample_size: 256         # frames per update
   gamma: 1.0               # reading: an episode is K steps, undiscounted (the dense reward's return is the final IoU)
-  tau: 0.005               # target networks' soft update
+  off_policy:              # SAC, TD3 and DDPG (PPO: null)
+    buffer_size: 20000     # frames kept (about 17 kB each at 32 x 32: 330 MB)
+    init_random_frames: 2048  # frames of uniformly random actions before the first update
+    updates_per_step: 1    # gradient updates per env step of batch_size strokes (K per collection)
+    tau: 0.005             # target networks' soft update
   hidden: 256              # the encoder's and each head's hidden width
   discriminator_steps: 1   # env.reward=discriminator: D's WGAN steps per collection, on its canvases
   partial_strokes: oracle  # D's real partial strokes: oracle (the medians' waypoints, free) or fit (the fitted waypoints
