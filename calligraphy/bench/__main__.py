@@ -1,4 +1,4 @@
-"""``python -m calligraphy.bench writing|brush|ink-against|iteration|fid ...``: the benchmarks' command
+"""``python -m calligraphy.bench writing|brush|ink-against|iteration|fid|character ...``: the benchmarks' command
 line (each benchmark family in its own module of the package)."""
 
 from __future__ import annotations
@@ -95,6 +95,17 @@ def _fid_parser(sub) -> None:
     fid.add_argument("--json", action="store_true")
 
 
+def _character_parser(sub) -> None:
+    ch = sub.add_parser("character", help="seconds to write one character image (cut, plan, write), one at a time")
+    ch.add_argument(
+        "folder", help="a folder of character images named by their character (tests/data/font_characters/...)"
+    )
+    ch.add_argument("--method", default="refine", help="a stroke method that needs no run (refine, fit, oracle)")
+    ch.add_argument("--limit", type=int, default=20, help="the first N images")
+    ch.add_argument("--device", default="cpu")
+    ch.add_argument("--json", action="store_true")
+
+
 def _run(what: str, args) -> None:
     if what == "writing":
         bench_writing(args)
@@ -106,6 +117,10 @@ def _run(what: str, args) -> None:
         from calligraphy.bench.iteration import bench_iterations  # noqa: PLC0415 (the learners and Hydra's config: 3.5-4.2 s on the 2-core CPU; writing, brush and ink-against start without them)
 
         bench_iterations(args)
+    elif what == "character":
+        from calligraphy.bench.character import bench_character  # noqa: PLC0415 (the evaluation and the writer's methods: the other benchmarks start without them)
+
+        bench_character(args)
     elif what == "fid":
         from calligraphy.bench.fid import bench_fid  # noqa: PLC0415 (torchmetrics and the evaluation's metrics: 3.3-3.6 s on the 2-core CPU; the other benchmarks start without them)
 
@@ -116,7 +131,7 @@ def _run(what: str, args) -> None:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m calligraphy.bench", description=bench.__doc__)
     sub = parser.add_subparsers(dest="what", required=True)
-    for add in (_writing_parser, _brush_parser, _ink_against_parser, _iteration_parser, _fid_parser):
+    for add in (_writing_parser, _brush_parser, _ink_against_parser, _iteration_parser, _fid_parser, _character_parser):
         add(sub)
     args = parser.parse_args(argv)
     _run(args.what, args)
