@@ -80,9 +80,8 @@ def write_stroke(
 
     ``method="fit"`` needs no run: the waypoints are fitted to the image by gradient descent through
     the differentiable writer (``calligraphy.fit``) with the default robot and data settings
-    (``fit_config``: a ``calligraphy.fit.FitConfig``, default its defaults), ``waypoints`` a stroke (None:
-    ``calligraphy.writing.stroke_methods.RUNLESS_WAYPOINTS``).  ``out_dir`` defaults to
-    ``<image folder>/<image stem>_write/`` (files of an earlier write there are replaced).  ``formats``:
+    (``fit_config``: a ``calligraphy.fit.FitConfig``), ``waypoints`` a stroke (None: ``RUNLESS_WAYPOINTS``).
+    ``out_dir`` defaults to ``<image folder>/<image stem>_write/`` (an earlier write's files replaced).  ``formats``:
     the trajectory's files as ``format=`` takes them (``"csv,svg,gcode,ros2"``, ``calligraphy.writing.exports``),
     with ``export``'s settings (None: the defaults).  Any input it cannot use, or that asks for more than
     ``limits`` allow (calligraphy/writing/limits.py): ``WriteError``, nothing written.
