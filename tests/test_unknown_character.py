@@ -7,9 +7,10 @@ import cv2
 import numpy as np
 import pytest
 
+from calligraphy.core.cache import cache_dir
 from calligraphy.eval.characters import split_characters
 from calligraphy.writing.character import CharacterError, character_strokes
-from calligraphy.writing.glyph_gallery import gallery, glyph
+from calligraphy.writing.glyph_gallery import cache_key, gallery, glyph
 from calligraphy.writing.recognise import recognise
 from calligraphy.writing.skeleton_graph import skeleton_strokes
 from calligraphy.writing.unknown_character import unknown_strokes
@@ -47,10 +48,13 @@ def test_the_skeleton_path_gives_the_stroke_count_on_held_out_data_glyphs():
 
 
 def test_a_corrupt_descriptor_cache_is_said_and_rebuilt(tmp_path, capsys):
-    first = gallery(str(tmp_path))
-    (path,) = tmp_path.glob("glyph_descriptors_*.npz")
-    path.write_bytes(path.read_bytes()[:1000])
     gallery.cache_clear()
+    first = gallery()  # the project's cache, which the suite's readings share (built once)
+    gallery.cache_clear()
+    (built,) = cache_dir().glob(f"glyph_descriptors_{cache_key()}.npz")
+    path = tmp_path / built.name
+    path.write_bytes(built.read_bytes()[:1000])  # a copy cut short: the rebuild is the one build this test pays
+    capsys.readouterr()
     again = gallery(str(tmp_path))
     gallery.cache_clear()
     err = capsys.readouterr().err.strip().splitlines()
