@@ -41,10 +41,15 @@ class FitResult:
 
 def hard_iou(written: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """(B, ...) binary images -> (B,) IoU (1 for two empty images)."""
-    w, t = written.flatten(1) > 0.5, target.flatten(1) > 0.5
+    t = target.flatten(1) > 0.5
+    return mask_iou(written.flatten(1) > 0.5, t, t.count_nonzero(1))
+
+
+def mask_iou(w: torch.Tensor, t: torch.Tensor, t_px: torch.Tensor) -> torch.Tensor:
+    """(B, P) bool masks and the second's (B,) pixel counts -> (B,) IoU (1 for two empty masks)."""
     # |w| + |t| - |w & t|, counted by count_nonzero: torch's sum of a bool tensor widens it to int64 first (15x slower)
     inter = (w & t).count_nonzero(1)
-    union = (w.count_nonzero(1) + t.count_nonzero(1) - inter).float()
+    union = (w.count_nonzero(1) + t_px - inter).float()
     return torch.where(union > 0, inter.float() / union.clamp_min(1), torch.ones_like(union))
 
 
@@ -68,11 +73,8 @@ class _Objective:
         self.target_px = self.target_ink.count_nonzero(1)
 
     def hard_iou(self, hard: torch.Tensor) -> torch.Tensor:
-        """(B, 1, H, W) bool written ink -> (B,) IoU with the targets (``hard_iou``'s, fewer passes)."""
-        w = hard.flatten(1)
-        inter = (w & self.target_ink).count_nonzero(1)
-        union = (w.count_nonzero(1) + self.target_px - inter).float()
-        return torch.where(union > 0, inter.float() / union.clamp_min(1), torch.ones_like(union))
+        """(B, 1, H, W) bool written ink -> (B,) IoU with the targets, their masks counted once."""
+        return mask_iou(hard.flatten(1), self.target_ink, self.target_px)
 
     def __call__(self, actions: torch.Tensor, edge_px: float, chamfer_w: float):
         c = self.writer

@@ -36,6 +36,7 @@ import torch
 
 from calligraphy.data.raster import half_widths_at, resample_polyline
 from calligraphy.writing.character import CharacterError, DataStrokes, FolderStrokes, character_strokes
+from calligraphy.writing.image_input import border
 from envs.preprocess import flatten_paper
 
 WORK = 256  # the registration's square, px: a stroke of the data is 8-40 px wide at this size
@@ -113,18 +114,13 @@ def character_ink(gray: np.ndarray, ink_is_dark: bool) -> np.ndarray:
     return keep[labels].astype(np.uint8)
 
 
-def ring(mask: np.ndarray) -> np.ndarray:
-    """The pixels of an image's border, all four edges."""
-    return np.concatenate([mask[0], mask[-1], mask[:, 0], mask[:, -1]])
-
-
 def character_ink_is_dark(gray: np.ndarray) -> bool:
     """Dark ink on light paper, or the reverse, for a character's image: binarised both ways
     (``character_ink``), the right way leaves the border paper.  The border's level alone cannot tell
     under a photo's light (a vignette or a shadow makes the paper at the edges darker than the ink's
     threshold); a tie goes to the way with less ink, a character being mostly paper."""
     dark, light = character_ink(gray, True), character_ink(gray, False)
-    return (ring(dark).mean(), dark.mean()) <= (ring(light).mean(), light.mean())
+    return (border(dark).mean(), dark.mean()) <= (border(light).mean(), light.mean())
 
 
 def bbox(mask: np.ndarray) -> tuple[float, float, float, float]:

@@ -57,8 +57,8 @@ from calligraphy.writing.outputs import (
     trajectory_summary,
     waypoint_records,
 )
-from calligraphy.writing.sources import load_run
-from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method, runless_writer
+from calligraphy.writing.sources import load_run, runless_robot
+from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
 from calligraphy.writing.unknown_character import UNREAD, check_ink, unknown_strokes
 from envs import RobotWriter, UnreachableWaypointError, WriterConfig
 from envs.trajectory import TimeLaw, Travel, character_trajectory
@@ -294,13 +294,9 @@ def _context(method, checkpoint, device, fallback, limits: WriteLimits = DEFAULT
     if checkpoint is None:
         try:
             dev = str(make_device(device))
-            writer = runless_writer(waypoints)
         except (ValueError, RuntimeError) as e:
             raise WriteError(f"device: {e}") from None
-        except CharacterError as e:
-            raise WriteError(str(e)) from None
-        check_count("waypoints", writer.n_waypoints, "max_waypoints", limits)
-        return MethodContext(writer, None, fallback, device=dev), None
+        return MethodContext(runless_robot(waypoints, limits), None, fallback, device=dev), None
     if waypoints is not None:
         raise WriteError(
             f"waypoints={waypoints} sets the methods without a run (fit, oracle, refine from an image): "

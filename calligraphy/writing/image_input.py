@@ -56,9 +56,14 @@ def read_stroke_image(path: str | Path, limits: WriteLimits = DEFAULT_LIMITS) ->
     return gray
 
 
+def border(image: np.ndarray) -> np.ndarray:
+    """The pixels of an image's border, all four edges."""
+    return np.concatenate([image[0], image[-1], image[:, 0], image[:, -1]])
+
+
 def detect_ink_is_dark(gray: np.ndarray) -> bool:
     """Dark ink on light paper, or the reverse: the border of a stroke image is mostly paper."""
-    ring = np.concatenate([gray[0], gray[-1], gray[:, 0], gray[:, -1]])
+    ring = border(gray)
     level, _ = cv2.threshold(gray, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
     return float(np.median(ring)) > level
 

@@ -25,6 +25,7 @@ from calligraphy.writing.errors import WriteError
 from calligraphy.writing.image_input import preprocess_stroke
 from calligraphy.writing.limits import DEFAULT_LIMITS, WriteLimits, check_count, check_writer
 from calligraphy.writing.stroke_methods import runless_writer
+from envs import WriterConfig
 from envs.writer import check_action
 
 
@@ -116,6 +117,17 @@ def policy_source(run_dir, gray, image_path, stroke, invert, device, limits: Wri
     return actions, writer_cfg, target, ink_dark, label, letter, record, cfg.data.normalisation
 
 
+def runless_robot(waypoints: int | None, limits: WriteLimits = DEFAULT_LIMITS) -> WriterConfig:
+    """The default robot writing ``waypoints`` a stroke (``runless_writer``) for a write without a run, the
+    number checked against ``limits``: a bad one is a WriteError."""
+    try:
+        writer = runless_writer(waypoints)
+    except CharacterError as e:
+        raise WriteError(str(e)) from None
+    check_count("waypoints", writer.n_waypoints, "max_waypoints", limits)
+    return writer
+
+
 def fit_source(
     run_dir, gray, image_path, stroke, invert, device, fit_config=None, waypoints=None, limits=DEFAULT_LIMITS
 ):
@@ -127,11 +139,7 @@ def fit_source(
         dev = make_device(device)
     except (ValueError, RuntimeError) as e:
         raise WriteError(f"device: {e}") from None
-    try:
-        writer_cfg = runless_writer(waypoints)
-    except CharacterError as e:
-        raise WriteError(str(e)) from None
-    check_count("waypoints", writer_cfg.n_waypoints, "max_waypoints", limits)
+    writer_cfg = runless_robot(waypoints, limits)
     target, ink_dark = preprocess_stroke(
         gray, "crop", CROP_MARGIN, writer_cfg.resolution, invert, where=f"image {image_path}"
     )
