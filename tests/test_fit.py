@@ -10,7 +10,15 @@ import torch
 from calligraphy.data import StrokeDataset
 from calligraphy.fit import FitConfig, fit_strokes
 from calligraphy.fit.__main__ import main as fit_main
-from calligraphy.fit.skeleton import initial_waypoints, longest_path, thin
+from calligraphy.fit.skeleton import (
+    distance_to_ink,
+    exact_distance_transform,
+    initial_waypoints,
+    longest_path,
+    thin,
+    thin_checked,
+    thin_fixed,
+)
 from calligraphy.writing.stroke import write_stroke
 from calligraphy.writing.stroke_methods import RUNLESS_WAYPOINTS
 
@@ -31,6 +39,57 @@ def test_thinning_leaves_a_one_pixel_path_between_the_line_ends():
     assert any(np.hypot(x - 6, y - 8) <= 5 for x, y in ends) and any(np.hypot(x - 25, y - 22) <= 5 for x, y in ends)
     steps = np.abs(np.diff(path, axis=0)).max(axis=1)
     assert (steps == 1).all()  # 8-connected, in order
+
+
+def _zhang_suen(img: np.ndarray) -> np.ndarray:
+    """Zhang & Suen (1984) as the paper states it, pixel by pixel: the reference for ``thin``'s look-up tables."""
+    img = np.pad(img.astype(np.uint8), 1)
+    while True:
+        changed = False
+        for first in (True, False):
+            remove = []
+            for y, x in zip(*np.nonzero(img)):
+                p = [img[y - 1, x], img[y - 1, x + 1], img[y, x + 1], img[y + 1, x + 1],
+                     img[y + 1, x], img[y + 1, x - 1], img[y, x - 1], img[y - 1, x - 1]]  # fmt: skip
+                transitions = sum(p[i] == 0 and p[(i + 1) % 8] == 1 for i in range(8))
+                a, b = (p[0] * p[2] * p[4], p[2] * p[4] * p[6]) if first else (p[0] * p[2] * p[6], p[0] * p[4] * p[6])
+                if 2 <= sum(p) <= 6 and transitions == 1 and a == 0 and b == 0:
+                    remove.append((y, x))
+            for y, x in remove:
+                img[y, x] = 0
+            changed |= bool(remove)
+        if not changed:
+            return img[1:-1, 1:-1].astype(bool)
+
+
+def _blobs(n: int, size: int, seed: int) -> torch.Tensor:
+    seeds = torch.rand(n, 1, size, size, generator=torch.Generator().manual_seed(seed)) < 0.15
+    return torch.nn.functional.max_pool2d(seeds.float(), 5, 1, 2)[:, 0]
+
+
+def test_thinning_is_zhang_suen_and_the_fixed_count_says_whether_it_settled():
+    blobs = _blobs(12, 20, 0)
+    skel = thin(blobs)
+    for i in range(len(blobs)):
+        assert np.array_equal(skel[i].numpy(), _zhang_suen(blobs[i].numpy())), i
+    fixed, settled = thin_fixed(blobs, 11)  # the bound thin_checked uses for 20 px
+    assert torch.equal(fixed[settled], skel[settled]) and settled.float().mean() > 0.5
+    square = torch.ones(1, 20, 20)
+    assert not thin_fixed(square, 3)[1].item() and thin_fixed(square, 11)[1].item()
+    assert torch.equal(thin_fixed(square, 11)[0], thin(square))
+    assert thin_checked(blobs)[1].all() and torch.equal(thin_checked(blobs)[0], skel)
+
+
+@pytest.mark.parametrize("size", [17, 32, 64])
+def test_the_torch_distance_transform_is_opencvs(size):
+    blobs = _blobs(6, size, size) > 0.5
+    blobs[0] = False  # no ink: OpenCV's far value
+    blobs[1] = False
+    blobs[1, size // 2, 3] = True  # one ink pixel: the distances are the plain Euclidean ones
+    ref = distance_to_ink(blobs[:, None].float())[:, 0] * size
+    torch.testing.assert_close(exact_distance_transform(blobs, chunk_elements=size**3), ref, rtol=1e-5, atol=1e-4)
+    ys, xs = torch.meshgrid(torch.arange(size), torch.arange(size), indexing="ij")
+    torch.testing.assert_close(ref[1], torch.hypot(ys - size // 2.0, xs - 3.0).float(), rtol=1e-5, atol=1e-4)
 
 
 def test_initial_waypoints_follow_the_skeleton_and_read_the_width():

@@ -1,6 +1,7 @@
 """The learners that use the writer's gradient: their losses (gradients only where they belong, in
 the manner of the other loss tests) and tiny runs of each on the CPU."""
 
+import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
@@ -215,21 +216,47 @@ def test_actor_init_warm_starts_the_papers_actor_critic(tmp_path):
 
 def test_augmented_and_self_written_states_are_strokes():
     from calligraphy.data import StrokeDataset
-    from calligraphy.learners.pathwise import augment_strokes, random_strokes, self_written_states
+    from calligraphy.learners.varied_states import VariedStates, augment_strokes, random_strokes
     from envs import RobotWriter
 
     images = StrokeDataset(split="train", max_per_class=40).images[:32]
-    a = augment_strokes(images, torch.Generator().manual_seed(0))
-    b = augment_strokes(images, torch.Generator().manual_seed(0))
-    assert torch.equal(a, b) and a.shape == images.shape and set(a.unique().tolist()) <= {0.0, 1.0}
-    assert (a.flatten(1).sum(1) >= 6).all() and not torch.equal(a, images)
+    u = torch.rand(32, 5, generator=torch.Generator().manual_seed(0))
+    a = augment_strokes(images, u)
+    assert torch.equal(a, augment_strokes(images, u.clone())) and a.shape == images.shape
+    assert set(a.unique().tolist()) <= {0.0, 1.0} and (a.flatten(1).sum(1) >= 6).all() and not torch.equal(a, images)
     actions = random_strokes(16, 6, torch.Generator().manual_seed(1))
     assert actions.shape == (16, 18) and actions.min() >= 0 and actions.max() <= 1
-    states = self_written_states(RobotWriter(), 16, 0.125, torch.Generator().manual_seed(1), "cpu")
-    assert states.shape == (16, 1, 32, 32) and (states.flatten(1).sum(1) > 0).all()
+    varied = VariedStates(RobotWriter(), augment=True, self_written=16, margin=0.125, skeleton_width=64)
+    made = varied.make(images, varied.draw(32, torch.Generator().manual_seed(1)))
+    states = made["observation"]
+    assert states.shape == (32, 1, 32, 32) and (states.flatten(1).sum(1) > 0).all()
+    assert made["skeleton_points"].shape == (32, 64, 2) and made["skeleton_settled"].all()
     # cropped as the data set is: the ink reaches within the margin of two opposite sides
     ys, xs = torch.nonzero(states[0, 0], as_tuple=True)
     assert max(int(ys.max() - ys.min()), int(xs.max() - xs.min())) >= 20
+
+
+@pytest.mark.parametrize("side", [16, 40, 64, 128])
+def test_the_batched_crop_is_the_data_sets_crop(side):
+    """envs.batch_crop (torch, the states' device) gives the pixels of fit_to_square + resize_binary (OpenCV):
+    reductions (side > 32) and enlargements (16), boxes of every shape, an empty image."""
+    from envs.batch_crop import crop_to_square
+    from envs.preprocess import fit_to_square, resize_binary
+
+    gen = torch.Generator().manual_seed(side)
+    images = torch.zeros(60, 1, side, side)
+    for i in range(1, 60):
+        h, w = torch.randint(1, side + 1, (2,), generator=gen).tolist()
+        y, x = (
+            torch.randint(0, side - h + 1, (1,), generator=gen).item(),
+            torch.randint(0, side - w + 1, (1,), generator=gen).item(),
+        )
+        images[i, 0, y : y + h, x : x + w] = (torch.rand(h, w, generator=gen) < 0.6).float()
+    host = [
+        resize_binary(fit_to_square(im, 0.125), 32) if im.any() else np.zeros((32, 32), np.float32)
+        for im in images[:, 0].numpy()
+    ]
+    assert np.array_equal(crop_to_square(images, 0.125, 32)[:, 0].numpy(), np.stack(host))
 
 
 def test_eval_folder_reports_a_runs_fidelity_on_strokes_from_elsewhere(tiny_run, capsys):

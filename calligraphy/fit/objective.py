@@ -49,13 +49,15 @@ def skeleton_points(skeletons: torch.Tensor, size: int, points: int | None = Non
     flat = skeletons.flatten(1).bool()
     counts = flat.sum(1)
     p = points if points is not None else max(int(counts.max()) if b else 1, 1)
-    pixels = flat.nonzero()[:, 1]  # every skeleton's pixels, batch after batch, row-major within each
-    first = torch.cumsum(counts, 0) - counts
+    # every skeleton's pixels first, in row-major order, by a fixed-shape sort (no host test: a CUDA graph replays it)
+    n = flat.shape[1]
+    where = torch.arange(n, device=flat.device).expand(b, n)
+    pixels = torch.where(flat, where, where + n).sort(1).values
     slot = torch.arange(p, device=flat.device)[None, :].expand(b, p)
     long = counts[:, None] > p  # thinned evenly: slot j takes pixel round(j (n - 1) / (p - 1))
     spread = torch.round(slot * (counts[:, None] - 1).clamp_min(0) / max(p - 1, 1)).long()
     rank = torch.where(long, spread, slot)
     mask = slot < counts[:, None]
-    at = pixels[(first[:, None] + rank).clamp(max=max(len(pixels) - 1, 0))] if len(pixels) else rank
+    at = pixels.gather(1, rank.clamp(max=max(n - 1, 0))) % n if n else rank
     pts = torch.stack([at % w, at // w], -1).float().add(0.5) / size
     return pts * mask[..., None], mask

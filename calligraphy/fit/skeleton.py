@@ -10,6 +10,7 @@ cannot be told from a binary image; the fitter starts from both.
 
 from __future__ import annotations
 
+import functools
 from collections import deque
 
 import cv2
@@ -17,39 +18,92 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-__all__ = ["thin", "longest_path", "initial_waypoints", "distance_to_ink"]
+__all__ = [
+    "thin",
+    "longest_path",
+    "initial_waypoints",
+    "distance_to_ink",
+    "exact_distance_transform",
+    "thin_checked",
+    "thin_fixed",
+]
 
 
-def _neighbours(img: torch.Tensor) -> list[torch.Tensor]:
-    """P2..P9 of Zhang-Suen (N, NE, E, SE, S, SW, W, NW) for every pixel of (B, H, W)."""
-    p = F.pad(img[:, None], (1, 1, 1, 1))[:, 0]
-    h, w = img.shape[1:]
-    at = lambda dy, dx: p[:, 1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w]  # noqa: E731
-    return [at(-1, 0), at(-1, 1), at(0, 1), at(1, 1), at(1, 0), at(1, -1), at(0, -1), at(-1, -1)]
+# the 3x3 neighbourhood as one byte: bit i is Zhang-Suen's P(i + 2) (N, NE, E, SE, S, SW, W, NW), read by a
+# cross-correlation (weight[1 + dy, 1 + dx] is the bit of the neighbour at (dy, dx))
+_NEIGHBOUR_BITS = torch.tensor([[128.0, 1.0, 2.0], [64.0, 0.0, 4.0], [32.0, 16.0, 8.0]])
+
+
+def _removal_tables() -> torch.Tensor:
+    """(2, 256) bool: whether Zhang-Suen's first / second sub-iteration removes an ink pixel of each
+    neighbourhood byte (2 <= B <= 6 neighbours, one 0->1 transition around it, and the sub-iteration's
+    two products of P2, P4, P6, P8 zero)."""
+    table = torch.zeros(2, 256, dtype=torch.bool)
+    for code in range(256):
+        p = [(code >> i) & 1 for i in range(8)]  # P2..P9
+        count = sum(p)
+        transitions = sum(1 for i in range(8) if p[i] == 0 and p[(i + 1) % 8] == 1)
+        p2, p4, p6, p8 = p[0], p[2], p[4], p[6]
+        if 2 <= count <= 6 and transitions == 1:
+            table[0, code] = p2 * p4 * p6 == 0 and p4 * p6 * p8 == 0
+            table[1, code] = p2 * p4 * p8 == 0 and p2 * p6 * p8 == 0
+    return table
+
+
+_REMOVES = _removal_tables()
+
+
+@functools.lru_cache(maxsize=None)
+def _tables_on(device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+    """The neighbourhood weights and removal tables on ``device``, copied once (a copy from the host
+    inside a CUDA graph's capture is not allowed; the first, eager iteration makes them)."""
+    return _NEIGHBOUR_BITS.to(device)[None, None], _REMOVES.to(device)
+
+
+def _thinning_pass(img: torch.Tensor, removes: torch.Tensor, bits: torch.Tensor, sub: int) -> torch.Tensor:
+    """(B, 1, H, W) float {0, 1} -> the pixels sub-iteration ``sub`` removes, (B, 1, H, W) bool."""
+    return removes[sub][F.conv2d(img, bits, padding=1).long()] & (img > 0.5)
 
 
 def thin(images: torch.Tensor, max_iterations: int = 100) -> torch.Tensor:
-    """(B, H, W) binary -> (B, H, W) bool one-pixel skeletons (Zhang-Suen thinning)."""
-    img = (images > 0.5).to(torch.uint8)
-    for _ in range(max_iterations):
+    """(B, H, W) binary -> (B, H, W) bool one-pixel skeletons (Zhang-Suen thinning, one table look-up of
+    each pixel's neighbourhood a sub-iteration), stopping once an iteration removes nothing."""
+    img = (images > 0.5).float()[:, None]
+    bits, removes = _tables_on(img.device)
+    for _ in range(max_iterations if img.numel() else 0):
         changed = False
-        for first in (True, False):
-            n = _neighbours(img)
-            count = sum(n)
-            ring = n + n[:1]
-            transitions = sum(((a == 0) & (b == 1)).to(torch.uint8) for a, b in zip(ring[:-1], ring[1:]))
-            p2, p4, p6, p8 = n[0], n[2], n[4], n[6]
-            if first:
-                c1, c2 = p2 * p4 * p6, p4 * p6 * p8
-            else:
-                c1, c2 = p2 * p4 * p8, p2 * p6 * p8
-            remove = (img == 1) & (count >= 2) & (count <= 6) & (transitions == 1) & (c1 == 0) & (c2 == 0)
+        for sub in (0, 1):
+            remove = _thinning_pass(img, removes, bits, sub)
             if bool(remove.any()):
-                img = img & ~remove
-                changed = True
+                img, changed = img.masked_fill(remove, 0.0), True
         if not changed:
             break
-    return img.bool()
+    return img[:, 0] > 0.5
+
+
+def thin_fixed(images: torch.Tensor, iterations: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """``thin`` in exactly ``iterations`` iterations, with no host test (a GPU never waits for it and a
+    CUDA graph replays it): the (B, H, W) skeletons and (B,) whether each had settled (one more
+    iteration would remove nothing; once settled, every further iteration is a no-op, so a settled
+    skeleton is ``thin``'s)."""
+    img = (images > 0.5).float()[:, None]
+    bits, removes = _tables_on(img.device)
+    for _ in range(iterations):
+        for sub in (0, 1):
+            img = img.masked_fill(_thinning_pass(img, removes, bits, sub), 0.0)
+    settled = ~_thinning_pass(img, removes, bits, 0).flatten(1).any(1)
+    settled &= ~_thinning_pass(img, removes, bits, 1).flatten(1).any(1)
+    return img[:, 0] > 0.5, settled
+
+
+def thin_checked(images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, H, W) binary -> the skeletons and (B,) whether each settled.  On the CPU ``thin`` (to the end:
+    all settled); elsewhere ``thin_fixed`` in ``ceil(max(H, W) / 2) + 1`` iterations (a filled square
+    settles in half its side; a stroke far sooner), for the caller to check with its other flags."""
+    if images.device.type == "cpu":
+        skeletons = thin(images)
+        return skeletons, torch.ones(len(skeletons), dtype=torch.bool)
+    return thin_fixed(images, (max(images.shape[-2:]) + 1) // 2 + 1)
 
 
 def _bfs(start: int, adjacency: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
@@ -113,14 +167,39 @@ def _resample(points: np.ndarray, n: int) -> np.ndarray:
     return np.stack([np.interp(s, cum, points[:, k]) for k in range(points.shape[1])], axis=1)
 
 
+_NO_INK = 2.0**64  # OpenCV's distance where an image holds no ink at all (every pixel paper)
+
+
+def exact_distance_transform(ink: torch.Tensor, chunk_elements: int = 1 << 24) -> torch.Tensor:
+    """(B, H, W) bool -> (B, H, W) float32 Euclidean distance in pixels from each pixel centre to the
+    nearest ink pixel centre, exact, in torch on the images' device (OpenCV's DIST_MASK_PRECISE, which is
+    exact too, on the host).  Separable: each row's distance to its nearest ink (two running maxima), then
+    each column's minimum of dy^2 + that^2 over the rows; ``chunk_elements`` bounds the (b, H, H, W) step."""
+    b, h, w = ink.shape
+    x = torch.arange(w, device=ink.device, dtype=torch.float32)
+    far = float(2 * (h + w))  # farther than any pixel of the image: a row without ink
+    left = torch.where(ink, x, -far).cummax(-1).values
+    right = -torch.where(ink, -x, -far).flip(-1).cummax(-1).values.flip(-1)
+    row = torch.minimum(x - left, right - x).clamp(max=far)
+    y = torch.arange(h, device=ink.device, dtype=torch.float32)
+    dy2 = (y[:, None] - y[None, :]).square()[None, :, :, None]  # (1, H out, H in, 1)
+    step = max(1, chunk_elements // max(h * h * w, 1))
+    out = torch.cat([(dy2 + row[i : i + step, None].square()).amin(2) for i in range(0, b, step)]).sqrt()
+    return torch.where(ink.flatten(1).any(1)[:, None, None], out, torch.full_like(out, _NO_INK))
+
+
 def distance_to_ink(images: torch.Tensor) -> torch.Tensor:
     """(B, 1, H, W) binary -> (B, 1, H, W) Euclidean distance from each pixel centre to the nearest ink
-    pixel centre, in image units (1 = the image's side); 0 on the ink."""
+    pixel centre, in image units (1 = the image's side); 0 on the ink.  On the host OpenCV's; on a GPU the
+    same exact transform in torch (``exact_distance_transform``), so a GPU's states never leave it."""
+    size = images.shape[-1]
+    if images.device.type != "cpu":
+        return exact_distance_transform(images[:, 0] > 0.5)[:, None] / size
     out = []
-    for img in images[:, 0].cpu().numpy():
+    for img in images[:, 0].numpy():
         paper = (img < 0.5).astype(np.uint8)
-        out.append(cv2.distanceTransform(paper, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) / img.shape[-1])
-    return torch.from_numpy(np.stack(out).astype(np.float32))[:, None].to(images.device)
+        out.append(cv2.distanceTransform(paper, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) / size)
+    return torch.from_numpy(np.stack(out).astype(np.float32))[:, None]
 
 
 def initial_waypoints(

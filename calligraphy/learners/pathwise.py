@@ -23,9 +23,6 @@ iteration is one update (calligraphy/learners/pathwise_update.py), a CUDA graph 
 
 from __future__ import annotations
 
-from dataclasses import replace
-
-import numpy as np
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
@@ -34,90 +31,17 @@ from torch import nn
 from calligraphy.config.values import make_writer_config, plain
 from calligraphy.fit import FitConfig
 from calligraphy.fit.cache import fitted_waypoints
-from calligraphy.fit.objective import fidelity_loss, skeleton_points
-from calligraphy.fit.skeleton import distance_to_ink, thin
+from calligraphy.fit.objective import fidelity_loss
 from calligraphy.learn import factory
 from calligraphy.learn.gan_update import GANUpdate
 from calligraphy.learners.paper import Trainer, make_paper_networks, warm_start_actor
 from calligraphy.learners.pathwise_update import PathwiseUpdate, SupervisedUpdate
 from calligraphy.learners.progress import RunProgress
+from calligraphy.learners.varied_states import SKELETON_HEADROOM, TARGETS, VariedStates, stroke_targets
 from calligraphy.nets.models import pair
-from envs import RobotWriter
-from envs.preprocess import fit_to_square, resize_binary
 from losses import BehaviourCloningLoss, PathwiseLoss
 
 REWARDS = ("discriminator", "pair", "fidelity")
-
-
-SKELETON_HEADROOM = 2  # a varied stroke's skeleton may be this many times the data's longest (scale <= 1.1,
-# rotation, a self-written stroke) before its points are thinned to the fixed width a CUDA graph replays
-
-
-def stroke_targets(images: torch.Tensor, device, points: int | None = None) -> dict[str, torch.Tensor]:
-    """What the fidelity reward needs of target images (N, 1, H, W): their distance transforms and
-    skeletons (``points`` columns wide where given, else the longest's: ``skeleton_points``)."""
-    # thinned where the strokes are (a GPU's batch stays there: Zhang-Suen is a few tensor passes a stroke's width)
-    pts, mask = skeleton_points(thin(images[:, 0]), images.shape[-1], points)
-    return {
-        "target_distance": distance_to_ink(images).to(device),
-        "skeleton_points": pts.to(device),
-        "skeleton_mask": mask.to(device),
-    }
-
-
-def augment_strokes(
-    images: torch.Tensor, gen: torch.Generator, max_degrees: float = 15.0, min_ink: int = 6
-) -> torch.Tensor:
-    """Random variations of binary strokes (N, 1, H, W): a rotation (+-``max_degrees``), scale (0.85-1.1)
-    and shift (+-2 px), then one of thinner (a 3x3 erosion), thicker (a 3x3 dilation) or as is.  The
-    data set's strokes are one hand's Kai outlines; a policy trained on variations of them writes
-    strokes of other widths and slants too.  A variation that leaves under ``min_ink`` pixels is
-    replaced by the stroke itself."""
-    n, _, h, w = images.shape
-    u = torch.rand(n, 5, generator=gen).to(images.device)
-    angle = (2 * u[:, 0] - 1) * max_degrees * torch.pi / 180
-    scale = 0.85 + 0.25 * u[:, 1]
-    shift = (2 * u[:, 2:4] - 1) * (4.0 / w)  # 2 px in grid units (the grid spans 2)
-    cos, sin = torch.cos(angle) / scale, torch.sin(angle) / scale
-    theta = torch.stack([torch.stack([cos, -sin, shift[:, 0]], 1), torch.stack([sin, cos, shift[:, 1]], 1)], 1)
-    grid = torch.nn.functional.affine_grid(theta, list(images.shape), align_corners=False)
-    out = (torch.nn.functional.grid_sample(images, grid, align_corners=False) >= 0.5).float()
-    dilated = torch.nn.functional.max_pool2d(out, 3, 1, 1)
-    eroded = -torch.nn.functional.max_pool2d(-out, 3, 1, 1)
-    whole = eroded.flatten(1).sum(1) >= 0.5 * out.flatten(1).sum(1)
-    eroded = torch.where(whole[:, None, None, None], eroded, out)
-    pick = u[:, 4:5, None, None]
-    out = torch.where(pick < 1 / 3, eroded, torch.where(pick < 2 / 3, dilated, out))
-    keep = out.flatten(1).sum(1) >= min_ink
-    return torch.where(keep[:, None, None, None], out, images)
-
-
-def random_strokes(n: int, n_waypoints: int, gen: torch.Generator) -> torch.Tensor:
-    """(n, 3 * n_waypoints) actions of smooth random strokes: a start in the writing area, a heading
-    that turns a little at each waypoint, steps of one length per stroke, a press per stroke with a
-    little variation along it."""
-    u = torch.rand(n, 4, generator=gen)
-    start = 0.2 + 0.6 * u[:, :2]
-    heading = 2 * torch.pi * u[:, 2]
-    step = 0.06 + 0.1 * u[:, 3]
-    turns = 0.5 * torch.randn(n, n_waypoints - 1, generator=gen)
-    angles = heading[:, None] + torch.cumsum(turns, dim=1)
-    steps = step[:, None, None] * torch.stack([torch.cos(angles), torch.sin(angles)], dim=-1)
-    uv = torch.cat([start[:, None], start[:, None] + torch.cumsum(steps, dim=1)], dim=1)
-    press = 0.3 * torch.rand(n, 1, generator=gen) + 0.05 * torch.randn(n, n_waypoints, generator=gen)
-    return torch.cat([uv, press[..., None]], dim=-1).clamp(0.02, 0.98).reshape(n, -1)
-
-
-def self_written_states(writer, n: int, margin: float, gen: torch.Generator, device) -> torch.Tensor:
-    """(n, 1, H, W) strokes the robot itself wrote from ``random_strokes``, cropped as the data set is
-    (``crop`` normalisation): states any stroke image could be, with no data behind them."""
-    res = writer.config.resolution
-    actions = random_strokes(n, writer.config.n_waypoints, gen).to(device)
-    with torch.no_grad():  # written at twice the resolution, so the crop does not blow up coarse pixels
-        fine = RobotWriter(replace(writer.config, resolution=2 * res))
-        ink = fine.write(actions, check=False).image[:, 0].cpu().numpy()
-    out = [resize_binary(fit_to_square(im, margin), res) if im.any() else im for im in ink]
-    return torch.from_numpy(np.stack(out)).float()[:, None].to(device)
 
 
 class WriterModule(nn.Module):
@@ -178,6 +102,8 @@ class PairedScore(nn.Module):
 class PathwiseTrainer(Trainer):
     """The actor trained through the writer; a discriminator (if any) trained on the robot's writing."""
 
+    varied: VariedStates | None = None  # the fidelity reward's varied states (make_networks), where it has them
+
     @property
     def reward_kind(self) -> str:
         kind = self.cfg.algorithm.pathwise.reward
@@ -219,6 +145,7 @@ class PathwiseTrainer(Trainer):
         losses["actor"] = PathwiseLoss(
             modules["actor"], writer, self.make_reward(nets), logits_penalty=float(a.actor_critic.logits_penalty)
         )
+        self.varied = self.make_varied_states()
         return nets, modules, losses, opt
 
     def make_reward(self, nets: dict) -> TensorDictModule:
@@ -250,15 +177,26 @@ class PathwiseTrainer(Trainer):
             raise ValueError(
                 "algorithm.pathwise.reward=fidelity needs data set states (algorithm.actor_critic.state=dataset)"
             )
-        return stroke_targets(self.train_ds.images, self.device)
+        parts = stroke_targets(self.train_ds.images)  # on the host, once; each thinned to the end
+        return {k: parts[k].to(self.device) for k in TARGETS}
+
+    def make_varied_states(self) -> VariedStates | None:
+        """The fidelity reward's varied states, where augmented or self-written (None: the data's as they are)."""
+        p = self.cfg.algorithm.pathwise
+        k = int(round(p.self_written_fraction * self.batch))
+        if self.reward_kind != "fidelity" or not (p.augment or k):
+            return None
+        # one width for every batch's skeletons (a captured update replays one shape): the data's longest, with headroom
+        width = SKELETON_HEADROOM * self.target_parts["skeleton_points"].shape[1]
+        return VariedStates(self.env.writer, bool(p.augment), k, float(self.cfg.data.margin), width)
 
     def make_updates(self) -> tuple:
         return PathwiseUpdate(self, self.ac_unsupported), GANUpdate(self, self.gan_unsupported)
 
     # ---- the states of an iteration ------------------------------------------------------------------
     def state_draws(self) -> tuple[dict, torch.Tensor]:
-        """The states' random draws (rows, G's noise, or the varied strokes themselves with their
-        targets), in the eager order, and their labels on the host."""
+        """The states' random draws (rows, G's noise, the variations' and self-written strokes' draws), in
+        the eager order, and their labels on the host."""
         s = self.sampler
         idx = s.sample_index_host(self.batch)
         labels, d = s.labels_host[idx], {"index": idx.to(self.device)}
@@ -266,25 +204,16 @@ class PathwiseTrainer(Trainer):
             if not s.from_dataset:
                 d["z"] = s.noise_batch(self.batch)
             return d, labels
-        p = self.cfg.algorithm.pathwise
-        if not (p.augment or p.self_written_fraction > 0):
-            return d, labels
-        images = s.images[d["index"]]
-        images = augment_strokes(images, s.rng) if p.augment else images
-        k = int(round(p.self_written_fraction * self.batch))
-        if k:  # the label of a self-written stroke is that of the data stroke it replaces (a random class)
-            margin = float(self.cfg.data.margin)
-            images = torch.cat([self_written_states(self.env.writer, k, margin, s.rng, self.device), images[k:]])
-        # one width for every batch's skeletons (a captured update replays one shape): the data's longest, with headroom
-        width = SKELETON_HEADROOM * self.target_parts["skeleton_points"].shape[1]
-        return {**d, "observation": images, **stroke_targets(images, self.device, width)}, labels
+        if self.varied is not None:
+            d.update(self.varied.draw(self.batch, s.rng))
+        return d, labels
 
     def states_of(self, td: TensorDict) -> TensorDict:
         """The batch of states (and the fidelity reward's targets) ``state_draws`` drew, on the device."""
         s, idx = self.sampler, td["index"]
         rows = {"label": s.labels[idx]}
-        if "observation" in td.keys():  # varied strokes, made with their targets on the host
-            rows.update({k: td[k] for k in ("observation", *TARGETS)})
+        if self.varied is not None:  # varied strokes and their targets, made on the device from the draws
+            rows.update(self.varied.make(s.images[idx], td))
         elif "z" in td.keys():
             with torch.no_grad():
                 rows["observation"] = s.generator(td["z"], rows["label"])
@@ -311,12 +240,14 @@ class PathwiseTrainer(Trainer):
     def ac_iteration_step(self, progress: RunProgress) -> bool:
         """One actor step through the writer (and D's steps on its writing); the run stops at max_iterations."""
         s = self.update(self.chamfer_weight(progress.ac_iteration + 1))
+        if s.get("finite/states", 1.0) < 1:
+            raise RuntimeError(
+                f"a varied state's skeleton had not settled after the thinning's fixed iterations at "
+                f"{progress.next_iteration()} (calligraphy/fit/skeleton.py thin_checked: raise its bound)"
+            )
         record_steps(progress, s, {"actor": 1, "discriminator": self.update.d_steps})
         progress.note(reward=s["actor/reward"])
         return False
-
-
-TARGETS = ("target_distance", "skeleton_points", "skeleton_mask")
 
 
 def record_steps(progress: RunProgress, s: dict[str, float], steps: dict[str, int]) -> None:

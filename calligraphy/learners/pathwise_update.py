@@ -63,6 +63,8 @@ class PathwiseUpdate:
         out = t.losses["actor"](batch)
         written = out.pop("written")  # what the actor wrote before its step: D's fakes (Eq. 7)
         finite = {"actor": torch.isfinite(optimizer_step(t.opt["actor"], out)).float()}
+        if "skeleton_settled" in batch.keys():  # the varied states' thinning ran to its end (read with the rest)
+            finite["states"] = batch["skeleton_settled"].all().float()
         values = {"actor": out.detach()}
         states, labels = batch["observation"], batch["label"]
         fake = (pair(states, written) if t.paired else written).detach()
