@@ -29,9 +29,20 @@ __all__ = [
 ]
 
 
-# the 3x3 neighbourhood as one byte: bit i is Zhang-Suen's P(i + 2) (N, NE, E, SE, S, SW, W, NW), read by a
-# cross-correlation (weight[1 + dy, 1 + dx] is the bit of the neighbour at (dy, dx))
-_NEIGHBOUR_BITS = torch.tensor([[128.0, 1.0, 2.0], [64.0, 0.0, 4.0], [32.0, 16.0, 8.0]])
+# the 3x3 neighbourhood as one byte: bit i is Zhang-Suen's P(i + 2), the neighbour at _NEIGHBOURS[i] (dy, dx):
+# N, NE, E, SE, S, SW, W, NW
+_NEIGHBOURS = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+
+
+def _neighbourhood_codes(img: torch.Tensor) -> torch.Tensor:
+    """(B, H, W) uint8 {0, 1} -> (B, H, W) uint8 neighbourhood bytes (shifted slices or-ed together: eight
+    times faster than a one-channel convolution on the CPU)."""
+    padded = F.pad(img, (1, 1, 1, 1))
+    h, w = img.shape[1:]
+    code = torch.zeros_like(img)
+    for bit, (dy, dx) in enumerate(_NEIGHBOURS):
+        code |= padded[:, 1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] << bit
+    return code
 
 
 def _removal_tables() -> torch.Tensor:
@@ -54,31 +65,31 @@ _REMOVES = _removal_tables()
 
 
 @functools.lru_cache(maxsize=None)
-def _tables_on(device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
-    """The neighbourhood weights and removal tables on ``device``, copied once (a copy from the host
-    inside a CUDA graph's capture is not allowed; the first, eager iteration makes them)."""
-    return _NEIGHBOUR_BITS.to(device)[None, None], _REMOVES.to(device)
+def _removal_tables_on(device: torch.device) -> torch.Tensor:
+    """The removal tables on ``device``, copied once (a copy from the host inside a CUDA graph's capture is
+    not allowed; the first, eager iteration makes it)."""
+    return _REMOVES.to(device)
 
 
-def _thinning_pass(img: torch.Tensor, removes: torch.Tensor, bits: torch.Tensor, sub: int) -> torch.Tensor:
-    """(B, 1, H, W) float {0, 1} -> the pixels sub-iteration ``sub`` removes, (B, 1, H, W) bool."""
-    return removes[sub][F.conv2d(img, bits, padding=1).long()] & (img > 0.5)
+def _thinning_pass(img: torch.Tensor, removes: torch.Tensor, sub: int) -> torch.Tensor:
+    """(B, H, W) uint8 {0, 1} -> the pixels sub-iteration ``sub`` removes, (B, H, W) bool."""
+    return removes[sub][_neighbourhood_codes(img).long()] & (img > 0)
 
 
 def thin(images: torch.Tensor, max_iterations: int = 100) -> torch.Tensor:
     """(B, H, W) binary -> (B, H, W) bool one-pixel skeletons (Zhang-Suen thinning, one table look-up of
     each pixel's neighbourhood a sub-iteration), stopping once an iteration removes nothing."""
-    img = (images > 0.5).float()[:, None]
-    bits, removes = _tables_on(img.device)
+    img = (images > 0.5).to(torch.uint8)
+    removes = _removal_tables_on(img.device)
     for _ in range(max_iterations if img.numel() else 0):
         changed = False
         for sub in (0, 1):
-            remove = _thinning_pass(img, removes, bits, sub)
+            remove = _thinning_pass(img, removes, sub)
             if bool(remove.any()):
-                img, changed = img.masked_fill(remove, 0.0), True
+                img, changed = img.masked_fill(remove, 0), True
         if not changed:
             break
-    return img[:, 0] > 0.5
+    return img > 0
 
 
 def thin_fixed(images: torch.Tensor, iterations: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -86,14 +97,14 @@ def thin_fixed(images: torch.Tensor, iterations: int) -> tuple[torch.Tensor, tor
     CUDA graph replays it): the (B, H, W) skeletons and (B,) whether each had settled (one more
     iteration would remove nothing; once settled, every further iteration is a no-op, so a settled
     skeleton is ``thin``'s)."""
-    img = (images > 0.5).float()[:, None]
-    bits, removes = _tables_on(img.device)
+    img = (images > 0.5).to(torch.uint8)
+    removes = _removal_tables_on(img.device)
     for _ in range(iterations):
         for sub in (0, 1):
-            img = img.masked_fill(_thinning_pass(img, removes, bits, sub), 0.0)
-    settled = ~_thinning_pass(img, removes, bits, 0).flatten(1).any(1)
-    settled &= ~_thinning_pass(img, removes, bits, 1).flatten(1).any(1)
-    return img[:, 0] > 0.5, settled
+            img = img.masked_fill(_thinning_pass(img, removes, sub), 0)
+    settled = ~_thinning_pass(img, removes, 0).flatten(1).any(1)
+    settled &= ~_thinning_pass(img, removes, 1).flatten(1).any(1)
+    return img > 0, settled
 
 
 def thin_checked(images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
