@@ -67,27 +67,36 @@ def _blobs(n: int, size: int, seed: int) -> torch.Tensor:
     return torch.nn.functional.max_pool2d(seeds.float(), 5, 1, 2)[:, 0]
 
 
-def test_thinning_is_zhang_suen_and_the_fixed_count_says_whether_it_settled():
+def test_thinning_is_zhang_suen_and_the_fixed_count_says_whether_it_settled(device):
+    """``thin`` (torch, the host's) against the definition; ``thin_fixed`` (Warp, on each device) against ``thin``."""
     blobs = _blobs(12, 20, 0)
     skel = thin(blobs)
     for i in range(len(blobs)):
         assert np.array_equal(skel[i].numpy(), _zhang_suen(blobs[i].numpy())), i
-    fixed, settled = thin_fixed(blobs, 11)  # the bound thin_checked uses for 20 px
-    assert torch.equal(fixed[settled], skel[settled]) and settled.float().mean() > 0.5
-    square = torch.ones(1, 20, 20)
+    fixed, settled = thin_fixed(blobs.to(device), 11)  # the bound thin_checked uses for 20 px
+    fixed, settled = fixed.cpu(), settled.cpu()
+    assert torch.equal(fixed, skel) and settled.all()
+    few, settled = thin_fixed(blobs.to(device), 2)
+    assert not settled.all() and torch.equal(few.cpu()[settled.cpu()], skel[settled.cpu()])
+    square = torch.ones(1, 20, 20, device=device)
     assert not thin_fixed(square, 3)[1].item() and thin_fixed(square, 11)[1].item()
-    assert torch.equal(thin_fixed(square, 11)[0], thin(square))
-    assert thin_checked(blobs)[1].all() and torch.equal(thin_checked(blobs)[0], skel)
+    assert torch.equal(thin_fixed(square, 11)[0].cpu(), thin(square.cpu()))
+    skeletons, settled = thin_checked(blobs.to(device))
+    assert settled.all() and torch.equal(skeletons.cpu(), skel)
 
 
 @pytest.mark.parametrize("size", [17, 32, 64])
-def test_the_torch_distance_transform_is_opencvs(size):
+def test_the_torch_distance_transform_is_opencvs(size, device):
     blobs = _blobs(6, size, size) > 0.5
     blobs[0] = False  # no ink: OpenCV's far value
     blobs[1] = False
     blobs[1, size // 2, 3] = True  # one ink pixel: the distances are the plain Euclidean ones
     ref = distance_to_ink(blobs[:, None].float())[:, 0] * size
-    torch.testing.assert_close(exact_distance_transform(blobs, chunk_elements=size**3), ref, rtol=1e-5, atol=1e-4)
+    ours = exact_distance_transform(blobs.to(device), chunk_elements=size**3).cpu()
+    torch.testing.assert_close(ours, ref, rtol=1e-5, atol=1e-4)
+    torch.testing.assert_close(
+        distance_to_ink(blobs[:, None].float().to(device)).cpu()[:, 0] * size, ref, rtol=1e-5, atol=1e-4
+    )
     ys, xs = torch.meshgrid(torch.arange(size), torch.arange(size), indexing="ij")
     torch.testing.assert_close(ref[1], torch.hypot(ys - size // 2.0, xs - 3.0).float(), rtol=1e-5, atol=1e-4)
 

@@ -237,7 +237,7 @@ def test_augmented_and_self_written_states_are_strokes():
 
 
 @pytest.mark.parametrize("side", [16, 40, 64, 128])
-def test_the_batched_crop_is_the_data_sets_crop(side):
+def test_the_batched_crop_is_the_data_sets_crop(side, device):
     """envs.batch_crop (torch, the states' device) gives the pixels of fit_to_square + resize_binary (OpenCV):
     reductions (side > 32) and enlargements (16), boxes of every shape, an empty image."""
     from envs.batch_crop import crop_to_square
@@ -256,7 +256,7 @@ def test_the_batched_crop_is_the_data_sets_crop(side):
         resize_binary(fit_to_square(im, 0.125), 32) if im.any() else np.zeros((32, 32), np.float32)
         for im in images[:, 0].numpy()
     ]
-    assert np.array_equal(crop_to_square(images, 0.125, 32)[:, 0].numpy(), np.stack(host))
+    assert np.array_equal(crop_to_square(images.to(device), 0.125, 32)[:, 0].cpu().numpy(), np.stack(host))
 
 
 def test_eval_folder_reports_a_runs_fidelity_on_strokes_from_elsewhere(tiny_run, capsys):
@@ -269,3 +269,26 @@ def test_eval_folder_reports_a_runs_fidelity_on_strokes_from_elsewhere(tiny_run,
     rows = json.loads(capsys.readouterr().out)["fidelity"]
     assert set(rows) == {"j", "l", "h", "s", "e", "k", "all"} and rows["all"]["n"] == 60
     assert all(0 <= r["iou"] <= 1 for r in rows.values())
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
+def test_cuda_graph_of_the_varied_states_iteration_makes_the_uncaptured_updates():
+    """best's iteration (its states varied, written, cropped, thinned and measured inside the graph) as a
+    CUDA graph trains the actor as the same iteration run op by op does."""
+
+    def trainer(*extra):
+        with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+            cfg = compose(
+                "config",
+                overrides=["+experiment=pathwise_fidelity_mixed", "budget=smoke", "device=cuda", *FAST, *extra],
+            )
+        return make_trainer(cfg)
+
+    eager, graphed = trainer("algorithm.cuda_graph=false"), trainer()
+    rewards = {}
+    for t in (eager, graphed):
+        rewards[t] = [t.update(t.chamfer_weight(i + 1))["actor/reward"] for i in range(6)]
+    assert graphed.update.graph_note == "captured" and eager.update.graph_note == "algorithm.cuda_graph=false"
+    assert rewards[graphed] == pytest.approx(rewards[eager], rel=1e-3, abs=1e-4)
+    for k, v in eager.nets["actor"].state_dict().items():
+        torch.testing.assert_close(graphed.nets["actor"].state_dict()[k], v, rtol=1e-3, atol=5e-3, msg=k)

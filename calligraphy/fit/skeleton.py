@@ -18,6 +18,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from envs.kernels.thinning import thinning_kernel
+from envs.warp_bridge import as_warp, launch
+
 __all__ = [
     "thin",
     "longest_path",
@@ -65,6 +68,12 @@ _REMOVES = _removal_tables()
 
 
 @functools.lru_cache(maxsize=None)
+def _removal_bytes_on(device: torch.device) -> torch.Tensor:
+    """The removal tables as Warp's kernel reads them, (2, 256) uint8 on ``device``, copied once."""
+    return _REMOVES.to(torch.uint8).to(device)
+
+
+@functools.lru_cache(maxsize=None)
 def _removal_tables_on(device: torch.device) -> torch.Tensor:
     """The removal tables on ``device``, copied once (a copy from the host inside a CUDA graph's capture is
     not allowed; the first, eager iteration makes it)."""
@@ -93,18 +102,28 @@ def thin(images: torch.Tensor, max_iterations: int = 100) -> torch.Tensor:
 
 
 def thin_fixed(images: torch.Tensor, iterations: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """``thin`` in exactly ``iterations`` iterations, with no host test (a GPU never waits for it and a
-    CUDA graph replays it): the (B, H, W) skeletons and (B,) whether each had settled (one more
-    iteration would remove nothing; once settled, every further iteration is a no-op, so a settled
-    skeleton is ``thin``'s)."""
-    img = (images > 0.5).to(torch.uint8)
-    removes = _removal_tables_on(img.device)
-    for _ in range(iterations):
-        for sub in (0, 1):
-            img = img.masked_fill(_thinning_pass(img, removes, sub), 0)
-    settled = ~_thinning_pass(img, removes, 0).flatten(1).any(1)
-    settled &= ~_thinning_pass(img, removes, 1).flatten(1).any(1)
-    return img > 0, settled
+    """``thin`` in a fixed number of iterations, with no host test (a GPU never waits for it and a CUDA
+    graph replays it), one Warp launch a sub-iteration (``envs.kernels.thinning``): ``iterations``, then
+    one more whose change says whether each image had settled.  The (B, H, W) skeletons and (B,) whether
+    each settled (once settled, every further iteration is a no-op, so a settled skeleton is ``thin``'s)."""
+    img = (images > 0.5).to(torch.uint8).contiguous()
+    if img.numel() == 0:
+        return img > 0, torch.ones(len(img), dtype=torch.bool, device=img.device)
+    buffers = [img, torch.empty_like(img)]
+    changed = torch.zeros(len(img), dtype=torch.int32, device=img.device)
+    removes = as_warp(_removal_bytes_on(img.device))
+    flags = as_warp(changed)
+    wrapped = [as_warp(t) for t in buffers]
+    for step in range(2 * iterations + 2):  # the last iteration's two passes only test whether it settled
+        if step == 2 * iterations:
+            changed.zero_()
+        launch(
+            thinning_kernel(),
+            img.shape,
+            [wrapped[step % 2], removes, step % 2, wrapped[1 - step % 2], flags],
+            img.device,
+        )
+    return buffers[0] > 0, changed == 0
 
 
 def thin_checked(images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
