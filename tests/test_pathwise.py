@@ -292,3 +292,37 @@ def test_cuda_graph_of_the_varied_states_iteration_makes_the_uncaptured_updates(
     assert rewards[graphed] == pytest.approx(rewards[eager], rel=1e-3, abs=1e-4)
     for k, v in eager.nets["actor"].state_dict().items():
         torch.testing.assert_close(graphed.nets["actor"].state_dict()[k], v, rtol=1e-3, atol=5e-3, msg=k)
+
+
+def test_draws_made_ahead_leave_the_stream_as_it_was_and_a_resumed_run_exact():
+    """best's update draws the next iteration's states while the device runs this one: iterating with them
+    given back after every step trains the same actor, and a run saved after 3 and resumed ends where the
+    uninterrupted run of 5 ends (the checkpoint holds the generator from before the draws made ahead)."""
+    from calligraphy.run.state import restore, state_of
+
+    def steps(trainer, progress, n, rewind=False):
+        for _ in range(n):
+            trainer.ac_iteration_step(progress)
+            progress.ac_done()
+            if rewind:
+                trainer.rewind_draws()
+        return trainer
+
+    def fresh():
+        t = make_trainer(config("pathwise_fidelity_mixed"))
+        p = RunProgress()
+        p.start_actor_critic(t.nets["actor"].state_dict())
+        return t, p
+
+    ahead = steps(*fresh(), 5)
+    assert ahead.update.ahead is not None
+    given_back = steps(*fresh(), 5, rewind=True)
+    part, p = fresh()
+    state = state_of(steps(part, p, 3), p)
+    resumed, _ = fresh()
+    resumed = steps(resumed, restore(resumed, state), 2)
+    # two identical runs in one process differ by float summation order (up to 1.4e-6: the first run's kernels
+    # are picked anew); a run on other draws moves the weights by 1e-3
+    for k, v in ahead.nets["actor"].state_dict().items():
+        torch.testing.assert_close(given_back.nets["actor"].state_dict()[k], v, rtol=1e-4, atol=2e-5, msg=k)
+        torch.testing.assert_close(resumed.nets["actor"].state_dict()[k], v, rtol=1e-4, atol=2e-5, msg=k)

@@ -102,6 +102,10 @@ class WritingLearner:
     def write(self, actions: torch.Tensor) -> torch.Tensor:
         return self.env.writer.write(actions).image
 
+    def rewind_draws(self) -> None:
+        """Before anything but the next iteration draws from the run's generators or saves them (the loop
+        calls it): a learner that draws an iteration ahead puts them back (``PathwiseUpdate.rewind_draws``)."""
+
 
 class Trainer(WritingLearner):
     def __init__(self, cfg, device: torch.device | None = None):

@@ -177,8 +177,10 @@ class PathwiseTrainer(Trainer):
             raise ValueError(
                 "algorithm.pathwise.reward=fidelity needs data set states (algorithm.actor_critic.state=dataset)"
             )
-        parts = stroke_targets(self.train_ds.images)  # on the host, once; each thinned to the end
-        return {k: parts[k].to(self.device) for k in TARGETS}
+        parts = stroke_targets(self.train_ds.images.to(self.device))  # once, where the run trains
+        if not bool(parts["skeleton_settled"].all()):
+            raise RuntimeError("a training stroke's skeleton had not settled after the thinning's fixed iterations")
+        return {k: parts[k] for k in TARGETS}
 
     def make_varied_states(self) -> VariedStates | None:
         """The fidelity reward's varied states, where augmented or self-written (None: the data's as they are)."""
@@ -193,13 +195,17 @@ class PathwiseTrainer(Trainer):
     def make_updates(self) -> tuple:
         return PathwiseUpdate(self, self.ac_unsupported), GANUpdate(self, self.gan_unsupported)
 
+    def rewind_draws(self) -> None:
+        if isinstance(self.update, PathwiseUpdate):  # the supervised update draws nothing ahead
+            self.update.rewind_draws()
+
     # ---- the states of an iteration ------------------------------------------------------------------
     def state_draws(self) -> tuple[dict, torch.Tensor]:
         """The states' random draws (rows, G's noise, the variations' and self-written strokes' draws), in
         the eager order, and their labels on the host."""
         s = self.sampler
         idx = s.sample_index_host(self.batch)
-        labels, d = s.labels_host[idx], {"index": idx.to(self.device)}
+        labels, d = s.labels_host[idx], {"index": idx}  # on the host: moved with the other draws
         if self.reward_kind != "fidelity":
             if not s.from_dataset:
                 d["z"] = s.noise_batch(self.batch)

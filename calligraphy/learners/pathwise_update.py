@@ -26,6 +26,8 @@ class PathwiseUpdate:
         t = self.t = learner
         self.d_steps = int(t.cfg.algorithm.pathwise.d_steps) if t.uses_discriminator else 0
         self.run = CapturedUpdate(self.body, unsupported, t.device, cuda_graph_mode(t.cfg) == "true")
+        # the next iteration's draws, made while the device runs this one, and the generator's state before them
+        self.ahead: tuple[torch.Tensor, TensorDict] | None = None
 
     @property
     def graph_note(self) -> str:
@@ -33,22 +35,43 @@ class PathwiseUpdate:
 
     # ---- the host's part: the random draws, in the eager order --------------------------------------
     def draws(self, chamfer_weight: float | None) -> tuple[TensorDict, torch.Tensor]:
-        """(the draws, the states' labels on the host)."""
+        """(the draws on the device, the states' labels on the host)."""
         t, s = self.t, self.t.sampler
         d, labels = t.state_draws()
-        if chamfer_weight is not None:
-            d["chamfer_weight"] = torch.full((t.batch,), chamfer_weight, device=t.device)
         for i in range(self.d_steps):
             d[f"d{i}"] = TensorDict(
                 {"real": s.index_of_class(labels), **s.fake_draws(labels)}, batch_size=[], device=t.device
             )
-        return TensorDict(d, batch_size=[], device=t.device), labels
+        td = TensorDict(d, batch_size=[])
+        if t.device.type == "cuda":  # pinned and not waited for: a copy from pageable memory waits for the device
+            td = td.apply(lambda x: x.pin_memory() if x.device.type == "cpu" else x).to(t.device, non_blocking=True)
+        else:
+            td = td.to(t.device)
+        if chamfer_weight is not None:
+            td["chamfer_weight"] = torch.full((t.batch,), chamfer_weight, device=t.device)
+        return td, labels
 
     def __call__(self, chamfer_weight: float | None) -> dict[str, float]:
-        """One iteration: draw, run (captured or not), read back.  ``chamfer_weight``: the fidelity
-        reward's chamfer weight this iteration (None: the reward has none)."""
-        draws, _ = self.draws(chamfer_weight)
-        return read_back(self.run(draws, chamfer=bool(chamfer_weight)))
+        """One iteration: draw (or take the draws made ahead), run (captured or not), draw the next
+        iteration's while the device runs this one, read back.  ``chamfer_weight``: the fidelity reward's
+        chamfer weight this iteration (None: the reward has none)."""
+        if self.ahead is None:
+            draws, _ = self.draws(None)
+        else:
+            draws, self.ahead = self.ahead[1], None
+        if chamfer_weight is not None:
+            draws["chamfer_weight"] = torch.full((self.t.batch,), chamfer_weight, device=self.t.device)
+        out = self.run(draws, chamfer=bool(chamfer_weight))
+        before = self.t.sampler.rng.get_state()
+        self.ahead = (before, self.draws(None)[0])
+        return read_back(out)
+
+    def rewind_draws(self) -> None:
+        """The draws made ahead forgotten and the generator put back where they began: the next iteration
+        draws the same values, and whatever draws or saves the generator first sees today's stream."""
+        if self.ahead is not None:
+            self.t.sampler.rng.set_state(self.ahead[0])
+            self.ahead = None
 
     # ---- the device's part ---------------------------------------------------------------------------
     def body(self, td: TensorDict, chamfer: bool) -> TensorDict:

@@ -145,6 +145,7 @@ def after_iteration(r: Run, it: int, bar, last: float) -> float:
 @torch.no_grad()
 def save_images(r: Run, tag: str, per_class: int = 8) -> Path:
     t = r.learner
+    t.rewind_draws()  # the grid's states come from the training generator, as at an iteration boundary
     labels = torch.arange(t.n_classes, device=t.device).repeat_interleave(per_class)
     state = t.sampler.states_for(labels)
     rows = [state.round()]

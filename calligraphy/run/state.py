@@ -17,7 +17,9 @@ from calligraphy.nets.policy import Policy
 
 
 def state_of(learner, progress: RunProgress) -> dict:
-    """The checkpoint's content for ``learner`` at ``progress``."""
+    """The checkpoint's content for ``learner`` at ``progress`` (its generators as an iteration boundary
+    leaves them: draws made ahead are given back first)."""
+    learner.rewind_draws()
     return {
         "fingerprint": learner.fingerprint,
         "data_fingerprint": learner.data_fingerprint,
