@@ -184,3 +184,27 @@ def test_a_run_folder_trains_is_evaluated_and_writes(tmp_path):
     assert progress.ac_iteration == 6 and trainer.frames == 6 * 16 * 3
     labels = torch.tensor([0, 1])
     assert torch.equal(trainer.policy(x, labels), policy(x, labels))
+
+
+def test_the_replay_buffer_is_in_the_checkpoint(tmp_path):
+    """SAC's buffer after 3 collections: its rows written and its ring's position come back from the
+    checkpoint (through the safe loader), the binary images kept as bool, and the resumed run trains on."""
+    from calligraphy.core.checkpoint import save_atomic
+    from calligraphy.core.safe_load import load_tensors
+
+    tr, p = tiny("sac", "algorithm.stock.off_policy.buffer_size=100"), RunProgress()
+    for _ in range(3):  # 3 x 48 frames: the ring of 100 has wrapped
+        tr.ac_iteration_step(p)
+        p.ac_done()
+    state = tr.state_dict()
+    assert state["replay"]["rows"]["observation"].dtype == torch.bool and "observation" in state["replay"]["binary"]
+    path = save_atomic(state, tmp_path / "checkpoint.pt")
+    again = tiny("sac", "algorithm.stock.off_policy.buffer_size=100")
+    again.load_state_dict(load_tensors(path))
+    again.start()
+    assert len(again.replay) == len(tr.replay) == 100
+    assert again.replay.writer.state_dict() == tr.replay.writer.state_dict() == {"_cursor": 44, "_write_count": 144}
+    ours, theirs = (t.replay.storage[torch.arange(100)].exclude("index") for t in (again, tr))
+    assert (ours == theirs).all()
+    again.ac_iteration_step(RunProgress())
+    assert len(again.replay) == 100 and again.replay.writer.state_dict()["_write_count"] == 192

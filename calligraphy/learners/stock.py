@@ -9,13 +9,15 @@ actor-critic iteration of the project's loop, so run folders, checkpoints, the s
 paper's.  With ``env.reward=discriminator`` the sub-action discriminator D(canvas | t, class) takes its
 WGAN steps on each collection's canvases against the data's partial strokes (calligraphy/learn/).
 
-Not resumed exactly: the replay buffer and the collector's episode in progress are not in the
-checkpoint (20,000 frames of images are 330 MB); a resumed run refills its buffer from a fresh episode.
+The checkpoint holds the replay buffer's rows written and its ring's position (``replay_rows``: binary
+images as bool, a quarter of their float size); not the collector's episode in progress: a resumed run's
+collector starts a fresh episode, so a resumed run is close to, not equal to, the uninterrupted one.
 """
 
 from __future__ import annotations
 
 import torch
+from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
@@ -89,6 +91,7 @@ class StockTrainer(WritingLearner):
         )
         self.frames = self.updates = 0
         self.replay, self.collector, self._batches = None, None, None
+        self.restored_replay: dict | None = None  # a checkpoint's buffer rows, written into the buffer start() makes
 
     @property
     def uses_discriminator(self) -> bool:
@@ -143,6 +146,9 @@ class StockTrainer(WritingLearner):
         if not self.agent.on_policy:
             storage = LazyTensorStorage(s["off_policy"]["buffer_size"], device=self.device)
             self.replay = TensorDictReplayBuffer(storage=storage, batch_size=s["sample_size"])
+            if self.restored_replay is not None:
+                restore_replay_rows(self.replay, self.restored_replay, self.device)
+                self.restored_replay = None
 
     def graph_notes(self) -> dict[str, str | None]:
         return {"cuda_graph": "uncaptured: TorchRL's collector and loss modules", "gan_cuda_graph": None}
@@ -235,6 +241,7 @@ class StockTrainer(WritingLearner):
             "adversary": adversary,
             "counters": {"frames": self.frames, "updates": self.updates},
             "rng": rng,
+            "replay": replay_rows(self.replay) if self.replay is not None else self.restored_replay,
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -248,9 +255,36 @@ class StockTrainer(WritingLearner):
             self.adversary.optimizer.load_state_dict(state["adversary"]["optimizer"])
             self.adversary.rng.set_state(state["adversary"]["rng"])
         self.frames, self.updates = int(state["counters"]["frames"]), int(state["counters"]["updates"])
+        self.restored_replay = state.get("replay")  # a checkpoint from before the buffer was saved has none
         self.sampler.rng.set_state(state["rng"]["data"])
         torch.set_rng_state(state["rng"]["torch"])
         self.env.set_rng_state(state["rng"]["env"])
+
+
+def replay_rows(replay: TensorDictReplayBuffer) -> dict | None:
+    """The buffer's rows written, in storage order (not its whole capacity), its writer's ring position, and
+    which of its float entries are binary (images), kept as bool; None while it is empty."""
+    n = len(replay)
+    if n == 0:
+        return None
+    flat = replay.storage[torch.arange(n)].flatten_keys("/").to("cpu")
+    # a float entry of only 0s and 1s goes back exactly from bool: its dtype's name kept beside it
+    binary = {
+        k: str(v.dtype).removeprefix("torch.")
+        for k, v in flat.items()
+        if v.is_floating_point() and bool(((v == 0) | (v == 1)).all())
+    }
+    rows = {k: (v.bool() if k in binary else v) for k, v in flat.items()}
+    return {"rows": rows, "binary": binary, "writer": replay.writer.state_dict()}
+
+
+def restore_replay_rows(replay: TensorDictReplayBuffer, state: dict, device) -> None:
+    """``replay_rows``' rows written back into an empty buffer, in storage order, and its ring's position."""
+    binary = state["binary"]
+    rows = {k: (v.to(getattr(torch, binary[k])) if k in binary else v) for k, v in state["rows"].items()}
+    n = len(next(iter(rows.values())))
+    replay.extend(TensorDict(rows, batch_size=[n]).unflatten_keys("/").to(device))
+    replay.writer.load_state_dict(state["writer"])
 
 
 def episode_metrics(batch) -> dict[str, float]:
