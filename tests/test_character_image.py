@@ -192,7 +192,7 @@ def test_a_shipped_writer_sees_the_strokes_at_its_own_size_whatever_the_scores_a
     out = evaluate_images(FONTS / "noto_sans_sc", methods=("policy",), run_dir="best_all_types", limit=2)
     assert out["resolution"] == 128 and out["waypoints"] == 6
     assert all(r["iou"] > 0.5 for r in out["methods"]["policy"]["images"])
-    with pytest.raises(ValueError, match="--waypoints sets the methods without a run"):
+    with pytest.raises(ValueError, match="--waypoints 8 sets the methods without a run"):
         evaluate_images(FONTS / "noto_sans_sc", methods=("policy",), run_dir="best_all_types", limit=1, waypoints=8)
 
 

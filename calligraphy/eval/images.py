@@ -44,6 +44,7 @@ from calligraphy.nets.writers import load_policy
 from calligraphy.writing.character import CharacterError, character_strokes
 from calligraphy.writing.character_image import ImageStrokes, character_ink_is_dark, image_strokes, in_image_frame, iou
 from calligraphy.writing.image_input import read_stroke_image
+from calligraphy.writing.refusal import trained_writer_waypoints
 from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method, runless_writer
 from calligraphy.writing.unknown_character import unknown_strokes
 from envs import RobotWriter, WriterConfig
@@ -200,7 +201,7 @@ def evaluate_images(
     each input beside each method's writing (``calligraphy.eval.image_gallery``)."""
     files = character_images(folder)[:limit]
     if run_dir is not None and waypoints is not None:
-        raise ValueError("--waypoints sets the methods without a run: a run's actor writes its own robot.n_waypoints")
+        raise ValueError(trained_writer_waypoints(f"--waypoints {waypoints}", "--waypoints"))
     policy = load_policy(run_dir, device) if run_dir is not None else None
     writer = make_writer_config(policy.cfg.robot) if policy is not None else runless_writer(waypoints)
     writer = replace(writer, resolution=int(resolution), on_unreachable="clamp")

@@ -57,6 +57,7 @@ from calligraphy.writing.outputs import (
     trajectory_summary,
     waypoint_records,
 )
+from calligraphy.writing.refusal import trained_writer_waypoints
 from calligraphy.writing.sources import load_run, runless_robot
 from calligraphy.writing.stroke_methods import STROKE_METHODS, MethodContext, make_stroke_method
 from calligraphy.writing.unknown_character import UNREAD, check_ink, unknown_strokes
@@ -298,10 +299,7 @@ def _context(method, checkpoint, device, fallback, limits: WriteLimits = DEFAULT
             raise WriteError(f"device: {e}") from None
         return MethodContext(runless_robot(waypoints, limits), None, fallback, device=dev), None
     if waypoints is not None:
-        raise WriteError(
-            f"waypoints={waypoints} sets the methods without a run (fit, oracle, refine from an image): "
-            "a run's actor writes its own robot.n_waypoints; leave waypoints= out with checkpoint="
-        )
+        raise WriteError(trained_writer_waypoints(f"waypoints={waypoints}", "waypoints="))
     policy, run_info = load_run(checkpoint, device, limits)
     cfg = policy.cfg
     return MethodContext(make_writer_config(cfg.robot), policy, fallback, device=str(policy.device)), run_info

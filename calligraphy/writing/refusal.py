@@ -36,15 +36,21 @@ def export_refusal(cfg: DictConfig) -> str | None:
     return None
 
 
+def trained_writer_waypoints(given: str, option: str) -> str:
+    """The one line for a waypoint count given where a trained writer writes (its N is its own): ``given``
+    as the user wrote it (``waypoints=8``, ``--waypoints 8``), ``option`` the setting to leave out."""
+    return (
+        f"{given} sets the methods without a run (fit, oracle, refine from an image): "
+        f"a trained writer's actor writes its own robot.n_waypoints; leave {option} out"
+    )
+
+
 def waypoints_refusal(cfg: DictConfig) -> str | None:
     """``waypoints=`` where a trained actor writes (a run's or a shipped writer's N is its own), or None."""
     if cfg.get("waypoints") is None:
         return None
     if cfg.checkpoint is not None or cfg.method == "policy":
-        return (
-            f"waypoints={cfg.waypoints} sets the methods without a run (fit, oracle, refine from an image): "
-            "a trained writer's actor writes its own robot.n_waypoints; leave waypoints= out"
-        )
+        return trained_writer_waypoints(f"waypoints={cfg.waypoints}", "waypoints=")
     return None
 
 

@@ -49,6 +49,7 @@ from calligraphy.writing.outputs import (
     trajectory_summary,
     waypoint_records,
 )
+from calligraphy.writing.refusal import trained_writer_waypoints
 from calligraphy.writing.sources import fit_source, policy_source
 from envs import RobotWriter, UnreachableWaypointError
 from envs.trajectory import TimeLaw
@@ -144,7 +145,7 @@ def stroke_source(method: str, fit_config, limits: WriteLimits, waypoints: int |
     a stroke, None: ``RUNLESS_WAYPOINTS``)."""
     if method == "policy":
         if waypoints is not None:
-            raise WriteError(f"waypoints={waypoints} sets method=fit: a run's actor writes its own robot.n_waypoints")
+            raise WriteError(trained_writer_waypoints(f"waypoints={waypoints}", "waypoints="))
         return functools.partial(policy_source, limits=limits)
     return functools.partial(fit_source, fit_config=fit_config, waypoints=waypoints, limits=limits)
 
