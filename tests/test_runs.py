@@ -135,8 +135,12 @@ def test_a_checkpoint_that_would_run_code_is_refused_unread(tiny_run, tmp_path, 
     assert not marker.exists()
 
 
-BEAT_GAP_S = 10.0  # the longest status.json may go unchanged while a run trains (run.status_every_s: 5)
-WATCH_S = 30.0  # how long the training process is watched: six beats
+# the heartbeat at a tenth of its default interval (run.status_every_s: 5), so that the watch sees as many
+# beats in seconds as the default gives in a minute; the gap allowed keeps the default's ratio to the interval
+# and more (4x: a log point comes every 5 GAN iterations, each a few tens of ms, longer on a loaded CPU)
+BEAT_EVERY_S = 0.5
+BEAT_GAP_S = 2.0  # the longest status.json may go unchanged while a run trains
+WATCH_S = 6.0  # how long the training process is watched: twelve beats
 
 
 def test_a_training_process_beats_every_few_seconds_and_is_listed_died_after_sigkill(tmp_path, capsys):
@@ -144,6 +148,7 @@ def test_a_training_process_beats_every_few_seconds_and_is_listed_died_after_sig
     trains; SIGKILLed, python -m calligraphy.runs lists it as died."""
     run = tmp_path / "run"
     args = ["+experiment=smoke", "run.progress=false", "logger=none", "run.checkpoint_every=0", "run.images_every=0"]
+    args.append(f"run.status_every_s={BEAT_EVERY_S}")
     first = train_py(*args, "algorithm.gan.pretrain_iterations=100000000", f"hydra.run.dir={run}")
     try:
         deadline = time.time() + 120
