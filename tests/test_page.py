@@ -37,9 +37,11 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module", autouse=True)
+@pytest.fixture(scope="session", autouse=True)
 def server_process():
-    """The page as a user starts it, on a free port, started first: it loads while the tiny run trains."""
+    """The page as a user starts it, on a free port, started first: it loads while the tiny run trains.
+    Session-scoped: pytest sets up a test's session fixtures (tiny_run) before its module ones, and an
+    autouse one first among them; the page, idle after this module, stops with the session."""
     port = free_port()
     cmd = [sys.executable, "-m", "calligraphy.app", "--port", str(port), "device=cpu"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -121,8 +123,11 @@ def test_a_stroke_drawn_on_the_canvas_is_written_and_its_files_download(tiny_run
     cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2  # the paper is centred in the canvas
     page.mouse.move(cx - 100, cy + 15)
     page.mouse.down()
-    for i in range(1, 21):  # a slightly rising 横, left to right
-        page.mouse.move(cx - 100 + 10 * i, cy + 15 - 1.5 * i)
+    # a slightly rising 横, left to right, in four moves of the held mouse: the brush joins the points in
+    # straight lines, so twenty points on the same line drew the same stroke but for its round joins (49 of
+    # its 5,800 ink pixels); each move redraws the canvas, 0.4 s of CPU in Chromium's software WebGL
+    for i in range(1, 5):
+        page.mouse.move(cx - 100 + 50 * i, cy + 15 - 7.5 * i)
     page.mouse.up()
     page.get_by_label("policy").check()
     page.fill("#writer input", str(tiny_run))  # a run folder typed in, as a user names one of theirs
