@@ -153,25 +153,20 @@ def test_bad_env_settings_are_named(overrides, match):
         check_config(compose_config(overrides))
 
 
-def test_a_run_folder_trains_is_evaluated_and_writes(tmp_path):
+def test_a_run_folder_trains_is_evaluated_and_writes(tmp_path, script):
     """train.py algorithm=td3 env=subaction_gan env.sub_actions=3: the run folder, eval.json with the fidelity of
     the policy written K steps at a time, policy.pt loaded alone writes a stroke, and the checkpoint restores
-    the learner with the same policy."""
+    the learner with the same policy.  train.py runs in this process (conftest's ``script``): what it writes
+    is this test's business, not its process."""
     import json
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
 
     from calligraphy.nets.writers import load_policy
     from calligraphy.run.folder import load_run
 
-    root = Path(__file__).resolve().parents[1]
     run = tmp_path / "run"
     args = ["algorithm=td3", "env=subaction_gan", "env.sub_actions=3", *TINY, "run.progress=false", "eval.fit=false"]
     args += ["algorithm.actor_critic.max_iterations=6", f"hydra.run.dir={run}"]
-    env = {**os.environ, "PYTHONPATH": str(root)}
-    res = subprocess.run([sys.executable, "train.py", *args], cwd=root, env=env, capture_output=True, text=True)
+    res = script("train.py", *args)
     assert res.returncode == 0, res.stderr[-2000:]
     out = json.loads((run / "eval.json").read_text())
     assert out["trained"]["ac_iterations"] == 6 and 0 <= out["fidelity_end"]["all"]["iou"] <= 1
