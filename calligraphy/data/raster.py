@@ -16,6 +16,7 @@ from calligraphy.data.records import StrokeRecords
 NORMALISATIONS = ("crop", "char_box")
 CURVE_SAMPLES = 16  # points per Bézier segment: chord error < 0.1 px even for a crop-scaled dot at 1024 px
 _SHIFT = 4  # fractional bits for cv2.fillPoly, so polygon vertices keep sub-pixel positions
+CHUNK = 2048  # Bézier segments evaluated at once by flatten
 
 
 def flatten(records: StrokeRecords, idxs: np.ndarray, k: int = CURVE_SAMPLES) -> list[list[np.ndarray]]:
@@ -43,28 +44,33 @@ def flatten(records: StrokeRecords, idxs: np.ndarray, k: int = CURVE_SAMPLES) ->
     flat[out_pos[one]] = end[one]
     t = (np.arange(1, k + 1) / k)[None, :, None]
     for code, order in ((ord("Q"), 2), (ord("C"), 3)):
-        sel = np.nonzero(cmds == code)[0]
-        if len(sel) == 0:
-            continue
-        c = co[cmd_idx[sel]]
-        p0, p1, p2 = start[sel][:, None], pts[c][:, None], pts[c + 1][:, None]
-        if order == 2:
-            curve = (1 - t) ** 2 * p0 + 2 * (1 - t) * t * p1 + t**2 * p2
-        else:
-            p3 = pts[c + 2][:, None]
-            curve = (1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t**2 * p2 + t**3 * p3
-        flat[(out_pos[sel][:, None] + np.arange(k)[None]).ravel()] = curve.reshape(-1, 2)
+        # in chunks: the same arithmetic, element by element, with temporaries that stay in the cache (the
+        # whole data's 700,000 segments at once made 180 MB arrays, most of the time spent faulting their pages)
+        of_code = np.nonzero(cmds == code)[0]
+        for at in range(0, len(of_code), CHUNK):
+            sel = of_code[at : at + CHUNK]
+            c = co[cmd_idx[sel]]
+            p0, p1, p2 = start[sel][:, None], pts[c][:, None], pts[c + 1][:, None]
+            if order == 2:
+                curve = (1 - t) ** 2 * p0 + 2 * (1 - t) * t * p1 + t**2 * p2
+            else:
+                p3 = pts[c + 2][:, None]
+                curve = (1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t**2 * p2 + t**3 * p3
+            flat[(out_pos[sel][:, None] + np.arange(k)[None]).ravel()] = curve.reshape(-1, 2)
     uv = np.empty_like(flat)
     uv[:, 0] = flat[:, 0] / 1024.0
     uv[:, 1] = (900.0 - flat[:, 1]) / 1024.0
 
-    polys: list[list[np.ndarray]] = []
-    cmd_stroke_start = np.cumsum(lens) - lens
-    for s in range(len(idxs)):
-        c0, c1 = cmd_stroke_start[s], cmd_stroke_start[s] + lens[s]
-        m = np.nonzero(cmds[c0:c1] == ord("M"))[0]
-        bounds = list(out_pos[c0 + m]) + [out_pos[c1 - 1] + counts[c1 - 1]]
-        polys.append([uv[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b - a >= 3])
+    # a subpath runs from its M to the next M, of its stroke or of the next one (each stroke starts with one),
+    # the last to the end: found for every stroke at once, a per-stroke search took most of a large selection's time
+    m = np.nonzero(cmds == ord("M"))[0]
+    begin = out_pos[m]
+    finish = np.append(begin[1:], len(flat))
+    owner = np.searchsorted(np.cumsum(lens) - lens, m, side="right") - 1
+    polys: list[list[np.ndarray]] = [[] for _ in range(len(idxs))]
+    for s, a, b in zip(owner.tolist(), begin.tolist(), finish.tolist()):
+        if b - a >= 3:
+            polys[s].append(uv[a:b])
     return polys
 
 
