@@ -8,6 +8,7 @@ not a traceback from deep inside the trainer after the run folder was made.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from pathlib import Path
 
 from omegaconf import OmegaConf
@@ -48,13 +49,20 @@ def check_schema(cfg) -> None:
     """Every key of the typed groups (calligraphy/config/schema.py) is one of the schema's, with its type.  Hydra
     checks each override as it composes, but lets ``+key=value`` add a key; a run never reads such a key,
     so it is refused here rather than ignored."""
-    for group, schema in SCHEMAS.items():
+    for group in SCHEMAS:
         try:
-            OmegaConf.merge(OmegaConf.structured(schema), OmegaConf.to_container(cfg[group], resolve=False))
+            OmegaConf.merge(_structured(group), OmegaConf.to_container(cfg[group], resolve=False))
         except OmegaConfBaseException as e:
             what = str(e).splitlines()[0]
             key = getattr(e, "full_key", None)
             raise ConfigError(f"{group}.{key}: {what}" if key else f"{group}: {what}") from None
+
+
+@lru_cache(maxsize=None)
+def _structured(group: str):
+    """The group's schema as a config, made once: from its dataclass it takes as long as the merge (50 ms a
+    check, and a run is checked twice); OmegaConf.merge copies its first config, never changes it."""
+    return OmegaConf.structured(SCHEMAS[group])
 
 
 ENV_REWARDS = ("iou", "cosine", "discriminator")
