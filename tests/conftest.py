@@ -79,6 +79,21 @@ def tiny_run(tmp_path_factory):
     return folder
 
 
+@pytest.fixture(scope="session")
+def report_run(tmp_path_factory):
+    """The report's tiny smoke run of seed 0 (tests/test_report.py), trained once for the report's and the
+    results' tests (one xdist_group, so one worker), which copy it into their sweeps."""
+    import torch
+    from test_report import tiny_run as train_report_run
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as the modules train theirs: tiny nets, a shared 2-core machine
+    try:
+        return train_report_run(tmp_path_factory.mktemp("report_run") / "run", 0)
+    finally:
+        torch.set_num_threads(threads)
+
+
 @pytest.fixture
 def script(monkeypatch, capsys):
     """``script("train.py", *args)``: a top-level script run in this process as ``python <script> args``

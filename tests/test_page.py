@@ -37,17 +37,30 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        proc.wait(timeout=30)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def server_process():
     """The page as a user starts it, on a free port, started first: it loads while the tiny run trains.
-    Session-scoped: pytest sets up a test's session fixtures (tiny_run) before its module ones, and an
-    autouse one first among them; the page, idle after this module, stops with the session."""
+    Session-scoped for that order alone (pytest sets up a test's session fixtures, tiny_run among them,
+    before its module ones, and an autouse one first): the page stops with this module (below)."""
     port = free_port()
     cmd = [sys.executable, "-m", "calligraphy.app", "--port", str(port), "device=cpu"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     yield proc, f"http://127.0.0.1:{port}/"
-    proc.terminate()
-    proc.wait(timeout=30)
+    stop(proc)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def page_stops_with_the_module(server_process):
+    """The page's server stopped once this module's tests are done: idle, gradio's event loop still polls
+    every millisecond (7% of a core), which the rest of the worker's session would pay."""
+    yield
+    stop(server_process[0])
 
 
 @pytest.fixture(scope="module")

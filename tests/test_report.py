@@ -33,6 +33,8 @@ TINY = [
     "eval.samples_per_class=8",
 ]
 CLASSES = ["j", "l", "h", "s", "e", "k"]
+# with tests/test_results.py on one worker: both copy conftest's report_run, the same run trained once
+pytestmark = pytest.mark.xdist_group("report")
 
 
 def report_main(argv) -> int:
@@ -53,7 +55,7 @@ def tiny_run(folder: Path, seed: int) -> Path:
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, report_run):
     """A multirun-like folder: smoke seeds 0 and 1, and a second method "other" made from a copy of
     seed 1 (renamed in its config.yaml, worse FID, an Inception FID, no start actor, no written.pt,
     no CSV logs), so the bold "best", the "–" of what is missing and the notes are all exercised."""
@@ -63,10 +65,10 @@ def runs(tmp_path_factory):
     # process oversubscribe it (measured: 19 s per run at load 7, 2.7 s with one thread)
     torch.set_num_threads(1)
     try:
-        tiny_run(top / "0_seed=0", 0)
         tiny_run(top / "1_seed=1", 1)
     finally:
         torch.set_num_threads(threads)
+    shutil.copytree(report_run, top / "0_seed=0", ignore=shutil.ignore_patterns(".lock"))  # seed 0: shared
     other = top / "nested" / "2_other"
     shutil.copytree(top / "1_seed=1", other)
     cfg = (other / "config.yaml").read_text()

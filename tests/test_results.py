@@ -8,9 +8,8 @@ import shutil
 from pathlib import Path
 
 import pytest
-import torch
 import yaml
-from test_report import report_main, tiny_run  # the same tiny smoke run, trained once here
+from test_report import report_main
 
 from calligraphy.core.stats import mean_ci
 from calligraphy.report import ReportError
@@ -21,6 +20,7 @@ from calligraphy.report.results import rebuild_results, render_results
 from calligraphy.report.tables import format_cell
 
 ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.xdist_group("report")  # with tests/test_report.py: conftest's report_run, trained once
 METHODS = ["paper", "ablation_nonoise", "ablation_cosine_ddpg", "baseline_chao_gan", "conditional_reward"]
 JITTER = (-0.1, 0.0, 0.1)  # seeds 0, 1, 2: tight intervals
 # end stroke FID per method; Stroke 2 (l) reversed, Stroke 3 (h) our method and no-noise overlapping
@@ -45,15 +45,10 @@ def _fid(m, c, i):
 
 
 @pytest.fixture(scope="module")
-def sweep(tmp_path_factory):
+def sweep(tmp_path_factory, report_run):
     """5 methods x 3 seeds, copies of one tiny smoke run with config.yaml and eval.json edited."""
     top = tmp_path_factory.mktemp("results")
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        src = tiny_run(top / "trained", 0)
-    finally:
-        torch.set_num_threads(threads)
+    src = report_run  # copied below, never changed
     sweep = top / "sweep"
     for k, m in enumerate(METHODS):
         for i in range(3):
