@@ -136,11 +136,12 @@ def test_a_checkpoint_that_would_run_code_is_refused_unread(tiny_run, tmp_path, 
 
 
 # the heartbeat at a tenth of its default interval (run.status_every_s: 5), so that the watch sees as many
-# beats in seconds as the default gives in a minute; the gap allowed keeps the default's ratio to the interval
-# and more (4x: a log point comes every 5 GAN iterations, each a few tens of ms, longer on a loaded CPU)
+# beats in seconds as the default gives in a minute, with a log point at every iteration (run.log_every: 1) so
+# that a beat is due at most an iteration late; the gap allowed is 4 intervals, for a loaded CPU
 BEAT_EVERY_S = 0.5
 BEAT_GAP_S = 2.0  # the longest status.json may go unchanged while a run trains
-WATCH_S = 6.0  # how long the training process is watched: twelve beats
+WARM_UP_S = 10.0  # from the run's first status to its first step on (data, nets, Warp's kernels loaded)
+WATCH_S = 6.0  # how long the training process is watched from then: twelve beats
 
 
 def test_a_training_process_beats_every_few_seconds_and_is_listed_died_after_sigkill(tmp_path, capsys):
@@ -148,13 +149,17 @@ def test_a_training_process_beats_every_few_seconds_and_is_listed_died_after_sig
     trains; SIGKILLed, python -m calligraphy.runs lists it as died."""
     run = tmp_path / "run"
     args = ["+experiment=smoke", "run.progress=false", "logger=none", "run.checkpoint_every=0", "run.images_every=0"]
-    args.append(f"run.status_every_s={BEAT_EVERY_S}")
+    args += [f"run.status_every_s={BEAT_EVERY_S}", "run.log_every=1"]
     first = train_py(*args, "algorithm.gan.pretrain_iterations=100000000", f"hydra.run.dir={run}")
     try:
         deadline = time.time() + 120
         while (read_status(run) or {}).get("state") != "running":
             assert first.poll() is None and time.time() < deadline, first.stderr.read() if first.poll() else "timeout"
             time.sleep(0.2)
+        last, running = read_status(run).get("step"), time.monotonic()
+        while (read_status(run) or {}).get("step", last) == last:  # the first beat that moves on
+            assert first.poll() is None and time.monotonic() - running < WARM_UP_S, "no step within the warm-up"
+            time.sleep(0.05)
         changes, last, start = [], read_status(run).get("step"), time.monotonic()
         while time.monotonic() - start < WATCH_S:
             step = (read_status(run) or {}).get("step", last)
