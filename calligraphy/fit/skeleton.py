@@ -68,16 +68,11 @@ _REMOVES = _removal_tables()
 
 
 @functools.lru_cache(maxsize=None)
-def _removal_bytes_on(device: torch.device) -> torch.Tensor:
-    """The removal tables as Warp's kernel reads them, (2, 256) uint8 on ``device``, copied once."""
-    return _REMOVES.to(torch.uint8).to(device)
-
-
-@functools.lru_cache(maxsize=None)
-def _removal_tables_on(device: torch.device) -> torch.Tensor:
-    """The removal tables on ``device``, copied once (a copy from the host inside a CUDA graph's capture is
-    not allowed; the first, eager iteration makes it)."""
-    return _REMOVES.to(device)
+def _removal_tables_on(device: torch.device, dtype: torch.dtype = torch.bool) -> torch.Tensor:
+    """The removal tables on ``device`` (bool for the torch passes, uint8 as Warp's kernel reads them),
+    copied once (a copy from the host inside a CUDA graph's capture is not allowed; the first, eager
+    iteration makes it)."""
+    return _REMOVES.to(device=device, dtype=dtype)
 
 
 def _thinning_pass(img: torch.Tensor, removes: torch.Tensor, sub: int) -> torch.Tensor:
@@ -111,7 +106,7 @@ def thin_fixed(images: torch.Tensor, iterations: int) -> tuple[torch.Tensor, tor
         return img > 0, torch.ones(len(img), dtype=torch.bool, device=img.device)
     buffers = [img, torch.empty_like(img)]
     changed = torch.zeros(len(img), dtype=torch.int32, device=img.device)
-    removes = as_warp(_removal_bytes_on(img.device))
+    removes = as_warp(_removal_tables_on(img.device, torch.uint8))
     flags = as_warp(changed)
     wrapped = [as_warp(t) for t in buffers]
     for step in range(2 * iterations + 2):  # the last iteration's two passes only test whether it settled

@@ -34,7 +34,7 @@ class PathwiseUpdate:
         return self.run.graph_note
 
     # ---- the host's part: the random draws, in the eager order --------------------------------------
-    def draws(self, chamfer_weight: float | None) -> tuple[TensorDict, torch.Tensor]:
+    def draws(self) -> tuple[TensorDict, torch.Tensor]:
         """(the draws on the device, the states' labels on the host)."""
         t, s = self.t, self.t.sampler
         d, labels = t.state_draws()
@@ -44,26 +44,24 @@ class PathwiseUpdate:
             )
         td = TensorDict(d, batch_size=[])
         if t.device.type == "cuda":  # pinned and not waited for: a copy from pageable memory waits for the device
-            td = td.apply(lambda x: x.pin_memory() if x.device.type == "cpu" else x).to(t.device, non_blocking=True)
-        else:
-            td = td.to(t.device)
-        if chamfer_weight is not None:
-            td["chamfer_weight"] = torch.full((t.batch,), chamfer_weight, device=t.device)
-        return td, labels
+            return td.apply(lambda x: x.pin_memory() if x.device.type == "cpu" else x).to(
+                t.device, non_blocking=True
+            ), labels
+        return td.to(t.device), labels
 
     def __call__(self, chamfer_weight: float | None) -> dict[str, float]:
         """One iteration: draw (or take the draws made ahead), run (captured or not), draw the next
         iteration's while the device runs this one, read back.  ``chamfer_weight``: the fidelity reward's
         chamfer weight this iteration (None: the reward has none)."""
         if self.ahead is None:
-            draws, _ = self.draws(None)
+            draws, _ = self.draws()
         else:
             draws, self.ahead = self.ahead[1], None
         if chamfer_weight is not None:
             draws["chamfer_weight"] = torch.full((self.t.batch,), chamfer_weight, device=self.t.device)
         out = self.run(draws, chamfer=bool(chamfer_weight))
         before = self.t.sampler.rng.get_state()
-        self.ahead = (before, self.draws(None)[0])
+        self.ahead = (before, self.draws()[0])
         return read_back(out)
 
     def rewind_draws(self) -> None:

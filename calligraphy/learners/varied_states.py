@@ -38,7 +38,7 @@ def stroke_targets(images: torch.Tensor, points: int | None = None) -> dict[str,
         "target_distance": distance_to_ink(images),
         "skeleton_points": pts,
         "skeleton_mask": mask,
-        "skeleton_settled": settled.to(images.device),
+        "skeleton_settled": settled,
     }
 
 
