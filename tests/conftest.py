@@ -17,43 +17,6 @@ if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
         os.environ[var] = SHARE
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def pytest_configure(config):
-    """Hydra's ``compose`` remembered per config folder, config name and overrides (``memoized_compose``):
-    set before the test modules import it (``from hydra import compose``)."""
-    import hydra
-
-    hydra.compose = memoized_compose(hydra.compose)
-
-
-def memoized_compose(compose):
-    """``compose`` that composes each (config folder, name, overrides) once per process and gives each caller
-    its own deep copy (11 ms, a composition 220 ms): the suite composes the same configs again and again (a
-    test's reference and its subject, the same base config in several tests), and a composition is a function
-    of the config files, which no test changes. Failures are not remembered (each call raises its own), and a
-    config with Hydra's own node (``return_hydra_config``: run dirs of the time) is composed each time."""
-    import copy
-    import functools
-
-    from hydra.core.global_hydra import GlobalHydra
-
-    made = {}
-
-    @functools.wraps(compose)
-    def remembered(config_name=None, overrides=None, return_hydra_config=False, strict=None):
-        hydra = GlobalHydra.instance()
-        if return_hydra_config or strict is not None or not hydra.is_initialized():
-            return compose(config_name, overrides, return_hydra_config, strict)
-        folders = tuple(s.path for s in hydra.config_loader().get_sources() if s.provider == "main")
-        key = (folders, config_name, tuple(overrides or ()))
-        if key not in made:
-            made[key] = compose(config_name, list(overrides or ()))
-        return copy.deepcopy(made[key])
-
-    return remembered
-
-
 # the smallest run that is still a real run folder of train.py: tests that need a checkpoint, not skill
 TINY = [
     "+experiment=smoke",
